@@ -1,0 +1,97 @@
+//! Control laws behind one trait. Each law is one file; equations follow
+//! `shared/reference/control-equations.md`: q~ = q - q_d, q'_r = q'_d - Lambda q~,
+//! q''_r = q''_d - Lambda q~', s = q~' + Lambda q~.
+
+mod computed_torque;
+mod pd_gravity;
+mod slotine_li;
+
+pub use computed_torque::ComputedTorque;
+pub use pd_gravity::PdGravity;
+pub use slotine_li::SlotineLi;
+
+use crate::model::{MatN, VecN};
+use crate::trajectory::Desired;
+
+/// Wire identifier of a law (`ControllerStatus::law_id`). Values are part of the wire contract:
+/// never renumber, only append.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawId {
+    PdGravity = 1,
+    ComputedTorque = 2,
+    SlotineLi = 3,
+}
+
+impl LawId {
+    pub const ALL: [LawId; 3] = [LawId::PdGravity, LawId::ComputedTorque, LawId::SlotineLi];
+
+    /// The name used in scenario files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LawId::PdGravity => "pd_gravity",
+            LawId::ComputedTorque => "computed_torque",
+            LawId::SlotineLi => "slotine_li",
+        }
+    }
+    pub fn from_u32(v: u32) -> Option<LawId> {
+        Self::ALL.into_iter().find(|l| *l as u32 == v)
+    }
+    pub fn from_name(s: &str) -> Option<LawId> {
+        Self::ALL.into_iter().find(|l| l.name() == s)
+    }
+}
+
+/// What a law sees each tick: the measured state and the desired trajectory at the same time.
+#[derive(Debug, Clone, Copy)]
+pub struct LawInput<const N: usize> {
+    /// Trajectory time in seconds.
+    pub t: f64,
+    pub q: VecN<N>,
+    pub qd: VecN<N>,
+    pub desired: Desired<N>,
+}
+
+impl<const N: usize> LawInput<N> {
+    /// q~ = q - q_d
+    pub fn q_err(&self) -> VecN<N> {
+        self.q - self.desired.q
+    }
+    /// q~' = q' - q'_d
+    pub fn qd_err(&self) -> VecN<N> {
+        self.qd - self.desired.qd
+    }
+}
+
+/// What a law returns each tick.
+#[derive(Debug, Clone, Copy)]
+pub struct LawOutput<const N: usize> {
+    pub tau: VecN<N>,
+    /// Composite error s = q~' + Lambda q~ (Lambda = 0, i.e. s = q~', for laws without one).
+    pub s: VecN<N>,
+}
+
+/// A control law. `compute` runs once per tick on the real-time thread: it must not allocate,
+/// lock, log or block.
+pub trait ControlLaw<const N: usize>: Send {
+    fn id(&self) -> LawId;
+    /// `dt` is the real elapsed time since the previous tick (0 on the first): adaptive laws
+    /// integrate their update over it, not over the nominal period.
+    fn compute(&mut self, input: &LawInput<N>, dt: f64) -> LawOutput<N>;
+    /// Current parameter estimates theta^ (empty for non-adaptive laws).
+    fn estimates(&self) -> &[f64] {
+        &[]
+    }
+    /// Names of the entries of `estimates`.
+    fn estimate_names(&self) -> &[&'static str] {
+        &[]
+    }
+}
+
+/// Diagonal gain matrix from per-joint values.
+pub fn diag<const N: usize>(v: &VecN<N>) -> MatN<N> {
+    MatN::<N>::from_diagonal(v)
+}
+
+#[cfg(test)]
+pub(crate) mod closed_loop;

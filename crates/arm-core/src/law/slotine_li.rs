@@ -1,0 +1,66 @@
+//! Slotine-Li adaptive control:
+//!   tau = Y(q, q', q'_r, q''_r) theta^ - K_D s,   theta^' = -Gamma Y^T s,
+//! with q'_r = q'_d - Lambda q~, q''_r = q''_d - Lambda q~', s = q~' + Lambda q~.
+//! V = 1/2 s^T M s + 1/2 theta~^T Gamma^-1 theta~ gives V' = -s^T K_D s: q~ -> 0 from any
+//! theta^(0); theta^ -> theta only under persistent excitation. Needs neither q'' nor M^-1.
+
+use super::{ControlLaw, LawId, LawInput, LawOutput};
+use crate::model::{ArmModel, MatN};
+use nalgebra::{SMatrix, SVector};
+
+#[derive(Debug, Clone)]
+pub struct SlotineLi<const N: usize, const P: usize, M: ArmModel<N, P>> {
+    /// Supplies the regressor only (Y does not depend on theta).
+    pub model: M,
+    pub kd: MatN<N>,
+    pub lambda: MatN<N>,
+    pub gamma: SMatrix<f64, P, P>,
+    theta_hat: SVector<f64, P>,
+    names: [&'static str; P],
+}
+
+impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
+    pub fn new(
+        model: M,
+        kd: MatN<N>,
+        lambda: MatN<N>,
+        gamma: SMatrix<f64, P, P>,
+        theta0: SVector<f64, P>,
+    ) -> Self {
+        let names = model.param_names();
+        Self {
+            model,
+            kd,
+            lambda,
+            gamma,
+            theta_hat: theta0,
+            names,
+        }
+    }
+    pub fn theta_hat(&self) -> &SVector<f64, P> {
+        &self.theta_hat
+    }
+}
+
+impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for SlotineLi<N, P, M> {
+    fn id(&self) -> LawId {
+        LawId::SlotineLi
+    }
+    fn compute(&mut self, x: &LawInput<N>, dt: f64) -> LawOutput<N> {
+        let (e, ed) = (x.q_err(), x.qd_err());
+        let qr_d = x.desired.qd - self.lambda * e;
+        let qr_dd = x.desired.qdd - self.lambda * ed;
+        let s = ed + self.lambda * e;
+        let y = self.model.regressor(&x.q, &x.qd, &qr_d, &qr_dd);
+        // Explicit Euler over the real elapsed time, using this sample's information first.
+        self.theta_hat -= self.gamma * (y.transpose() * s) * dt;
+        let tau = y * self.theta_hat - self.kd * s;
+        LawOutput { tau, s }
+    }
+    fn estimates(&self) -> &[f64] {
+        self.theta_hat.as_slice()
+    }
+    fn estimate_names(&self) -> &[&'static str] {
+        &self.names
+    }
+}
