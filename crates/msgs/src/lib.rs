@@ -1,1 +1,202 @@
+//! The wire contract shared by every process (controller, plant simulator, hardware bridges,
+//! monitor): fixed-layout `#[repr(C)]` zero-copy types and the service names they travel on.
+//!
+//! Rules a bridge relies on:
+//! - Joint vectors are `[f64; MAX_DOF]`; only the first `dof` entries are meaningful, the rest
+//!   are zero. Units: rad, rad/s, N m (revolute joints), joint order as in the arm model.
+//! - `stamp_ns` is `CLOCK_MONOTONIC` in nanoseconds in real-time mode, and simulated time since
+//!   the start of the run (also ns) in lockstep mode.
+//! - `seq` starts at 0 and increases by one per message a publisher sends.
+//! - Any change of a type's layout or meaning bumps [`WIRE_VERSION`].
 
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Version of this contract; bumped on any layout or semantic change.
+pub const WIRE_VERSION: u32 = 1;
+/// Largest number of joints any message carries.
+pub const MAX_DOF: usize = 7;
+/// Largest number of parameter estimates `ControllerStatus` carries.
+pub const MAX_PARAMS: usize = 32;
+
+pub mod names;
+
+/// `JointState::flags` bits.
+pub mod state_flags {
+    /// `tau_measured` holds a measurement (otherwise it is zero).
+    pub const HAS_MEASURED_TORQUE: u32 = 1 << 0;
+    /// The plant has had no fresh command for its timeout and applies zero torque.
+    pub const COMMAND_TIMEOUT: u32 = 1 << 1;
+    /// The applied torque was clipped at the plant's limits during the last period.
+    pub const TORQUE_SATURATED: u32 = 1 << 2;
+    /// The publisher runs in lockstep: it waits for the command answering this state.
+    pub const LOCKSTEP: u32 = 1 << 3;
+    /// Last sample of a finite run: the publisher stops after this one.
+    pub const END_OF_RUN: u32 = 1 << 4;
+}
+
+/// `ControllerStatus::flags` bits.
+pub mod status_flags {
+    /// No fresh joint state arrived for this tick; the command was computed on the previous one.
+    pub const STALE_STATE: u32 = 1 << 0;
+    /// The controller runs in lockstep.
+    pub const LOCKSTEP: u32 = 1 << 1;
+    /// The run is over; this is the last status.
+    pub const FINISHED: u32 = 1 << 2;
+}
+
+/// Measured joint state, published by the plant (simulator or hardware bridge).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::JointState")]
+pub struct JointState {
+    pub seq: u64,
+    /// When q and q' were sampled (see the crate docs for the clock).
+    pub stamp_ns: u64,
+    pub dof: u32,
+    /// [`state_flags`] bits.
+    pub flags: u32,
+    /// Joint positions, rad.
+    pub q: [f64; MAX_DOF],
+    /// Joint velocities, rad/s.
+    pub qd: [f64; MAX_DOF],
+    /// Measured (or, in simulation, applied) joint torques, N m; see `HAS_MEASURED_TORQUE`.
+    pub tau_measured: [f64; MAX_DOF],
+}
+
+/// Joint torque command, published by the controller in answer to one `JointState`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::TorqueCommand")]
+pub struct TorqueCommand {
+    pub seq: u64,
+    /// When the command was computed (same clock as `JointState::stamp_ns`).
+    pub stamp_ns: u64,
+    /// `seq` of the `JointState` this command was computed from.
+    pub state_seq: u64,
+    /// `stamp_ns` of that state, echoed so the plant can measure sensor-to-actuation latency.
+    pub state_stamp_ns: u64,
+    pub dof: u32,
+    pub flags: u32,
+    /// Joint torques, N m.
+    pub tau: [f64; MAX_DOF],
+}
+
+/// Controller state at a lower rate: estimates and errors, for monitors and recorders.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::ControllerStatus")]
+pub struct ControllerStatus {
+    pub seq: u64,
+    pub stamp_ns: u64,
+    /// Trajectory time, s.
+    pub t: f64,
+    /// Identifier of the control law (`arm_core::law::LawId`).
+    pub law_id: u32,
+    pub dof: u32,
+    /// Number of valid entries in `theta_hat`.
+    pub n_estimates: u32,
+    /// [`status_flags`] bits.
+    pub flags: u32,
+    /// Parameter estimates theta^ (in the order of the model's parameter names).
+    pub theta_hat: [f64; MAX_PARAMS],
+    /// Tracking error q~ = q - q_d, rad.
+    pub q_err: [f64; MAX_DOF],
+    /// Composite error s = q~' + Lambda q~, rad/s.
+    pub s: [f64; MAX_DOF],
+    /// Last commanded torque, N m.
+    pub tau: [f64; MAX_DOF],
+}
+
+/// Distribution of one per-tick quantity since the start of the run, in nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::LatencySummary")]
+pub struct LatencySummary {
+    pub count: u64,
+    pub p50_ns: u64,
+    pub p90_ns: u64,
+    pub p99_ns: u64,
+    pub p999_ns: u64,
+    pub p9999_ns: u64,
+    pub max_ns: u64,
+    pub mean_ns: f64,
+}
+
+/// Loop timing of the controller since the start of the run.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::LoopTiming")]
+pub struct LoopTiming {
+    pub seq: u64,
+    pub stamp_ns: u64,
+    /// Nominal period, ns.
+    pub period_ns: u64,
+    /// Ticks executed.
+    pub ticks: u64,
+    /// Periods skipped because the loop woke up more than one period late.
+    pub missed_ticks: u64,
+    /// Ticks that found no new joint state.
+    pub stale_ticks: u64,
+    /// Wake-up time minus deadline.
+    pub lateness: LatencySummary,
+    /// Time from wake-up to torque published.
+    pub compute: LatencySummary,
+    /// Age of the joint state used (wake-up time minus its stamp).
+    pub state_age: LatencySummary,
+    /// 1 when the loop runs in lockstep (lateness and age are then not meaningful).
+    pub lockstep: u32,
+    pub _reserved: u32,
+}
+
+macro_rules! zeroed_default {
+    ($($t:ty),*) => {$(
+        impl Default for $t {
+            fn default() -> Self {
+                // SAFETY: plain-old-data made of integers and floats only; all-zero is valid.
+                unsafe { core::mem::zeroed() }
+            }
+        }
+    )*};
+}
+zeroed_default!(JointState, TorqueCommand, ControllerStatus, LoopTiming);
+
+/// Copy the first `dof` entries of `src` into a zero-padded wire array.
+pub fn pack<const M: usize>(src: &[f64]) -> [f64; M] {
+    let mut out = [0.0; M];
+    let n = src.len().min(M);
+    out[..n].copy_from_slice(&src[..n]);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::{align_of, offset_of, size_of};
+
+    // The layout is the contract: a change here must come with a WIRE_VERSION bump.
+    #[test]
+    fn layouts_are_fixed() {
+        assert_eq!(size_of::<JointState>(), 24 + 3 * 8 * MAX_DOF);
+        assert_eq!(offset_of!(JointState, q), 24);
+        assert_eq!(offset_of!(JointState, tau_measured), 24 + 2 * 8 * MAX_DOF);
+        assert_eq!(size_of::<TorqueCommand>(), 40 + 8 * MAX_DOF);
+        assert_eq!(offset_of!(TorqueCommand, tau), 40);
+        assert_eq!(offset_of!(ControllerStatus, theta_hat), 40);
+        assert_eq!(size_of::<LatencySummary>(), 64);
+        assert_eq!(offset_of!(LoopTiming, lateness), 48);
+        assert_eq!(size_of::<LoopTiming>(), 48 + 3 * 64 + 8);
+        for a in [
+            align_of::<JointState>(),
+            align_of::<TorqueCommand>(),
+            align_of::<LoopTiming>(),
+        ] {
+            assert_eq!(a, 8);
+        }
+    }
+
+    #[test]
+    fn pack_zero_pads() {
+        let a: [f64; MAX_DOF] = pack(&[1.0, 2.0]);
+        assert_eq!(a, [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    }
+}
