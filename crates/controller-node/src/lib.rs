@@ -1,1 +1,87 @@
+//! controller-node: the fixed-rate control loop. Each tick it takes the newest `JointState`,
+//! evaluates the scenario's control law against the desired trajectory and publishes the
+//! `TorqueCommand`; at a lower rate it publishes `ControllerStatus` and `LoopTiming`.
+//!
+//! The tick does not allocate, lock, log or format: statistics go into fixed histograms and
+//! the trace into a wait-free ring drained by a writer thread.
 
+mod recorder;
+mod run;
+mod summary;
+mod timing;
+
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "controller-node",
+    about = "Real-time arm controller speaking the armctl wire contract"
+)]
+pub struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Instance name: services live under armctl/<instance>/.
+    #[arg(long, default_value = "default")]
+    pub instance: String,
+    /// Lockstep: compute on each state as it arrives, with simulated time from its stamp.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Run length in seconds (overrides run.duration_s; lockstep: simulated, real time: wall).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Directory for trace.csv and summary.json.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Give up if no joint state arrives for this long, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub peer_timeout: f64,
+}
+
+pub fn main() -> ExitCode {
+    let args = Args::parse();
+    init_logging("controller-node");
+    let mut scenario = match scenario::load(&args.config) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("controller-node: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            eprintln!("controller-node: --duration must be a finite number > 0, got {d}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+        scenario.duration_s = d;
+    }
+    if let Some(out) = &args.out {
+        if let Err(e) = std::fs::create_dir_all(out) {
+            eprintln!(
+                "controller-node: cannot create output directory {}: {e}",
+                out.display()
+            );
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    }
+    let stop = match StopFlag::install() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("controller-node: cannot install signal handler: {e}");
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+    };
+    match run::run(&scenario, &args, &stop) {
+        Ok(summary) => {
+            tracing::info!("{}", summary.one_line());
+            ExitCode::from(EXIT_OK)
+        }
+        Err(e) => {
+            eprintln!("controller-node: {e:#}");
+            ExitCode::from(EXIT_RUNTIME)
+        }
+    }
+}

@@ -1,1 +1,147 @@
+//! monitor: attaches to a run at any time and prints a compact live view of the controller's
+//! estimates, tracking error and loop timing. It only subscribes; the controller's publishers
+//! never wait for it (safe overflow), so attaching or detaching cannot disturb the loop.
 
+use anyhow::Result;
+use arm_core::law::LawId;
+use clap::Parser;
+use msgs::{names, status_flags, ControllerStatus, LatencySummary, LoopTiming};
+use std::fmt::Write as _;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+use transport::ipc::Endpoint;
+use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "monitor",
+    about = "Live view of an armctl run: estimates, tracking error, loop timing"
+)]
+pub struct Args {
+    /// Instance to attach to.
+    #[arg(long, default_value = "default")]
+    pub instance: String,
+    /// Print a line at most this often, ms.
+    #[arg(long, default_value_t = 500)]
+    pub interval_ms: u64,
+    /// Exit after the controller reports that its run finished.
+    #[arg(long)]
+    pub exit_when_finished: bool,
+}
+
+pub fn main() -> ExitCode {
+    let args = Args::parse();
+    init_logging("monitor");
+    if let Err(e) = names::validate_instance(&args.instance) {
+        eprintln!("monitor: {e}");
+        return ExitCode::from(EXIT_CONFIG);
+    }
+    let stop = match StopFlag::install() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("monitor: {e}");
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+    };
+    match run(&args, &stop) {
+        Ok(()) => ExitCode::from(EXIT_OK),
+        Err(e) => {
+            eprintln!("monitor: {e:#}");
+            ExitCode::from(EXIT_RUNTIME)
+        }
+    }
+}
+
+fn run(args: &Args, stop: &StopFlag) -> Result<()> {
+    let ep = Endpoint::new(&args.instance, &format!("monitor-{}", std::process::id()))?;
+    let status = ep.subscriber::<ControllerStatus>(names::CONTROLLER_STATUS)?;
+    let timing = ep.subscriber::<LoopTiming>(names::LOOP_TIMING)?;
+    let interval = Duration::from_millis(args.interval_ms.max(10));
+    let (mut last_status, mut last_timing) = (None, None);
+    let mut fresh = false;
+    let mut last_print = Instant::now() - interval;
+    println!(
+        "[monitor {}] attached; waiting for the controller",
+        args.instance
+    );
+    while !stop.is_set() {
+        if let Some(s) = status.latest()? {
+            last_status = Some(s);
+            fresh = true;
+        }
+        if let Some(t) = timing.latest()? {
+            last_timing = Some(t);
+        }
+        let finished =
+            last_status.is_some_and(|s: ControllerStatus| s.flags & status_flags::FINISHED != 0);
+        if fresh && (last_print.elapsed() >= interval || finished) {
+            if let Some(s) = &last_status {
+                println!("{}", render(&args.instance, s, last_timing.as_ref()));
+            }
+            fresh = false;
+            last_print = Instant::now();
+        }
+        if finished && args.exit_when_finished {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(())
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1e3
+}
+
+fn lat(l: &LatencySummary) -> String {
+    format!(
+        "{:.0}/{:.0}/{:.0}",
+        us(l.p50_ns),
+        us(l.p99_ns),
+        us(l.max_ns)
+    )
+}
+
+/// One line of the live view.
+pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>) -> String {
+    let dof = (s.dof as usize).min(msgs::MAX_DOF);
+    let law = LawId::from_u32(s.law_id).map_or("unknown law", |l| l.name());
+    let e_max = s.q_err[..dof].iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    let mut line = format!(
+        "[monitor {instance}] t={:8.3} s {law} |q~|max={e_max:.2e} rad",
+        s.t
+    );
+    let n = (s.n_estimates as usize).min(msgs::MAX_PARAMS);
+    if n > 0 {
+        line.push_str(" theta^=[");
+        for (i, v) in s.theta_hat[..n].iter().enumerate() {
+            let _ = write!(line, "{}{v:.4}", if i > 0 { ", " } else { "" });
+        }
+        line.push(']');
+    }
+    if let Some(t) = t {
+        if t.lockstep != 0 {
+            let _ = write!(
+                line,
+                " lockstep compute p50/p99/max={} us ticks={}",
+                lat(&t.compute),
+                t.ticks
+            );
+        } else {
+            let _ = write!(
+                line,
+                " late p50/p99/max={} us compute p99={:.1} us age p99={:.0} us ticks={} missed={} stale={}",
+                lat(&t.lateness),
+                us(t.compute.p99_ns),
+                us(t.state_age.p99_ns),
+                t.ticks,
+                t.missed_ticks,
+                t.stale_ticks
+            );
+        }
+    }
+    if s.flags & status_flags::FINISHED != 0 {
+        line.push_str(" [finished]");
+    }
+    line
+}

@@ -1,1 +1,74 @@
+//! plant-sim-node: stands in for the arm. Integrates the true rigid-body dynamics with RK4
+//! under the newest torque command (zero-order hold) and publishes `JointState`. It speaks
+//! only the wire contract, so a hardware bridge can replace it unchanged.
+//!
+//! Real-time mode: fixed rate on absolute deadlines; the simulation clock follows the wall
+//! clock (a late wake-up integrates the skipped periods too). Until the first command arrives
+//! the brakes hold the arm at q0; a command older than the timeout means zero torque.
+//! Lockstep mode: publish state n, wait for the command answering n, integrate one period.
 
+mod run;
+
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "plant-sim-node",
+    about = "Simulated arm speaking the armctl wire contract"
+)]
+pub struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Instance name: services live under armctl/<instance>/.
+    #[arg(long, default_value = "default")]
+    pub instance: String,
+    /// Lockstep: wait for the command answering each state before integrating.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Run length in seconds (lockstep: simulated; real time: wall). Real time without it:
+    /// until SIGINT/SIGTERM.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Lockstep only: give up if no controller answers for this long, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub peer_timeout: f64,
+}
+
+pub fn main() -> ExitCode {
+    let args = Args::parse();
+    init_logging("plant-sim-node");
+    let scenario = match scenario::load(&args.config) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("plant-sim-node: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            eprintln!("plant-sim-node: --duration must be a finite number > 0, got {d}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    }
+    let stop = match StopFlag::install() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("plant-sim-node: cannot install signal handler: {e}");
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+    };
+    match run::run(&scenario, &args, &stop) {
+        Ok(summary) => {
+            tracing::info!("{summary}");
+            ExitCode::from(EXIT_OK)
+        }
+        Err(e) => {
+            eprintln!("plant-sim-node: {e:#}");
+            ExitCode::from(EXIT_RUNTIME)
+        }
+    }
+}

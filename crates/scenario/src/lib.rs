@@ -99,11 +99,13 @@ pub enum TrajectorySpec {
     SadeghHorowitz,
 }
 
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RealtimeSpec {
     pub fifo_priority: Option<u8>,
     pub cpu_affinity: Vec<usize>,
     pub lock_memory: bool,
+    /// Controller tick phase after the plant's state stamp, s.
+    pub phase_after_state_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -507,19 +509,20 @@ impl Validator<'_> {
 
     fn trajectory(&self, t: raw::RawTrajectory, n: usize) -> R<TrajectorySpec> {
         let kind = t.kind.get_ref().as_str();
-        let allowed: &[&str] =
-            match kind {
-                "hold" => &["q"],
-                "sinusoid" => &["amplitude", "omega_rad_s", "phase_rad", "offset"],
-                "sadegh_horowitz" => &[],
-                other => return self.err(
+        let allowed: &[&str] = match kind {
+            "hold" => &["q"],
+            "sinusoid" => &["amplitude", "omega_rad_s", "phase_rad", "offset"],
+            "sadegh_horowitz" => &[],
+            other => {
+                return self.err(
                     Some(t.kind.span()),
                     "trajectory.kind",
                     format!(
                         "unknown trajectory {other:?}; expected hold, sinusoid or sadegh_horowitz"
                     ),
-                ),
-            };
+                )
+            }
+        };
         let given = [
             ("q", &t.q),
             ("amplitude", &t.amplitude),
@@ -587,10 +590,22 @@ impl Validator<'_> {
                 c.into_inner().into_iter().map(|x| x as usize).collect()
             }
         };
+        let phase_after_state_s = match r.phase_after_state_us {
+            None => 250e-6,
+            Some(p) if p.get_ref().is_finite() && *p.get_ref() >= 0.0 => *p.get_ref() * 1e-6,
+            Some(p) => {
+                return self.err(
+                    Some(p.span()),
+                    "realtime.phase_after_state_us",
+                    format!("must be finite and >= 0, got {}", p.get_ref()),
+                )
+            }
+        };
         Ok(RealtimeSpec {
             fifo_priority,
             cpu_affinity,
             lock_memory: r.lock_memory.unwrap_or(false),
+            phase_after_state_s,
         })
     }
 }

@@ -95,4 +95,7 @@ pub struct RawRealtime {
     pub cpu_affinity: Option<Spanned<Vec<i64>>>,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts.
     pub lock_memory: Option<bool>,
+    /// The controller ticks this long after the plant's state stamp (phase-locked to the
+    /// plant), us.
+    pub phase_after_state_us: Option<Spanned<f64>>,
 }

@@ -1,1 +1,8 @@
+//! iceoryx2 plumbing and OS set-up shared by the nodes: per-instance services with one QoS,
+//! the monotonic clock and absolute-deadline sleep, and real-time requests with a report of
+//! what actually took effect. The pure control core never sees any of this.
 
+pub mod clock;
+pub mod ipc;
+pub mod process;
+pub mod rt;

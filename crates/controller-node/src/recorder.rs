@@ -1,0 +1,295 @@
+//! Per-tick recording off the real-time thread. The loop pushes a fixed-size record into a
+//! wait-free SPSC ring (rtrb); a writer thread formats `trace.csv` (control signals: in lockstep
+//! identical bit for bit between runs) and `timing.csv` (per-tick wall-clock timing), and
+//! accumulates the tracking statistics. Real-time mode never blocks on a full ring (the record is dropped and counted);
+//! lockstep waits for space, so a lockstep trace is always complete.
+
+use anyhow::{Context, Result};
+use msgs::{MAX_DOF, MAX_PARAMS};
+use serde::Serialize;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+const RING_CAPACITY: usize = 1 << 14;
+
+/// One controller tick, as recorded.
+#[derive(Debug, Clone, Copy)]
+pub struct TraceRecord {
+    pub t: f64,
+    pub state_seq: u64,
+    pub q: [f64; MAX_DOF],
+    pub qd: [f64; MAX_DOF],
+    pub q_des: [f64; MAX_DOF],
+    pub qd_des: [f64; MAX_DOF],
+    pub tau: [f64; MAX_DOF],
+    pub theta: [f64; MAX_PARAMS],
+    pub lateness_ns: u64,
+    pub compute_ns: u64,
+    pub state_age_ns: u64,
+}
+
+/// Tracking statistics over the whole run; the tail is the last 20 % of its duration.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Tracking {
+    pub samples: u64,
+    pub rms_rad: Vec<f64>,
+    pub tail_max_abs_rad: Vec<f64>,
+    pub max_abs_rad: Vec<f64>,
+    pub tail_start_s: f64,
+    pub tau_peak_nm: Vec<f64>,
+    pub tau_rms_nm: Vec<f64>,
+}
+
+pub struct Recorder {
+    producer: rtrb::Producer<TraceRecord>,
+    blocking: bool,
+    pub dropped: u64,
+    writer: JoinHandle<Result<Tracking>>,
+}
+
+impl Recorder {
+    /// `out`: directory for trace.csv (none: statistics only). `theta_names` label the
+    /// estimate columns.
+    pub fn start(
+        out: Option<&Path>,
+        dof: usize,
+        theta_names: &[String],
+        blocking: bool,
+    ) -> Result<Self> {
+        let (producer, consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
+        let create = |dir: &Path, name: &str| -> Result<BufWriter<File>> {
+            let path = dir.join(name);
+            let f =
+                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            Ok(BufWriter::with_capacity(1 << 20, f))
+        };
+        let file = match out {
+            Some(dir) => {
+                let (mut trace, mut timing) =
+                    (create(dir, "trace.csv")?, create(dir, "timing.csv")?);
+                write_header(&mut trace, dof, theta_names)?;
+                writeln!(timing, "t,state_seq,lateness_us,compute_us,state_age_us")?;
+                Some((trace, timing))
+            }
+            None => None,
+        };
+        let n_theta = theta_names.len();
+        let writer = std::thread::Builder::new()
+            .name("trace-writer".into())
+            .spawn(move || writer_loop(consumer, file, dof, n_theta))
+            .context("cannot start the trace writer thread")?;
+        Ok(Self {
+            producer,
+            blocking,
+            dropped: 0,
+            writer,
+        })
+    }
+
+    /// Hand a record to the writer: never allocates; blocks only in lockstep.
+    #[inline]
+    pub fn push(&mut self, rec: TraceRecord) {
+        let mut rec = rec;
+        loop {
+            match self.producer.push(rec) {
+                Ok(()) => return,
+                Err(rtrb::PushError::Full(r)) if self.blocking => {
+                    rec = r;
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+                Err(_) => {
+                    self.dropped += 1;
+                    return;
+                }
+            }
+        }
+    }
+
+    /// Flush everything recorded and return the tracking statistics.
+    pub fn finish(self) -> Result<(Tracking, u64)> {
+        let dropped = self.dropped;
+        drop(self.producer);
+        let t = self
+            .writer
+            .join()
+            .map_err(|_| anyhow::anyhow!("trace writer thread panicked"))??;
+        Ok((t, dropped))
+    }
+}
+
+fn write_header(w: &mut impl Write, dof: usize, theta_names: &[String]) -> std::io::Result<()> {
+    write!(w, "t,state_seq")?;
+    for prefix in ["q", "qd", "q_des", "qd_des", "tau"] {
+        for j in 1..=dof {
+            write!(w, ",{prefix}{j}")?;
+        }
+    }
+    for n in theta_names {
+        write!(w, ",theta_{n}")?;
+    }
+    writeln!(w)
+}
+
+fn write_row(
+    w: &mut impl Write,
+    timing: &mut impl Write,
+    r: &TraceRecord,
+    dof: usize,
+    n_theta: usize,
+) -> std::io::Result<()> {
+    write!(w, "{},{}", r.t, r.state_seq)?;
+    for v in [&r.q, &r.qd, &r.q_des, &r.qd_des, &r.tau] {
+        for x in &v[..dof] {
+            write!(w, ",{x}")?;
+        }
+    }
+    for x in &r.theta[..n_theta] {
+        write!(w, ",{x}")?;
+    }
+    writeln!(w)?;
+    let us = |ns: u64| ns as f64 / 1e3;
+    writeln!(
+        timing,
+        "{},{},{:.3},{:.3},{:.3}",
+        r.t,
+        r.state_seq,
+        us(r.lateness_ns),
+        us(r.compute_ns),
+        us(r.state_age_ns)
+    )
+}
+
+fn writer_loop(
+    mut rx: rtrb::Consumer<TraceRecord>,
+    mut file: Option<(BufWriter<File>, BufWriter<File>)>,
+    dof: usize,
+    n_theta: usize,
+) -> Result<Tracking> {
+    // Errors are kept per tick (a few MB for a long run) so the tail can be taken at the end.
+    let mut errs: Vec<(f64, [f64; MAX_DOF])> = Vec::new();
+    let mut tau_sq = [0.0; MAX_DOF];
+    let mut tau_peak = [0.0f64; MAX_DOF];
+    loop {
+        let mut got = 0;
+        while let Ok(r) = rx.pop() {
+            got += 1;
+            let mut e = [0.0; MAX_DOF];
+            for j in 0..dof {
+                e[j] = r.q[j] - r.q_des[j];
+                tau_sq[j] += r.tau[j] * r.tau[j];
+                tau_peak[j] = tau_peak[j].max(r.tau[j].abs());
+            }
+            errs.push((r.t, e));
+            if let Some((w, tw)) = file.as_mut() {
+                write_row(w, tw, &r, dof, n_theta).context("writing trace.csv / timing.csv")?;
+            }
+        }
+        if got == 0 {
+            if rx.is_abandoned() && rx.is_empty() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    if let Some((trace, timing)) = file {
+        for (mut w, name) in [(trace, "trace.csv"), (timing, "timing.csv")] {
+            w.flush().with_context(|| format!("flushing {name}"))?;
+            w.into_inner()
+                .map_err(|e| e.into_error())
+                .with_context(|| format!("closing {name}"))?
+                .sync_all()
+                .ok();
+        }
+    }
+    Ok(tracking(&errs, dof, &tau_sq, &tau_peak))
+}
+
+fn tracking(
+    errs: &[(f64, [f64; MAX_DOF])],
+    dof: usize,
+    tau_sq: &[f64; MAX_DOF],
+    tau_peak: &[f64; MAX_DOF],
+) -> Tracking {
+    let n = errs.len().max(1) as f64;
+    let (t0, t1) = (
+        errs.first().map_or(0.0, |e| e.0),
+        errs.last().map_or(0.0, |e| e.0),
+    );
+    let tail_start = t0 + 0.8 * (t1 - t0);
+    let mut t = Tracking {
+        samples: errs.len() as u64,
+        tail_start_s: tail_start,
+        ..Default::default()
+    };
+    for j in 0..dof {
+        let sq: f64 = errs.iter().map(|e| e.1[j] * e.1[j]).sum();
+        t.rms_rad.push((sq / n).sqrt());
+        t.max_abs_rad
+            .push(errs.iter().map(|e| e.1[j].abs()).fold(0.0, f64::max));
+        t.tail_max_abs_rad.push(
+            errs.iter()
+                .filter(|e| e.0 >= tail_start)
+                .map(|e| e.1[j].abs())
+                .fold(0.0, f64::max),
+        );
+        t.tau_peak_nm.push(tau_peak[j]);
+        t.tau_rms_nm.push((tau_sq[j] / n).sqrt());
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(t: f64, e: f64) -> TraceRecord {
+        let mut q = [0.0; MAX_DOF];
+        q[0] = e;
+        TraceRecord {
+            t,
+            state_seq: 0,
+            q,
+            qd: [0.0; MAX_DOF],
+            q_des: [0.0; MAX_DOF],
+            qd_des: [0.0; MAX_DOF],
+            tau: q,
+            theta: [0.0; MAX_PARAMS],
+            lateness_ns: 0,
+            compute_ns: 0,
+            state_age_ns: 0,
+        }
+    }
+
+    #[test]
+    fn tail_is_the_last_fifth_and_every_record_is_written() {
+        let dir = std::env::temp_dir().join(format!("armctl-rec-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut r = Recorder::start(Some(&dir), 1, &["m".into()], true).unwrap();
+        // error 1.0 for t < 8, 0.01 afterwards; 3 x the ring capacity to exercise blocking.
+        let n = 3 * RING_CAPACITY;
+        for k in 0..n {
+            let t = 10.0 * k as f64 / (n - 1) as f64;
+            r.push(rec(t, if t < 7.99 { 1.0 } else { 0.01 }));
+        }
+        let (tr, dropped) = r.finish().unwrap();
+        assert_eq!(dropped, 0);
+        assert_eq!(tr.samples, n as u64);
+        assert!((tr.tail_start_s - 8.0).abs() < 1e-9);
+        assert_eq!(tr.tail_max_abs_rad, vec![0.01]);
+        assert_eq!(tr.max_abs_rad, vec![1.0]);
+        let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+        assert_eq!(text.lines().count(), n + 1);
+        assert!(text.starts_with("t,state_seq,q1,qd1,q_des1,qd_des1,tau1,theta_m\n"));
+        assert_eq!(
+            std::fs::read_to_string(dir.join("timing.csv"))
+                .unwrap()
+                .lines()
+                .count(),
+            n + 1
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

@@ -1,0 +1,441 @@
+//! The controller loops (real time and lockstep), generic over the arm.
+
+use crate::recorder::{Recorder, TraceRecord};
+use crate::summary::{Estimates, Summary, Timing};
+use crate::timing::LoopStats;
+use crate::Args;
+use anyhow::{bail, Result};
+use arm_core::law::{ControlLaw, LawInput, LawOutput};
+use arm_core::model::{ArmModel, VecN};
+use arm_core::trajectory::Trajectory;
+use core::time::Duration;
+use msgs::{
+    names, pack, status_flags, ControllerStatus, JointState, LoopTiming, TorqueCommand, MAX_PARAMS,
+};
+use scenario::{ModelVisitor, Scenario};
+use transport::clock::{now_ns, Schedule};
+use transport::ipc::{Endpoint, Pub, Sub};
+use transport::process::StopFlag;
+use transport::rt::{apply_to_current_thread, RtRequest};
+
+pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<Summary> {
+    s.dispatch(Runner { s, args, stop })
+}
+
+struct Runner<'a> {
+    s: &'a Scenario,
+    args: &'a Args,
+    stop: &'a StopFlag,
+}
+
+struct Io {
+    state: Sub<JointState>,
+    command: Pub<TorqueCommand>,
+    status: Pub<ControllerStatus>,
+    timing: Pub<LoopTiming>,
+}
+
+impl ModelVisitor for Runner<'_> {
+    type Output = Result<Summary>;
+    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(
+        self,
+        _truth: M,
+        model: M,
+    ) -> Self::Output {
+        let (s, args) = (self.s, self.args);
+        let names_p: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
+        let fixed_theta = model.theta().as_slice().to_vec();
+        let law = s.build_law::<N, P, M>(model);
+        let adaptive = !law.estimates().is_empty();
+        let initial = if adaptive {
+            law.estimates().to_vec()
+        } else {
+            fixed_theta.clone()
+        };
+        if law.estimates().len() > MAX_PARAMS {
+            bail!(
+                "law has {} estimates, the wire carries at most {MAX_PARAMS}",
+                law.estimates().len()
+            );
+        }
+
+        let ep = Endpoint::new(&args.instance, "controller")?;
+        let cleaned = ep.cleanup_dead_nodes();
+        if cleaned > 0 {
+            tracing::warn!("cleaned up {cleaned} dead iceoryx2 node(s) left by crashed processes");
+        }
+        let io = Io {
+            state: ep.subscriber(names::JOINT_STATE)?,
+            command: ep.publisher(names::TORQUE_COMMAND)?,
+            status: ep.publisher(names::CONTROLLER_STATUS)?,
+            timing: ep.publisher(names::LOOP_TIMING)?,
+        };
+        // The writer thread is spawned before the RT settings so it keeps normal scheduling.
+        let recorder = Recorder::start(
+            args.out.as_deref(),
+            N,
+            if adaptive { &names_p } else { &[] },
+            args.lockstep,
+        )?;
+        let preflight = if args.lockstep {
+            apply_to_current_thread(&RtRequest::default())
+        } else {
+            let rt = &s.realtime;
+            apply_to_current_thread(&RtRequest {
+                fifo_priority: rt.fifo_priority,
+                cpus: rt.cpu_affinity.clone(),
+                lock_memory: rt.lock_memory,
+            })
+        };
+        tracing::info!("{}", preflight.line());
+        tracing::info!(
+            instance = %args.instance,
+            law = law.id().name(),
+            arm = s.arm.name(),
+            mode = if args.lockstep { "lockstep" } else { "realtime" },
+            "controller up: {} Hz for {} s",
+            s.rate_hz,
+            s.duration_s
+        );
+
+        let status_every = ((s.rate_hz / s.status_rate_hz).round() as u64).max(1);
+        let mut ctl = Controller::<N> {
+            law,
+            traj: s.build_trajectory::<N>(),
+            io,
+            recorder,
+            stats: LoopStats::default(),
+            seq: 0,
+            status_seq: 0,
+            status_every,
+            period_ns: s.period_ns(),
+            lockstep: args.lockstep,
+            t_prev: None,
+            last: None,
+        };
+        let wall0 = std::time::Instant::now();
+        let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
+        let ended_by = if args.lockstep {
+            ctl.lockstep(s, self.stop, peer_timeout)?
+        } else {
+            ctl.realtime(s, self.stop, peer_timeout)?
+        };
+        let wall = wall0.elapsed().as_secs_f64();
+        ctl.publish_status(true)?;
+
+        let final_ = if adaptive {
+            ctl.law.estimates().to_vec()
+        } else {
+            fixed_theta
+        };
+        let duration_s = ctl.t_prev.unwrap_or(0.0);
+        let stats = std::mem::take(&mut ctl.stats);
+        let (tracking, dropped) = ctl.recorder.finish()?;
+        let summary = Summary {
+            scenario: s.name.clone(),
+            scenario_file: s.file.display().to_string(),
+            controller: ctl.law.id().name().to_string(),
+            plant: s.arm.name().to_string(),
+            mode: if args.lockstep {
+                "lockstep"
+            } else {
+                "realtime"
+            }
+            .to_string(),
+            instance: args.instance.clone(),
+            duration_s,
+            wall_time_s: wall,
+            speed_vs_realtime: if wall > 0.0 { duration_s / wall } else { 0.0 },
+            rate_hz: s.rate_hz,
+            ticks: stats.ticks,
+            missed_ticks: stats.missed,
+            stale_ticks: stats.stale,
+            rejected_states: stats.rejected_states,
+            trace_records_dropped: dropped,
+            tracking,
+            estimates: Estimates {
+                adaptive,
+                names: names_p,
+                initial,
+                final_,
+                truth: s.plant.theta.clone(),
+            },
+            timing: Timing {
+                lateness_us: stats.lateness.percentiles().into(),
+                compute_us: stats.compute.percentiles().into(),
+                state_age_us: stats.state_age.percentiles().into(),
+            },
+            preflight,
+            ended_by: ended_by.to_string(),
+        };
+        if let Some(out) = &args.out {
+            let path = out.join("summary.json");
+            let text = serde_json::to_string_pretty(&summary)?;
+            std::fs::write(&path, text + "\n")
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        }
+        Ok(summary)
+    }
+}
+
+struct Controller<const N: usize> {
+    law: Box<dyn ControlLaw<N>>,
+    traj: Trajectory<N>,
+    io: Io,
+    recorder: Recorder,
+    stats: LoopStats,
+    seq: u64,
+    status_seq: u64,
+    status_every: u64,
+    period_ns: u64,
+    lockstep: bool,
+    t_prev: Option<f64>,
+    /// Last state used and the law's answer to it.
+    last: Option<(JointState, LawOutput<N>, LawInput<N>)>,
+}
+
+/// A sample is usable if it has our DOF and finite values.
+fn usable<const N: usize>(js: &JointState) -> bool {
+    js.dof as usize == N
+        && js.q[..N]
+            .iter()
+            .chain(js.qd[..N].iter())
+            .all(|x| x.is_finite())
+}
+
+impl<const N: usize> Controller<N> {
+    /// One control step on `js` at trajectory time `t`. The hot path: no allocation, no lock,
+    /// no logging, no formatting.
+    #[inline]
+    fn tick(
+        &mut self,
+        js: &JointState,
+        t: f64,
+        wake_ns: u64,
+        lateness_ns: u64,
+        state_age_ns: u64,
+    ) -> Result<TorqueCommand> {
+        let dt = self.t_prev.map_or(0.0, |tp| (t - tp).max(0.0));
+        self.t_prev = Some(t);
+        let input = LawInput {
+            t,
+            q: VecN::<N>::from_column_slice(&js.q[..N]),
+            qd: VecN::<N>::from_column_slice(&js.qd[..N]),
+            desired: self.traj.eval(t),
+        };
+        let out = self.law.compute(&input, dt);
+        let stamp = if self.lockstep { js.stamp_ns } else { now_ns() };
+        let cmd = TorqueCommand {
+            seq: self.seq,
+            stamp_ns: stamp,
+            state_seq: js.seq,
+            state_stamp_ns: js.stamp_ns,
+            dof: N as u32,
+            flags: 0,
+            tau: pack(out.tau.as_slice()),
+        };
+        if self.lockstep {
+            self.io.command.send_and_notify(cmd)?;
+        } else {
+            self.io.command.send(cmd)?;
+        }
+        self.seq += 1;
+        let compute_ns = now_ns().saturating_sub(wake_ns);
+        self.stats.ticks += 1;
+        if !self.lockstep {
+            self.stats.lateness.record(lateness_ns);
+            self.stats.state_age.record(state_age_ns);
+        }
+        self.stats.compute.record(compute_ns);
+        self.recorder.push(TraceRecord {
+            t,
+            state_seq: js.seq,
+            q: js.q,
+            qd: js.qd,
+            q_des: pack(input.desired.q.as_slice()),
+            qd_des: pack(input.desired.qd.as_slice()),
+            tau: cmd.tau,
+            theta: pack(self.law.estimates()),
+            lateness_ns,
+            compute_ns,
+            state_age_ns,
+        });
+        self.last = Some((*js, out, input));
+        if self.stats.ticks % self.status_every == 0 {
+            self.publish_status(false)?;
+        }
+        Ok(cmd)
+    }
+
+    fn publish_status(&mut self, finished: bool) -> Result<()> {
+        let Some((js, out, input)) = &self.last else {
+            return Ok(());
+        };
+        let mut flags = if self.lockstep {
+            status_flags::LOCKSTEP
+        } else {
+            0
+        };
+        if finished {
+            flags |= status_flags::FINISHED;
+        }
+        let stamp = if self.lockstep { js.stamp_ns } else { now_ns() };
+        let est = self.law.estimates();
+        self.io.status.send(ControllerStatus {
+            seq: self.status_seq,
+            stamp_ns: stamp,
+            t: input.t,
+            law_id: self.law.id() as u32,
+            dof: N as u32,
+            n_estimates: est.len() as u32,
+            flags,
+            theta_hat: pack(est),
+            q_err: pack(input.q_err().as_slice()),
+            s: pack(out.s.as_slice()),
+            tau: pack(out.tau.as_slice()),
+        })?;
+        self.io.timing.send(self.stats.to_wire(
+            self.status_seq,
+            stamp,
+            self.period_ns,
+            self.lockstep,
+        ))?;
+        self.status_seq += 1;
+        Ok(())
+    }
+
+    /// Compute on each state as it arrives; time is the state's simulated stamp.
+    fn lockstep(
+        &mut self,
+        s: &Scenario,
+        stop: &StopFlag,
+        peer_timeout: Duration,
+    ) -> Result<&'static str> {
+        let ticks = s.ticks();
+        let mut last_seq: Option<u64> = None;
+        let mut last_cmd: Option<TorqueCommand> = None;
+        let mut idle = Duration::ZERO;
+        let poll = Duration::from_millis(20);
+        loop {
+            if stop.is_set() {
+                return Ok("signal");
+            }
+            let Some(js) = self.io.state.latest()? else {
+                if idle >= peer_timeout {
+                    bail!("no joint state for {:.1} s (is plant-sim-node running with --lockstep on the same --instance?)", peer_timeout.as_secs_f64());
+                }
+                self.io.state.wait(poll)?;
+                idle += poll;
+                continue;
+            };
+            idle = Duration::ZERO;
+            if !usable::<N>(&js) {
+                self.stats.rejected_states += 1;
+                if js.dof as usize != N {
+                    bail!(
+                        "the plant publishes {} joints, the scenario's arm {} has {N}",
+                        js.dof,
+                        s.arm.name()
+                    );
+                }
+                continue;
+            }
+            match last_seq {
+                // A re-sent state we already answered: answer again, identically.
+                Some(l) if js.seq == l => {
+                    if let Some(c) = last_cmd {
+                        self.io.command.send_and_notify(c)?;
+                    }
+                    continue;
+                }
+                Some(l) if js.seq < l => {
+                    self.stats.rejected_states += 1;
+                    continue;
+                }
+                _ => {}
+            }
+            let wake = now_ns();
+            last_cmd = Some(self.tick(&js, js.stamp_ns as f64 * 1e-9, wake, 0, 0)?);
+            last_seq = Some(js.seq);
+            if js.flags & msgs::state_flags::END_OF_RUN != 0 {
+                return Ok("end_of_run");
+            }
+            if js.seq >= ticks {
+                return Ok("duration");
+            }
+        }
+    }
+
+    /// Fixed rate on absolute deadlines; each tick uses the newest state.
+    fn realtime(
+        &mut self,
+        s: &Scenario,
+        stop: &StopFlag,
+        peer_timeout: Duration,
+    ) -> Result<&'static str> {
+        let period = s.period_ns();
+        let mut sched = Schedule::starting_at(now_ns() + period, period);
+        let mut latest: Option<JointState> = None;
+        let mut t0: Option<u64> = None;
+        let started = now_ns();
+        let mut last_fresh = started;
+        loop {
+            let wake = sched.wait();
+            if stop.is_set() {
+                return Ok("signal");
+            }
+            self.stats.missed += wake.missed;
+            let lateness = wake.now_ns.saturating_sub(wake.deadline_ns);
+            match self.io.state.latest()? {
+                Some(js) if usable::<N>(&js) => {
+                    latest = Some(js);
+                    last_fresh = wake.now_ns;
+                }
+                Some(js) => {
+                    self.stats.rejected_states += 1;
+                    if js.dof as usize != N {
+                        bail!(
+                            "the plant publishes {} joints, the scenario's arm {} has {N}",
+                            js.dof,
+                            s.arm.name()
+                        );
+                    }
+                }
+                None => {
+                    if t0.is_some() {
+                        self.stats.stale += 1;
+                    }
+                }
+            }
+            let Some(js) = latest else {
+                if wake.now_ns - started > peer_timeout.as_nanos() as u64 {
+                    bail!("no joint state for {:.1} s (is plant-sim-node running on the same --instance?)", peer_timeout.as_secs_f64());
+                }
+                continue;
+            };
+            if t0.is_none() {
+                // Phase-lock to the plant: tick a fixed time after each state is stamped, so the
+                // state used is fresh (both schedules are absolute on CLOCK_MONOTONIC: no drift).
+                let phase = (s.realtime.phase_after_state_s * 1e9) as u64 % period;
+                let mut next = js.stamp_ns + phase;
+                while next <= wake.now_ns {
+                    next += period;
+                }
+                sched.rephase(next);
+            }
+            if wake.now_ns - last_fresh > peer_timeout.as_nanos() as u64 {
+                bail!(
+                    "joint states stopped arriving {:.1} s ago",
+                    (wake.now_ns - last_fresh) as f64 / 1e9
+                );
+            }
+            let t0 = *t0.get_or_insert(wake.now_ns);
+            let t = (wake.now_ns - t0) as f64 * 1e-9;
+            let age = wake.now_ns.saturating_sub(js.stamp_ns);
+            self.tick(&js, t, wake.now_ns, lateness, age)?;
+            if t >= s.duration_s {
+                return Ok("duration");
+            }
+        }
+    }
+}

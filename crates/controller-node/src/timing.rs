@@ -1,0 +1,77 @@
+//! Loop statistics recorded on the real-time thread (allocation-free histograms) and their
+//! wire / JSON forms.
+
+use arm_core::stats::{Histogram, Percentiles};
+use msgs::{LatencySummary, LoopTiming};
+use serde::Serialize;
+
+#[derive(Debug, Default)]
+pub struct LoopStats {
+    pub lateness: Histogram,
+    pub compute: Histogram,
+    pub state_age: Histogram,
+    pub ticks: u64,
+    pub missed: u64,
+    pub stale: u64,
+    pub rejected_states: u64,
+}
+
+fn summary(p: Percentiles) -> LatencySummary {
+    LatencySummary {
+        count: p.count,
+        p50_ns: p.p50,
+        p90_ns: p.p90,
+        p99_ns: p.p99,
+        p999_ns: p.p999,
+        p9999_ns: p.p9999,
+        max_ns: p.max,
+        mean_ns: p.mean,
+    }
+}
+
+/// Percentiles in microseconds, as written to summary.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct MicrosSummary {
+    pub count: u64,
+    pub mean: f64,
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub p9999: f64,
+    pub max: f64,
+}
+
+impl From<Percentiles> for MicrosSummary {
+    fn from(p: Percentiles) -> Self {
+        let us = |v: u64| v as f64 / 1e3;
+        Self {
+            count: p.count,
+            mean: p.mean / 1e3,
+            p50: us(p.p50),
+            p90: us(p.p90),
+            p99: us(p.p99),
+            p999: us(p.p999),
+            p9999: us(p.p9999),
+            max: us(p.max),
+        }
+    }
+}
+
+impl LoopStats {
+    pub fn to_wire(&self, seq: u64, stamp_ns: u64, period_ns: u64, lockstep: bool) -> LoopTiming {
+        LoopTiming {
+            seq,
+            stamp_ns,
+            period_ns,
+            ticks: self.ticks,
+            missed_ticks: self.missed,
+            stale_ticks: self.stale,
+            lateness: summary(self.lateness.percentiles()),
+            compute: summary(self.compute.percentiles()),
+            state_age: summary(self.state_age.percentiles()),
+            lockstep: u32::from(lockstep),
+            _reserved: 0,
+        }
+    }
+}

@@ -1,0 +1,287 @@
+//! The plant loops, generic over the arm.
+
+use crate::Args;
+use anyhow::{bail, Result};
+use arm_core::model::{ArmModel, VecN};
+use arm_core::sim::Plant;
+use core::time::Duration;
+use msgs::{names, pack, state_flags, JointState, TorqueCommand, MAX_DOF};
+use scenario::{ModelVisitor, Scenario};
+use std::fmt;
+use transport::clock::{now_ns, Schedule};
+use transport::ipc::{Endpoint, Pub, Sub};
+use transport::process::StopFlag;
+
+#[derive(Debug, Default)]
+pub struct PlantSummary {
+    pub steps: u64,
+    pub states_published: u64,
+    pub commands: u64,
+    pub rejected_commands: u64,
+    pub saturated_steps: u64,
+    pub timeout_steps: u64,
+    pub retransmits: u64,
+}
+
+impl fmt::Display for PlantSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "plant done: {} steps, {} states published, {} commands ({} rejected), {} saturated steps, {} steps without a fresh command, {} retransmits",
+            self.steps, self.states_published, self.commands, self.rejected_commands, self.saturated_steps, self.timeout_steps, self.retransmits
+        )
+    }
+}
+
+pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<PlantSummary> {
+    s.dispatch(Runner { s, args, stop })
+}
+
+struct Runner<'a> {
+    s: &'a Scenario,
+    args: &'a Args,
+    stop: &'a StopFlag,
+}
+
+impl ModelVisitor for Runner<'_> {
+    type Output = Result<PlantSummary>;
+    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(
+        self,
+        truth: M,
+        _controller: M,
+    ) -> Self::Output {
+        let s = self.s;
+        let plant = Plant::new(
+            truth,
+            VecN::<N>::from_column_slice(&s.plant.q0),
+            VecN::<N>::from_column_slice(&s.plant.qd0),
+            VecN::<N>::from_column_slice(&s.plant.torque_limit),
+            s.plant.substeps,
+        );
+        let ep = Endpoint::new(&self.args.instance, "plant")?;
+        let cleaned = ep.cleanup_dead_nodes();
+        if cleaned > 0 {
+            tracing::warn!("cleaned up {cleaned} dead iceoryx2 node(s) left by crashed processes");
+        }
+        let io = Io {
+            state: ep.publisher::<JointState>(names::JOINT_STATE)?,
+            command: ep.subscriber::<TorqueCommand>(names::TORQUE_COMMAND)?,
+        };
+        let duration = self.args.duration.unwrap_or(s.duration_s);
+        tracing::info!(
+            instance = %self.args.instance,
+            arm = s.arm.name(),
+            mode = if self.args.lockstep { "lockstep" } else { "realtime" },
+            "plant up: {} Hz, {} RK4 substeps per period, theta = {:?}",
+            s.rate_hz,
+            s.plant.substeps,
+            s.plant.theta
+        );
+        let mut sim = Sim {
+            plant,
+            io,
+            summary: PlantSummary::default(),
+            period_s: s.period_s(),
+            stop: self.stop.clone(),
+        };
+        if self.args.lockstep {
+            let ticks = (duration * s.rate_hz).round() as u64;
+            sim.lockstep(
+                ticks,
+                s.period_ns(),
+                Duration::from_secs_f64(self.args.peer_timeout),
+            )?;
+        } else {
+            let end = self.args.duration.map(|d| (d * 1e9) as u64);
+            sim.realtime(s.period_ns(), (s.plant.command_timeout_s * 1e9) as u64, end)?;
+        }
+        Ok(sim.summary)
+    }
+}
+
+struct Io {
+    state: Pub<JointState>,
+    command: Sub<TorqueCommand>,
+}
+
+struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
+    plant: Plant<N, P, M>,
+    io: Io,
+    summary: PlantSummary,
+    period_s: f64,
+    stop: StopFlag,
+}
+
+/// A command is usable if it has our DOF and finite torques.
+fn valid<const N: usize>(c: &TorqueCommand) -> bool {
+    c.dof as usize == N
+        && c.tau[..N].iter().all(|t| t.is_finite())
+        && c.tau[N..MAX_DOF].iter().all(|t| *t == 0.0)
+}
+
+impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
+    fn state(&self, seq: u64, stamp_ns: u64, flags: u32, applied: &VecN<N>) -> JointState {
+        JointState {
+            seq,
+            stamp_ns,
+            dof: N as u32,
+            flags: flags | state_flags::HAS_MEASURED_TORQUE,
+            q: pack(self.plant.q.as_slice()),
+            qd: pack(self.plant.qd.as_slice()),
+            tau_measured: pack(applied.as_slice()),
+        }
+    }
+
+    fn step(&mut self, tau: &VecN<N>) -> Result<(VecN<N>, bool)> {
+        let r = self.plant.step(tau, self.period_s).map_err(|e| {
+            anyhow::anyhow!(
+                "integration failed at q = {:?}: {e}",
+                self.plant.q.as_slice()
+            )
+        })?;
+        if !self
+            .plant
+            .q
+            .iter()
+            .chain(self.plant.qd.iter())
+            .all(|x| x.is_finite())
+        {
+            bail!(
+                "plant state diverged (non-finite q or q') after applying tau = {:?}",
+                r.applied.as_slice()
+            );
+        }
+        self.summary.steps += 1;
+        self.summary.saturated_steps += u64::from(r.saturated);
+        Ok((r.applied, r.saturated))
+    }
+
+    /// State n -> wait for the command answering n -> integrate -> state n+1. The same state is
+    /// re-sent if no answer comes (a controller that attached late missed it); its content is
+    /// identical, so the run stays deterministic.
+    fn lockstep(&mut self, ticks: u64, period_ns: u64, peer_timeout: Duration) -> Result<()> {
+        let resend_every = Duration::from_millis(20);
+        let mut applied = VecN::<N>::zeros();
+        let mut saturated = false;
+        for n in 0..=ticks {
+            let mut flags = state_flags::LOCKSTEP;
+            if saturated {
+                flags |= state_flags::TORQUE_SATURATED;
+            }
+            if n == ticks {
+                flags |= state_flags::END_OF_RUN;
+            }
+            let state = self.state(n, n * period_ns, flags, &applied);
+            self.io.state.send_and_notify(state)?;
+            self.summary.states_published += 1;
+            let mut waited = Duration::ZERO;
+            let tau = loop {
+                let mut answer = None;
+                let mut rejected = 0;
+                self.io.command.drain(|c| {
+                    if c.state_seq == n {
+                        if valid::<N>(c) {
+                            answer = Some(VecN::<N>::from_column_slice(&c.tau[..N]));
+                        } else {
+                            rejected += 1;
+                        }
+                    }
+                })?;
+                self.summary.rejected_commands += rejected;
+                if let Some(t) = answer {
+                    self.summary.commands += 1;
+                    break t;
+                }
+                if self.stop.is_set() {
+                    return Ok(());
+                }
+                if waited >= peer_timeout {
+                    bail!("no controller answered state {n} within {:.1} s (is controller-node running with --lockstep on the same --instance?)", peer_timeout.as_secs_f64());
+                }
+                self.io.command.wait(resend_every)?;
+                waited += resend_every;
+                if waited.as_millis() % 100 == 0 {
+                    // Nothing for a while: send the same state again.
+                    self.io.state.send_and_notify(state)?;
+                    self.summary.retransmits += 1;
+                }
+            };
+            if n == ticks {
+                break;
+            }
+            (applied, saturated) = self.step(&tau)?;
+        }
+        Ok(())
+    }
+
+    fn realtime(&mut self, period_ns: u64, timeout_ns: u64, end_ns: Option<u64>) -> Result<()> {
+        tracing::info!(
+            "{}",
+            transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
+        );
+        let start = now_ns();
+        let mut sched = Schedule::starting_at(start + period_ns, period_ns);
+        let mut tau = VecN::<N>::zeros();
+        let mut last_cmd_ns: Option<u64> = None;
+        let mut timed_out = true; // brakes on until the first command
+        let mut seq = 0u64;
+        let mut applied = VecN::<N>::zeros();
+        let mut saturated = false;
+        tracing::info!("brakes on: holding q0 until the first command arrives");
+        while !self.stop.is_set() {
+            let wake = sched.wait();
+            if end_ns.is_some_and(|e| wake.now_ns - start >= e) {
+                break;
+            }
+            let mut rejected = 0;
+            let mut fresh = None;
+            self.io.command.drain(|c| {
+                if valid::<N>(c) {
+                    fresh = Some(*c)
+                } else {
+                    rejected += 1
+                }
+            })?;
+            self.summary.rejected_commands += rejected;
+            if let Some(c) = fresh {
+                tau = VecN::<N>::from_column_slice(&c.tau[..N]);
+                last_cmd_ns = Some(wake.now_ns);
+                self.summary.commands += 1;
+            }
+            let stale = last_cmd_ns.is_none_or(|t| wake.now_ns - t > timeout_ns);
+            if stale != timed_out {
+                // A transition, not a per-tick event: logging here is off the steady-state path.
+                if stale {
+                    tracing::warn!(
+                        "no command for {:.1} ms: applying zero torque",
+                        timeout_ns as f64 / 1e6
+                    );
+                } else {
+                    tracing::info!("commands flowing: applying the commanded torque");
+                }
+                timed_out = stale;
+            }
+            if last_cmd_ns.is_some() {
+                // Integrate every period that elapsed (at most one second's worth after a stall).
+                let steps = (1 + wake.missed).min(1_000_000_000 / period_ns);
+                let cmd = if stale { VecN::<N>::zeros() } else { tau };
+                for _ in 0..steps {
+                    (applied, saturated) = self.step(&cmd)?;
+                }
+                self.summary.timeout_steps += if stale { steps } else { 0 };
+            }
+            let mut flags = 0;
+            if timed_out {
+                flags |= state_flags::COMMAND_TIMEOUT;
+            }
+            if saturated {
+                flags |= state_flags::TORQUE_SATURATED;
+            }
+            let state = self.state(seq, now_ns(), flags, &applied);
+            self.io.state.send(state)?;
+            seq += 1;
+            self.summary.states_published += 1;
+        }
+        Ok(())
+    }
+}

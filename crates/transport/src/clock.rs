@@ -1,0 +1,132 @@
+//! CLOCK_MONOTONIC in nanoseconds: the one clock of the wire contract.
+
+/// Now on CLOCK_MONOTONIC, ns. A vDSO call: no syscall, no allocation.
+#[inline]
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: valid pointer to a timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleep until the absolute CLOCK_MONOTONIC time `deadline_ns` (clock_nanosleep TIMER_ABSTIME:
+/// no drift, retried on EINTR).
+#[inline]
+pub fn sleep_until(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: valid timespec; the remainder pointer may be null with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Fixed-rate schedule on absolute deadlines. A late wake-up never triggers a burst of
+/// catch-up ticks: the schedule skips to the next deadline in the future and counts the
+/// periods it skipped.
+#[derive(Debug, Clone)]
+pub struct Schedule {
+    pub period_ns: u64,
+    next_ns: u64,
+}
+
+/// What one wait on the schedule observed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wake {
+    /// The deadline this tick belongs to.
+    pub deadline_ns: u64,
+    /// When the loop actually woke up.
+    pub now_ns: u64,
+    /// Whole periods skipped before this deadline because the previous tick overran.
+    pub missed: u64,
+}
+
+impl Schedule {
+    pub fn starting_at(start_ns: u64, period_ns: u64) -> Self {
+        Self {
+            period_ns: period_ns.max(1),
+            next_ns: start_ns,
+        }
+    }
+
+    /// Next deadline to sleep to, skipping (and counting) those already in the past by more
+    /// than a period relative to `now`.
+    pub fn advance(&mut self, now: u64) -> (u64, u64) {
+        let mut missed = 0;
+        if now > self.next_ns + self.period_ns {
+            missed = (now - self.next_ns) / self.period_ns;
+            self.next_ns += missed * self.period_ns;
+        }
+        let d = self.next_ns;
+        self.next_ns += self.period_ns;
+        (d, missed)
+    }
+
+    /// Move the schedule so that the next deadline is `next_ns` (e.g. to follow the phase of
+    /// another clock); later deadlines keep the period.
+    pub fn rephase(&mut self, next_ns: u64) {
+        self.next_ns = next_ns;
+    }
+
+    /// Sleep to the next deadline.
+    pub fn wait(&mut self) -> Wake {
+        let (deadline_ns, missed) = self.advance(now_ns());
+        sleep_until(deadline_ns);
+        Wake {
+            deadline_ns,
+            now_ns: now_ns(),
+            missed,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedule_skips_instead_of_bursting() {
+        let mut s = Schedule::starting_at(1000, 100);
+        assert_eq!(s.advance(1000), (1000, 0));
+        assert_eq!(s.advance(1050), (1100, 0));
+        // Woke at 1550 although the next deadline was 1200: skip to 1500 (3 missed), then 1600.
+        assert_eq!(s.advance(1550), (1500, 3));
+        assert_eq!(s.advance(1560), (1600, 0));
+        // Slightly late (within a period) is not a miss.
+        assert_eq!(s.advance(1750), (1700, 0));
+    }
+
+    #[test]
+    fn deadlines_do_not_drift() {
+        let mut s = Schedule::starting_at(0, 1_000_000);
+        let mut last = 0;
+        for k in 0..10_000u64 {
+            let (d, m) = s.advance(k * 1_000_000 + 400_000);
+            assert_eq!((d, m), (k * 1_000_000, 0));
+            last = d;
+        }
+        assert_eq!(last, 9_999_000_000);
+    }
+
+    #[test]
+    fn sleep_until_reaches_the_deadline() {
+        let t0 = now_ns();
+        sleep_until(t0 + 2_000_000);
+        assert!(now_ns() >= t0 + 2_000_000);
+    }
+}

@@ -1,0 +1,265 @@
+//! iceoryx2 services of one run. Every process opens them through here so that the QoS is the
+//! same whoever creates a service first, and every name lives under `armctl/<instance>/`.
+
+use anyhow::{anyhow, Context, Result};
+use core::fmt::Debug;
+use core::time::Duration;
+use iceoryx2::config::Config;
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use msgs::names;
+
+pub type Svc = ipc::Service;
+
+/// Subscriber queue depth. Readers take the newest sample; with safe overflow a slow reader
+/// loses the oldest samples and never blocks a publisher.
+const SUBSCRIBER_BUFFER: usize = 4;
+const MAX_SUBSCRIBERS: usize = 8;
+
+/// One process's membership in a run: an iceoryx2 node named `<instance>/<role>`.
+pub struct Endpoint {
+    node: Node<Svc>,
+    instance: String,
+}
+
+impl Endpoint {
+    pub fn new(instance: &str, role: &str) -> Result<Self> {
+        names::validate_instance(instance).map_err(|e| anyhow!(e))?;
+        // iceoryx2 logs to stderr; keep it to warnings and errors.
+        set_log_level(LogLevel::Warn);
+        // The built-in defaults, explicitly: no config-file lookup, identical in every process.
+        let config = Config::default();
+        let node = NodeBuilder::new()
+            .name(
+                &format!("{instance}/{role}")
+                    .as_str()
+                    .try_into()
+                    .map_err(|e| anyhow!("node name: {e:?}"))?,
+            )
+            .config(&config)
+            // Signals are ours (ctrlc): iceoryx2 must not install its own handlers.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .map_err(|e| anyhow!("cannot create iceoryx2 node {instance}/{role}: {e:?}"))?;
+        Ok(Self {
+            node,
+            instance: instance.to_string(),
+        })
+    }
+
+    pub fn instance(&self) -> &str {
+        &self.instance
+    }
+    pub fn node(&self) -> &Node<Svc> {
+        &self.node
+    }
+
+    fn service_name(&self, service: &str) -> Result<ServiceName> {
+        let full = names::service(&self.instance, service);
+        full.as_str()
+            .try_into()
+            .map_err(|e| anyhow!("service name {full}: {e:?}"))
+    }
+
+    fn pubsub<T: ZeroCopySend + Debug + Copy + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>> {
+        let name = self.service_name(service)?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .max_publishers(1)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| {
+                anyhow!(
+                    "cannot open service {}: {e:?}",
+                    names::service(&self.instance, service)
+                )
+            })
+    }
+
+    fn event(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>> {
+        let name = self.service_name(&format!("{service}{}", names::EVENT_SUFFIX))?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .open_or_create()
+            .map_err(|e| anyhow!("cannot open event service for {service}: {e:?}"))
+    }
+
+    /// The only publisher of `service` (a second one fails: one writer per stream).
+    pub fn publisher<T: ZeroCopySend + Debug + Copy + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Pub<T>> {
+        let publisher = self.pubsub::<T>(service)?.publisher_builder().create().map_err(|e| {
+            anyhow!("cannot publish on {}: {e:?} (is another process already publishing on this instance?)", names::service(&self.instance, service))
+        })?;
+        let notifier = self
+            .event(service)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("notifier for {service}: {e:?}"))?;
+        Ok(Pub {
+            publisher,
+            notifier,
+        })
+    }
+
+    pub fn subscriber<T: ZeroCopySend + Debug + Copy + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Sub<T>> {
+        let subscriber = self
+            .pubsub::<T>(service)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| anyhow!("subscriber for {service}: {e:?}"))?;
+        let listener = self
+            .event(service)?
+            .listener_builder()
+            .create()
+            .map_err(|e| anyhow!("listener for {service}: {e:?}"))?;
+        Ok(Sub {
+            subscriber,
+            listener,
+        })
+    }
+
+    /// Remove what crashed processes left behind (their publisher slots, shared memory).
+    pub fn cleanup_dead_nodes(&self) -> u64 {
+        self.node.try_cleanup_dead_nodes().cleanups
+    }
+}
+
+/// Publisher of one service, with the event used to wake a blocked reader.
+pub struct Pub<T: ZeroCopySend + Debug + Copy + 'static> {
+    publisher: Publisher<Svc, T, ()>,
+    notifier: Notifier<Svc>,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Pub<T> {
+    /// Zero-copy publish: loan a chunk, write, send. Returns the number of subscribers reached.
+    #[inline]
+    pub fn send(&self, value: T) -> Result<usize> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| anyhow!("loan: {e:?}"))?;
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| anyhow!("send: {e:?}"))
+    }
+
+    /// Publish and wake any reader blocked in [`Sub::wait`] (lockstep).
+    #[inline]
+    pub fn send_and_notify(&self, value: T) -> Result<usize> {
+        let n = self.send(value)?;
+        self.notifier
+            .notify()
+            .map_err(|e| anyhow!("notify: {e:?}"))?;
+        Ok(n)
+    }
+}
+
+/// Subscriber of one service.
+pub struct Sub<T: ZeroCopySend + Debug + Copy + 'static> {
+    subscriber: Subscriber<Svc, T, ()>,
+    listener: Listener<Svc>,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
+    /// Drain the queue and return the newest sample, if any arrived.
+    #[inline]
+    pub fn latest(&self) -> Result<Option<T>> {
+        let mut newest = None;
+        while let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(|e| anyhow!("receive: {e:?}"))?
+        {
+            newest = Some(*sample);
+        }
+        Ok(newest)
+    }
+
+    /// Call `f` on every queued sample, oldest first.
+    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize> {
+        let mut n = 0;
+        while let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(|e| anyhow!("receive: {e:?}"))?
+        {
+            f(&sample);
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// Block until the publisher notifies or `timeout` passes. Wake-ups can be spurious or
+    /// coalesced: always check [`Sub::latest`] afterwards.
+    pub fn wait(&self, timeout: Duration) -> Result<()> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map(|_| ())
+            .context("waiting for a notification")
+    }
+}
+
+/// What a run left in shared memory: services and nodes (alive or dead) of one instance.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Leftovers {
+    pub services: Vec<String>,
+    pub nodes: Vec<String>,
+}
+
+impl Leftovers {
+    pub fn is_clean(&self) -> bool {
+        self.services.is_empty() && self.nodes.is_empty()
+    }
+}
+
+/// List the iceoryx2 services and nodes that still exist under `armctl/<instance>/`.
+pub fn leftovers(instance: &str) -> Result<Leftovers> {
+    let config = Config::default();
+    let prefix = format!("armctl/{instance}/");
+    let node_prefix = format!("{instance}/");
+    let mut out = Leftovers::default();
+    Svc::list(&config, |details| {
+        let name = details.static_details.name().to_string();
+        if name.starts_with(&prefix) {
+            out.services.push(name);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow!("cannot list iceoryx2 services: {e:?}"))?;
+    Node::<Svc>::list(&config, |state| {
+        let (kind, name) = match &state {
+            NodeState::Alive(v) => ("alive", v.details().as_ref().map(|d| d.name().to_string())),
+            NodeState::Dead(v) => ("dead", v.details().as_ref().map(|d| d.name().to_string())),
+            _ => ("unknown", None),
+        };
+        if let Some(n) = name.filter(|n| n.starts_with(&node_prefix)) {
+            out.nodes.push(format!("{n} ({kind})"));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
+    out.services.sort();
+    out.nodes.sort();
+    Ok(out)
+}

@@ -1,0 +1,274 @@
+//! `armctl run`: the three processes of a run, started, watched and stopped together.
+
+use crate::report;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, ExitStatus};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Run length in seconds (overrides run.duration_s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Lockstep: deterministic and faster than real time (simulated time).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Run directory for trace.csv and summary.json [default: out/<scenario>-<mode>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Instance name [default: a fresh one per run].
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Do not start the monitor.
+    #[arg(long)]
+    pub no_monitor: bool,
+}
+
+struct Proc {
+    name: &'static str,
+    child: Child,
+    status: Option<ExitStatus>,
+    /// When we asked it to stop (SIGTERM), for the SIGKILL escalation.
+    term_sent: Option<Instant>,
+}
+
+impl Proc {
+    fn poll(&mut self) {
+        if self.status.is_none() {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                self.status = Some(s);
+            }
+        }
+    }
+    fn running(&self) -> bool {
+        self.status.is_none()
+    }
+    fn terminate(&mut self) {
+        if self.running() && self.term_sent.is_none() {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
+            self.term_sent = Some(Instant::now());
+        }
+    }
+    fn escalate(&mut self, grace: Duration) {
+        if self.running() && self.term_sent.is_some_and(|t| t.elapsed() > grace) {
+            eprintln!(
+                "armctl: {} did not stop within {:.0} s of SIGTERM: killing it",
+                self.name,
+                grace.as_secs_f64()
+            );
+            let _ = self.child.kill();
+            self.term_sent = Some(Instant::now() + Duration::from_secs(3600));
+        }
+    }
+}
+
+fn sibling(name: &str) -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl itself: {e}"))?;
+    let p = exe
+        .parent()
+        .map(|d| d.join(name))
+        .ok_or("armctl has no parent directory")?;
+    if p.exists() {
+        Ok(p)
+    } else {
+        Err(format!(
+            "{} not found next to armctl (build the workspace: cargo build --release)",
+            p.display()
+        ))
+    }
+}
+
+fn spawn(name: &'static str, bin: &Path, args: &[String]) -> Result<Proc, String> {
+    let child = Command::new(bin)
+        .args(args)
+        .spawn()
+        .map_err(|e| format!("cannot start {name} ({}): {e}", bin.display()))?;
+    Ok(Proc {
+        name,
+        child,
+        status: None,
+        term_sent: None,
+    })
+}
+
+pub fn run(a: RunArgs) -> ExitCode {
+    match run_inner(a) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("armctl: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
+    let scenario = match scenario::load(&a.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    if let Some(d) = a.duration {
+        if !(d.is_finite() && d > 0.0) {
+            eprintln!("armctl: --duration must be a finite number > 0, got {d}");
+            return Ok(ExitCode::from(2));
+        }
+    }
+    let mode = if a.lockstep { "lockstep" } else { "realtime" };
+    let instance = a
+        .instance
+        .clone()
+        .unwrap_or_else(|| format!("run-{}", std::process::id()));
+    msgs::names::validate_instance(&instance)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{mode}", scenario.name)));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| format!("cannot create run directory {}: {e}", out.display()))?;
+    // A stale summary from an earlier run must never be reported as this one.
+    let _ = std::fs::remove_file(out.join("summary.json"));
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    ctrlc::set_handler(move || s2.store(true, Ordering::SeqCst))
+        .map_err(|e| format!("cannot install signal handler: {e}"))?;
+
+    let config = a.scenario.display().to_string();
+    let mut common = vec![
+        "--config".to_string(),
+        config,
+        "--instance".to_string(),
+        instance.clone(),
+    ];
+    if a.lockstep {
+        common.push("--lockstep".into());
+    }
+    let mut plant_args = common.clone();
+    let mut ctl_args = common;
+    if let Some(d) = a.duration {
+        ctl_args.extend(["--duration".into(), d.to_string()]);
+        if a.lockstep {
+            plant_args.extend(["--duration".into(), d.to_string()]);
+        }
+    }
+    ctl_args.extend(["--out".into(), out.display().to_string()]);
+
+    println!(
+        "armctl: {} ({} on {}), {mode}, instance {instance}, run directory {}",
+        scenario.name,
+        scenario.controller.law.name(),
+        scenario.arm.name(),
+        out.display()
+    );
+    let mut procs = vec![spawn(
+        "plant-sim-node",
+        &sibling("plant-sim-node")?,
+        &plant_args,
+    )?];
+    let started = (|| -> Result<(), String> {
+        procs.push(spawn(
+            "controller-node",
+            &sibling("controller-node")?,
+            &ctl_args,
+        )?);
+        if !a.no_monitor {
+            let mon = [
+                "--instance".to_string(),
+                instance.clone(),
+                "--exit-when-finished".into(),
+            ];
+            procs.push(spawn("monitor", &sibling("monitor")?, &mon)?);
+        }
+        Ok(())
+    })();
+    if let Err(e) = started {
+        for p in &mut procs {
+            p.terminate();
+        }
+        wait_all(&mut procs);
+        return Err(e);
+    }
+
+    let (plant, ctl) = (0, 1);
+    let mut controller_done_at: Option<Instant> = None;
+    loop {
+        for p in procs.iter_mut() {
+            p.poll();
+        }
+        if stop.load(Ordering::SeqCst) {
+            for p in procs.iter_mut() {
+                p.terminate();
+            }
+        }
+        if !procs[ctl].running() {
+            let at = *controller_done_at.get_or_insert_with(Instant::now);
+            // Lockstep plants and the monitor finish by themselves; real-time plants run until told.
+            let grace = if a.lockstep {
+                Duration::from_secs(2)
+            } else {
+                Duration::ZERO
+            };
+            if at.elapsed() >= grace {
+                procs[plant].terminate();
+            }
+            if at.elapsed() >= Duration::from_secs(2) {
+                for p in procs.iter_mut().skip(2) {
+                    p.terminate();
+                }
+            }
+        } else if !procs[plant].running() && !procs[plant].status.is_some_and(|s| s.success()) {
+            eprintln!("armctl: plant-sim-node failed; stopping the controller");
+            procs[ctl].terminate();
+        }
+        for p in procs.iter_mut() {
+            p.escalate(Duration::from_secs(5));
+        }
+        if procs.iter().all(|p| !p.running()) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+
+    let mut ok = true;
+    for p in &procs {
+        let st = p.status.expect("all exited");
+        if !st.success() {
+            ok = false;
+            eprintln!("armctl: {} exited with {st}", p.name);
+        }
+    }
+    match report::load_and_render(&out) {
+        Ok(text) => print!("{text}"),
+        Err(e) => {
+            ok = false;
+            eprintln!("armctl: no summary: {e:#}");
+        }
+    }
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn wait_all(procs: &mut [Proc]) {
+    let t0 = Instant::now();
+    while procs.iter_mut().any(|p| {
+        p.poll();
+        p.running()
+    }) {
+        if t0.elapsed() > Duration::from_secs(5) {
+            for p in procs.iter_mut() {
+                let _ = p.child.kill();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

@@ -1,0 +1,115 @@
+//! The human summary of a run, rendered from its summary.json.
+
+use anyhow::{Context, Result};
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::Path;
+
+pub fn load_and_render(dir: &Path) -> Result<String> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let v: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not valid JSON", path.display()))?;
+    Ok(render(&v, dir))
+}
+
+fn nums(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default()
+}
+
+fn list(v: &Value, fmt: impl Fn(f64) -> String) -> String {
+    nums(v).into_iter().map(fmt).collect::<Vec<_>>().join(", ")
+}
+
+pub fn render(v: &Value, dir: &Path) -> String {
+    let s = |k: &str| v[k].as_str().unwrap_or("?").to_string();
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "== {} : {} on {} ({}) ==",
+        s("scenario"),
+        s("controller"),
+        s("plant"),
+        s("mode")
+    );
+    let _ = writeln!(
+        out,
+        "ran {:.3} s in {:.3} s wall ({:.1}x real time), {} ticks at {} Hz, {} missed, {} stale, ended by {}",
+        f("duration_s"),
+        f("wall_time_s"),
+        f("speed_vs_realtime"),
+        v["ticks"],
+        v["rate_hz"],
+        v["missed_ticks"],
+        v["stale_ticks"],
+        s("ended_by")
+    );
+    let t = &v["tracking"];
+    let _ = writeln!(
+        out,
+        "tracking error per joint: rms [{}] rad, max over the last 20 % [{}] rad",
+        list(&t["rms_rad"], |x| format!("{x:.3e}")),
+        list(&t["tail_max_abs_rad"], |x| format!("{x:.3e}"))
+    );
+    let _ = writeln!(
+        out,
+        "torque per joint: peak [{}] N m, rms [{}] N m",
+        list(&t["tau_peak_nm"], |x| format!("{x:.1}")),
+        list(&t["tau_rms_nm"], |x| format!("{x:.1}"))
+    );
+    let e = &v["estimates"];
+    let names: Vec<String> = e["names"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|n| n.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    if !names.is_empty() {
+        let label = if e["adaptive"].as_bool().unwrap_or(false) {
+            "estimates (initial -> final, true)"
+        } else {
+            "model parameters (fixed; true)"
+        };
+        let (i, fi, tr) = (nums(&e["initial"]), nums(&e["final"]), nums(&e["true"]));
+        let _ = writeln!(out, "{label}:");
+        for (k, n) in names.iter().enumerate() {
+            let g = |x: &[f64]| x.get(k).map_or("?".to_string(), |x| format!("{x:.4}"));
+            let _ = writeln!(out, "  {n:>6}: {} -> {}  ({})", g(&i), g(&fi), g(&tr));
+        }
+    }
+    let tm = &v["timing"];
+    let row = |k: &str| {
+        let x = &tm[k];
+        format!(
+            "p50 {:.1}  p99 {:.1}  p99.9 {:.1}  max {:.1}",
+            x["p50"].as_f64().unwrap_or(0.0),
+            x["p99"].as_f64().unwrap_or(0.0),
+            x["p999"].as_f64().unwrap_or(0.0),
+            x["max"].as_f64().unwrap_or(0.0)
+        )
+    };
+    if s("mode") == "realtime" {
+        let _ = writeln!(out, "wake-up lateness us: {}", row("lateness_us"));
+        let _ = writeln!(out, "state age us:        {}", row("state_age_us"));
+    }
+    let _ = writeln!(out, "compute us:          {}", row("compute_us"));
+    let dropped = v["trace_records_dropped"].as_u64().unwrap_or(0);
+    if dropped > 0 {
+        let _ = writeln!(
+            out,
+            "WARNING: {dropped} trace records were dropped (writer could not keep up)"
+        );
+    }
+    let _ = writeln!(
+        out,
+        "run directory: {} (trace.csv, summary.json)",
+        dir.display()
+    );
+    out
+}
