@@ -251,6 +251,15 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             eprintln!("armctl: no summary: {e:#}");
         }
     }
+    // Every process has exited: nothing of this instance may remain in shared memory.
+    match transport::ipc::leftovers(&instance) {
+        Ok(l) if l.is_clean() => println!("shared memory: clean (no service or node of instance {instance} left)"),
+        Ok(l) => {
+            ok = false;
+            eprintln!("armctl: instance {instance} left shared memory behind: services {:?}, nodes {:?}", l.services, l.nodes);
+        }
+        Err(e) => eprintln!("armctl: cannot check for leftover shared memory: {e:#}"),
+    }
     Ok(if ok {
         ExitCode::SUCCESS
     } else {

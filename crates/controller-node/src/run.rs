@@ -234,13 +234,17 @@ impl<const N: usize> Controller<N> {
             flags: 0,
             tau: pack(out.tau.as_slice()),
         };
-        if self.lockstep {
+        // Compute time: wake-up to command sent (real time). In lockstep the notify hands the CPU
+        // to the plant, so the time is taken before it.
+        let compute_ns = if self.lockstep {
+            let c = now_ns().saturating_sub(wake_ns);
             self.io.command.send_and_notify(cmd)?;
+            c
         } else {
             self.io.command.send(cmd)?;
-        }
+            now_ns().saturating_sub(wake_ns)
+        };
         self.seq += 1;
-        let compute_ns = now_ns().saturating_sub(wake_ns);
         self.stats.ticks += 1;
         if !self.lockstep {
             self.stats.lateness.record(lateness_ns);
@@ -261,7 +265,7 @@ impl<const N: usize> Controller<N> {
             state_age_ns,
         });
         self.last = Some((*js, out, input));
-        if self.stats.ticks % self.status_every == 0 {
+        if self.stats.ticks.is_multiple_of(self.status_every) {
             self.publish_status(false)?;
         }
         Ok(cmd)

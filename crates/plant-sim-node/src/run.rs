@@ -200,7 +200,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 }
                 self.io.command.wait(resend_every)?;
                 waited += resend_every;
-                if waited.as_millis() % 100 == 0 {
+                if waited.as_millis().is_multiple_of(100) {
                     // Nothing for a while: send the same state again.
                     self.io.state.send_and_notify(state)?;
                     self.summary.retransmits += 1;

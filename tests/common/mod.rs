@@ -1,0 +1,63 @@
+//! Helpers for the cross-process tests: the real binaries, one fresh instance per test.
+
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub const ARMCTL: &str = env!("CARGO_BIN_EXE_armctl");
+pub const CONTROLLER: &str = env!("CARGO_BIN_EXE_controller-node");
+pub const PLANT: &str = env!("CARGO_BIN_EXE_plant-sim-node");
+pub const MONITOR: &str = env!("CARGO_BIN_EXE_monitor");
+
+/// A unique instance name per test and process, so parallel tests never see each other.
+pub fn instance(tag: &str) -> String {
+    format!("test-{tag}-{}", std::process::id())
+}
+
+pub fn scenario(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config").join(name)
+}
+
+/// A fresh, empty directory under the target directory.
+pub fn out_dir(tag: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+pub fn text(o: &Output) -> String {
+    format!("status: {}\nstdout:\n{}\nstderr:\n{}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// `armctl run <scenario> --instance <unique> --out <dir> <extra...>`; panics with the full output
+/// if it does not succeed.
+pub fn armctl_run(tag: &str, scenario_file: &str, extra: &[&str]) -> (PathBuf, Value, Output) {
+    let out = out_dir(tag);
+    let inst = instance(tag);
+    let o = Command::new(ARMCTL)
+        .args(["run", scenario(scenario_file).to_str().unwrap(), "--instance", &inst, "--out", out.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .expect("armctl runs");
+    assert!(o.status.success(), "armctl run failed\n{}", text(&o));
+    let summary = read_summary(&out);
+    assert_no_leftovers(&inst);
+    (out, summary, o)
+}
+
+pub fn read_summary(dir: &Path) -> Value {
+    let t = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|e| panic!("summary.json in {}: {e}", dir.display()));
+    serde_json::from_str(&t).unwrap()
+}
+
+pub fn nums(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+}
+
+pub fn assert_no_leftovers(instance: &str) {
+    let l = transport::ipc::leftovers(instance).expect("list iceoryx2 services");
+    assert!(l.is_clean(), "instance {instance} left shared memory behind: {l:?}");
+}
