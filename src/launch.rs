@@ -130,8 +130,7 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{mode}", scenario.name)));
-    std::fs::create_dir_all(&out)
-        .map_err(|e| format!("cannot create run directory {}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create run directory {}: {e}", out.display()))?;
     // A stale summary from an earlier run must never be reported as this one.
     let _ = std::fs::remove_file(out.join("summary.json"));
 
@@ -167,17 +166,9 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         scenario.arm.name(),
         out.display()
     );
-    let mut procs = vec![spawn(
-        "plant-sim-node",
-        &sibling("plant-sim-node")?,
-        &plant_args,
-    )?];
+    let mut procs = vec![spawn("plant-sim-node", &sibling("plant-sim-node")?, &plant_args)?];
     let started = (|| -> Result<(), String> {
-        procs.push(spawn(
-            "controller-node",
-            &sibling("controller-node")?,
-            &ctl_args,
-        )?);
+        procs.push(spawn("controller-node", &sibling("controller-node")?, &ctl_args)?);
         if !a.no_monitor {
             let mon = [
                 "--instance".to_string(),
@@ -256,15 +247,14 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         Ok(l) if l.is_clean() => println!("shared memory: clean (no service or node of instance {instance} left)"),
         Ok(l) => {
             ok = false;
-            eprintln!("armctl: instance {instance} left shared memory behind: services {:?}, nodes {:?}", l.services, l.nodes);
+            eprintln!(
+                "armctl: instance {instance} left shared memory behind: services {:?}, nodes {:?}",
+                l.services, l.nodes
+            );
         }
         Err(e) => eprintln!("armctl: cannot check for leftover shared memory: {e:#}"),
     }
-    Ok(if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 fn wait_all(procs: &mut [Proc]) {

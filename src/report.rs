@@ -7,10 +7,8 @@ use std::path::Path;
 
 pub fn load_and_render(dir: &Path) -> Result<String> {
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let v: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{} is not valid JSON", path.display()))?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let v: Value = serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))?;
     Ok(render(&v, dir))
 }
 
@@ -64,11 +62,7 @@ pub fn render(v: &Value, dir: &Path) -> String {
     let e = &v["estimates"];
     let names: Vec<String> = e["names"]
         .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|n| n.as_str().map(String::from))
-                .collect()
-        })
+        .map(|a| a.iter().filter_map(|n| n.as_str().map(String::from)).collect())
         .unwrap_or_default();
     if !names.is_empty() {
         let label = if e["adaptive"].as_bool().unwrap_or(false) {
@@ -106,10 +100,6 @@ pub fn render(v: &Value, dir: &Path) -> String {
             "WARNING: {dropped} trace records were dropped (writer could not keep up)"
         );
     }
-    let _ = writeln!(
-        out,
-        "run directory: {} (trace.csv, summary.json)",
-        dir.display()
-    );
+    let _ = writeln!(out, "run directory: {} (trace.csv, summary.json)", dir.display());
     out
 }

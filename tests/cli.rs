@@ -19,7 +19,12 @@ fn bad_scenario(tag: &str, from: &str, to: &str) -> std::path::PathBuf {
 #[test]
 fn every_binary_rejects_a_bad_scenario_with_its_location() {
     let p = bad_scenario("cli-kd", "kd = 20.0", "kd = -20.0");
-    let line = std::fs::read_to_string(&p).unwrap().lines().position(|l| l.starts_with("kd = -20.0")).unwrap() + 1;
+    let line = std::fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .position(|l| l.starts_with("kd = -20.0"))
+        .unwrap()
+        + 1;
     let inst = instance("cli");
     for (bin, args) in [
         (ARMCTL, vec!["run", p.to_str().unwrap(), "--instance", &inst]),
@@ -38,7 +43,10 @@ fn every_binary_rejects_a_bad_scenario_with_its_location() {
 #[test]
 fn unknown_key_is_rejected_with_file_and_line() {
     let p = bad_scenario("cli-key", "lambda = 5.0", "lambda = 5.0\nlamda = 5.0");
-    let o = Command::new(ARMCTL).args(["check", p.to_str().unwrap()]).output().unwrap();
+    let o = Command::new(ARMCTL)
+        .args(["check", p.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("bad.toml:") && err.contains("lamda"), "{err}");
@@ -46,7 +54,10 @@ fn unknown_key_is_rejected_with_file_and_line() {
 
 #[test]
 fn missing_file_and_bad_instance_are_clear_errors() {
-    let o = Command::new(ARMCTL).args(["run", "/nonexistent/scenario.toml"]).output().unwrap();
+    let o = Command::new(ARMCTL)
+        .args(["run", "/nonexistent/scenario.toml"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scenario.toml"));
     let o = Command::new(MONITOR).args(["--instance", "a/b"]).output().unwrap();
@@ -56,7 +67,15 @@ fn missing_file_and_bad_instance_are_clear_errors() {
 
 #[test]
 fn shipped_scenarios_validate() {
-    let files: Vec<_> = ["lewis_slotine_li.toml", "lewis_pd.toml", "lewis_computed_torque.toml", "pendulum_slotine_li.toml"].iter().map(|f| scenario(f)).collect();
+    let files: Vec<_> = [
+        "lewis_slotine_li.toml",
+        "lewis_pd.toml",
+        "lewis_computed_torque.toml",
+        "pendulum_slotine_li.toml",
+    ]
+    .iter()
+    .map(|f| scenario(f))
+    .collect();
     let o = Command::new(ARMCTL).arg("check").args(&files).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
 }

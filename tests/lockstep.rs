@@ -21,12 +21,20 @@ fn slotine_li_converges_from_zero_estimates_across_processes() {
     let (fin, truth) = (nums(&s["estimates"]["final"]), nums(&s["estimates"]["true"]));
     assert_eq!(nums(&s["estimates"]["initial"]), vec![0.0, 0.0]);
     for k in 0..2 {
-        assert!((fin[k] - truth[k]).abs() < 0.05 * truth[k], "theta^_{k} = {} vs {}", fin[k], truth[k]);
+        assert!(
+            (fin[k] - truth[k]).abs() < 0.05 * truth[k],
+            "theta^_{k} = {} vs {}",
+            fin[k],
+            truth[k]
+        );
     }
     // The trace has a header naming every column and one row per tick.
     let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
     let mut lines = trace.lines();
-    assert_eq!(lines.next().unwrap(), "t,state_seq,q1,q2,qd1,qd2,q_des1,q_des2,qd_des1,qd_des2,tau1,tau2,theta_m1,theta_m2");
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,state_seq,q1,q2,qd1,qd2,q_des1,q_des2,qd_des1,qd_des2,tau1,tau2,theta_m1,theta_m2"
+    );
     assert_eq!(lines.count(), 10001);
     // The run summary went to stdout, and the monitor attached and reported.
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -39,9 +47,15 @@ fn slotine_li_converges_from_zero_estimates_across_processes() {
 fn pd_gravity_leaves_an_error_ten_times_larger() {
     let (_, pd, _) = armctl_run("pd", "lewis_pd.toml", &["--lockstep"]);
     let (_, sl, _) = armctl_run("pd-vs-sl", "lewis_slotine_li.toml", &["--lockstep"]);
-    let (pd_tail, sl_tail) = (nums(&pd["tracking"]["tail_max_abs_rad"]), nums(&sl["tracking"]["tail_max_abs_rad"]));
+    let (pd_tail, sl_tail) = (
+        nums(&pd["tracking"]["tail_max_abs_rad"]),
+        nums(&sl["tracking"]["tail_max_abs_rad"]),
+    );
     let worst = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
-    assert!(worst(&pd_tail) > 10.0 * worst(&sl_tail), "PD {pd_tail:?} vs Slotine-Li {sl_tail:?}");
+    assert!(
+        worst(&pd_tail) > 10.0 * worst(&sl_tail),
+        "PD {pd_tail:?} vs Slotine-Li {sl_tail:?}"
+    );
     assert_eq!(pd["estimates"]["adaptive"], false);
 }
 
@@ -54,7 +68,10 @@ fn computed_torque_with_a_wrong_model_settles_at_a_model_error_floor() {
     assert!(tail.iter().any(|e| *e > 1e-3), "{tail:?}");
     let (model, truth) = (nums(&ct["estimates"]["final"]), nums(&ct["estimates"]["true"]));
     for (m, t) in model.iter().zip(&truth) {
-        assert!((m - 1.3 * t).abs() < 1e-12, "controller model {model:?} is not 1.3 x {truth:?}");
+        assert!(
+            (m - 1.3 * t).abs() < 1e-12,
+            "controller model {model:?} is not 1.3 x {truth:?}"
+        );
     }
 }
 
@@ -69,15 +86,40 @@ fn one_dof_link_tracks_with_slotine_li() {
 /// the two nodes started by hand.
 #[test]
 fn lockstep_runs_are_identical_bit_for_bit() {
-    let (a, _, _) = armctl_run("det-a", "lewis_slotine_li.toml", &["--lockstep", "--duration", "3", "--no-monitor"]);
+    let (a, _, _) = armctl_run(
+        "det-a",
+        "lewis_slotine_li.toml",
+        &["--lockstep", "--duration", "3", "--no-monitor"],
+    );
     let (b, _, _) = armctl_run("det-b", "lewis_slotine_li.toml", &["--lockstep", "--duration", "3"]);
 
     let c = out_dir("det-c");
     let inst = instance("det-c");
     let cfg = scenario("lewis_slotine_li.toml");
-    let mut plant = Command::new(PLANT).args(["--config", cfg.to_str().unwrap(), "--instance", &inst, "--lockstep", "--duration", "3"]).spawn().unwrap();
+    let mut plant = Command::new(PLANT)
+        .args([
+            "--config",
+            cfg.to_str().unwrap(),
+            "--instance",
+            &inst,
+            "--lockstep",
+            "--duration",
+            "3",
+        ])
+        .spawn()
+        .unwrap();
     let ctl = Command::new(CONTROLLER)
-        .args(["--config", cfg.to_str().unwrap(), "--instance", &inst, "--lockstep", "--duration", "3", "--out", c.to_str().unwrap()])
+        .args([
+            "--config",
+            cfg.to_str().unwrap(),
+            "--instance",
+            &inst,
+            "--lockstep",
+            "--duration",
+            "3",
+            "--out",
+            c.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(ctl.status.success(), "{}", text(&ctl));

@@ -16,7 +16,11 @@ fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
         let t = &s["timing"][k];
         assert_eq!(t["count"].as_u64(), Some(ticks), "{k}: {t}");
         for p in ["p50", "p99", "p999", "max"] {
-            assert!(t[p].as_f64().is_some_and(|x| x.is_finite() && x >= 0.0), "{k}.{p} = {}", t[p]);
+            assert!(
+                t[p].as_f64().is_some_and(|x| x.is_finite() && x >= 0.0),
+                "{k}.{p} = {}",
+                t[p]
+            );
         }
         assert!(t["p50"].as_f64() <= t["max"].as_f64(), "{k}: {t}");
     }

@@ -29,7 +29,12 @@ pub fn out_dir(tag: &str) -> PathBuf {
 }
 
 pub fn text(o: &Output) -> String {
-    format!("status: {}\nstdout:\n{}\nstderr:\n{}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "status: {}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// `armctl run <scenario> --instance <unique> --out <dir> <extra...>`; panics with the full output
@@ -38,7 +43,14 @@ pub fn armctl_run(tag: &str, scenario_file: &str, extra: &[&str]) -> (PathBuf, V
     let out = out_dir(tag);
     let inst = instance(tag);
     let o = Command::new(ARMCTL)
-        .args(["run", scenario(scenario_file).to_str().unwrap(), "--instance", &inst, "--out", out.to_str().unwrap()])
+        .args([
+            "run",
+            scenario(scenario_file).to_str().unwrap(),
+            "--instance",
+            &inst,
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(extra)
         .output()
         .expect("armctl runs");
@@ -49,12 +61,17 @@ pub fn armctl_run(tag: &str, scenario_file: &str, extra: &[&str]) -> (PathBuf, V
 }
 
 pub fn read_summary(dir: &Path) -> Value {
-    let t = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|e| panic!("summary.json in {}: {e}", dir.display()));
+    let t = std::fs::read_to_string(dir.join("summary.json"))
+        .unwrap_or_else(|e| panic!("summary.json in {}: {e}", dir.display()));
     serde_json::from_str(&t).unwrap()
 }
 
 pub fn nums(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 pub fn assert_no_leftovers(instance: &str) {

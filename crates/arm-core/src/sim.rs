@@ -52,14 +52,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
     /// Advance by `period` with `tau` held constant (zero-order hold).
     pub fn step(&mut self, tau: &VecN<N>, period: f64) -> Result<StepReport<N>, SingularInertia> {
         let (applied, saturated) = self.saturate(tau);
-        (self.q, self.qd) = rk4_hold(
-            &self.model,
-            &self.q,
-            &self.qd,
-            &applied,
-            period,
-            self.substeps,
-        )?;
+        (self.q, self.qd) = rk4_hold(&self.model, &self.q, &self.qd, &applied, period, self.substeps)?;
         Ok(StepReport { applied, saturated })
     }
 }

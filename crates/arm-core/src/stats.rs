@@ -168,9 +168,7 @@ mod tests {
     fn percentiles_within_resolution_of_exact() {
         let mut rng = SplitMix64::new(5);
         let mut h = Histogram::new();
-        let mut vals: Vec<u64> = (0..50_000)
-            .map(|_| (rng.unit().powi(3) * 2e6) as u64 + 100)
-            .collect();
+        let mut vals: Vec<u64> = (0..50_000).map(|_| (rng.unit().powi(3) * 2e6) as u64 + 100).collect();
         for &v in &vals {
             h.record(v);
         }

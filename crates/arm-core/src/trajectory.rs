@@ -91,14 +91,8 @@ mod tests {
         for k in 0..50 {
             let t = 0.137 * k as f64;
             let (m, p, c) = (tr.eval(t - h), tr.eval(t + h), tr.eval(t));
-            assert!(
-                ((p.q - m.q) / (2.0 * h) - c.qd).amax() < 1e-6,
-                "qd at t={t}"
-            );
-            assert!(
-                ((p.qd - m.qd) / (2.0 * h) - c.qdd).amax() < 1e-5,
-                "qdd at t={t}"
-            );
+            assert!(((p.q - m.q) / (2.0 * h) - c.qd).amax() < 1e-6, "qd at t={t}");
+            assert!(((p.qd - m.qd) / (2.0 * h) - c.qdd).amax() < 1e-5, "qdd at t={t}");
         }
     }
 
@@ -126,9 +120,7 @@ mod tests {
 
     #[test]
     fn hold_is_at_rest() {
-        let tr = Trajectory::<1>::Hold {
-            q: VecN::<1>::new(0.4),
-        };
+        let tr = Trajectory::<1>::Hold { q: VecN::<1>::new(0.4) };
         let d = tr.eval(3.0);
         assert_eq!((d.q[0], d.qd[0], d.qdd[0]), (0.4, 0.0, 0.0));
     }

@@ -60,10 +60,7 @@ pub fn main() -> ExitCode {
     }
     if let Some(out) = &args.out {
         if let Err(e) = std::fs::create_dir_all(out) {
-            eprintln!(
-                "controller-node: cannot create output directory {}: {e}",
-                out.display()
-            );
+            eprintln!("controller-node: cannot create output directory {}: {e}", out.display());
             return ExitCode::from(EXIT_CONFIG);
         }
     }

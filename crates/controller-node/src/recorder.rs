@@ -53,23 +53,16 @@ pub struct Recorder {
 impl Recorder {
     /// `out`: directory for trace.csv (none: statistics only). `theta_names` label the
     /// estimate columns.
-    pub fn start(
-        out: Option<&Path>,
-        dof: usize,
-        theta_names: &[String],
-        blocking: bool,
-    ) -> Result<Self> {
+    pub fn start(out: Option<&Path>, dof: usize, theta_names: &[String], blocking: bool) -> Result<Self> {
         let (producer, consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
         let create = |dir: &Path, name: &str| -> Result<BufWriter<File>> {
             let path = dir.join(name);
-            let f =
-                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            let f = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
             Ok(BufWriter::with_capacity(1 << 20, f))
         };
         let file = match out {
             Some(dir) => {
-                let (mut trace, mut timing) =
-                    (create(dir, "trace.csv")?, create(dir, "timing.csv")?);
+                let (mut trace, mut timing) = (create(dir, "trace.csv")?, create(dir, "timing.csv")?);
                 write_header(&mut trace, dof, theta_names)?;
                 writeln!(timing, "t,state_seq,lateness_us,compute_us,state_age_us")?;
                 Some((trace, timing))
@@ -214,10 +207,7 @@ fn tracking(
     tau_peak: &[f64; MAX_DOF],
 ) -> Tracking {
     let n = errs.len().max(1) as f64;
-    let (t0, t1) = (
-        errs.first().map_or(0.0, |e| e.0),
-        errs.last().map_or(0.0, |e| e.0),
-    );
+    let (t0, t1) = (errs.first().map_or(0.0, |e| e.0), errs.last().map_or(0.0, |e| e.0));
     let tail_start = t0 + 0.8 * (t1 - t0);
     let mut t = Tracking {
         samples: errs.len() as u64,
@@ -284,10 +274,7 @@ mod tests {
         assert_eq!(text.lines().count(), n + 1);
         assert!(text.starts_with("t,state_seq,q1,qd1,q_des1,qd_des1,tau1,theta_m\n"));
         assert_eq!(
-            std::fs::read_to_string(dir.join("timing.csv"))
-                .unwrap()
-                .lines()
-                .count(),
+            std::fs::read_to_string(dir.join("timing.csv")).unwrap().lines().count(),
             n + 1
         );
         std::fs::remove_dir_all(&dir).ok();

@@ -9,9 +9,7 @@ use arm_core::law::{ControlLaw, LawInput, LawOutput};
 use arm_core::model::{ArmModel, VecN};
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
-use msgs::{
-    names, pack, status_flags, ControllerStatus, JointState, LoopTiming, TorqueCommand, MAX_PARAMS,
-};
+use msgs::{names, pack, status_flags, ControllerStatus, JointState, LoopTiming, TorqueCommand, MAX_PARAMS};
 use scenario::{ModelVisitor, Scenario};
 use transport::clock::{now_ns, Schedule};
 use transport::ipc::{Endpoint, Pub, Sub};
@@ -37,11 +35,7 @@ struct Io {
 
 impl ModelVisitor for Runner<'_> {
     type Output = Result<Summary>;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(
-        self,
-        _truth: M,
-        model: M,
-    ) -> Self::Output {
+    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _truth: M, model: M) -> Self::Output {
         let (s, args) = (self.s, self.args);
         let names_p: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
         let fixed_theta = model.theta().as_slice().to_vec();
@@ -136,12 +130,7 @@ impl ModelVisitor for Runner<'_> {
             scenario_file: s.file.display().to_string(),
             controller: ctl.law.id().name().to_string(),
             plant: s.arm.name().to_string(),
-            mode: if args.lockstep {
-                "lockstep"
-            } else {
-                "realtime"
-            }
-            .to_string(),
+            mode: if args.lockstep { "lockstep" } else { "realtime" }.to_string(),
             instance: args.instance.clone(),
             duration_s,
             wall_time_s: wall,
@@ -171,8 +160,7 @@ impl ModelVisitor for Runner<'_> {
         if let Some(out) = &args.out {
             let path = out.join("summary.json");
             let text = serde_json::to_string_pretty(&summary)?;
-            std::fs::write(&path, text + "\n")
-                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+            std::fs::write(&path, text + "\n").map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         }
         Ok(summary)
     }
@@ -196,11 +184,7 @@ struct Controller<const N: usize> {
 
 /// A sample is usable if it has our DOF and finite values.
 fn usable<const N: usize>(js: &JointState) -> bool {
-    js.dof as usize == N
-        && js.q[..N]
-            .iter()
-            .chain(js.qd[..N].iter())
-            .all(|x| x.is_finite())
+    js.dof as usize == N && js.q[..N].iter().chain(js.qd[..N].iter()).all(|x| x.is_finite())
 }
 
 impl<const N: usize> Controller<N> {
@@ -275,11 +259,7 @@ impl<const N: usize> Controller<N> {
         let Some((js, out, input)) = &self.last else {
             return Ok(());
         };
-        let mut flags = if self.lockstep {
-            status_flags::LOCKSTEP
-        } else {
-            0
-        };
+        let mut flags = if self.lockstep { status_flags::LOCKSTEP } else { 0 };
         if finished {
             flags |= status_flags::FINISHED;
         }
@@ -298,23 +278,16 @@ impl<const N: usize> Controller<N> {
             s: pack(out.s.as_slice()),
             tau: pack(out.tau.as_slice()),
         })?;
-        self.io.timing.send(self.stats.to_wire(
-            self.status_seq,
-            stamp,
-            self.period_ns,
-            self.lockstep,
-        ))?;
+        self.io.timing.send(
+            self.stats
+                .to_wire(self.status_seq, stamp, self.period_ns, self.lockstep),
+        )?;
         self.status_seq += 1;
         Ok(())
     }
 
     /// Compute on each state as it arrives; time is the state's simulated stamp.
-    fn lockstep(
-        &mut self,
-        s: &Scenario,
-        stop: &StopFlag,
-        peer_timeout: Duration,
-    ) -> Result<&'static str> {
+    fn lockstep(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
         let ticks = s.ticks();
         let mut last_seq: Option<u64> = None;
         let mut last_cmd: Option<TorqueCommand> = None;
@@ -371,12 +344,7 @@ impl<const N: usize> Controller<N> {
     }
 
     /// Fixed rate on absolute deadlines; each tick uses the newest state.
-    fn realtime(
-        &mut self,
-        s: &Scenario,
-        stop: &StopFlag,
-        peer_timeout: Duration,
-    ) -> Result<&'static str> {
+    fn realtime(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
         let period = s.period_ns();
         let mut sched = Schedule::starting_at(now_ns() + period, period);
         let mut latest: Option<JointState> = None;
@@ -413,7 +381,10 @@ impl<const N: usize> Controller<N> {
             }
             let Some(js) = latest else {
                 if wake.now_ns - started > peer_timeout.as_nanos() as u64 {
-                    bail!("no joint state for {:.1} s (is plant-sim-node running on the same --instance?)", peer_timeout.as_secs_f64());
+                    bail!(
+                        "no joint state for {:.1} s (is plant-sim-node running on the same --instance?)",
+                        peer_timeout.as_secs_f64()
+                    );
                 }
                 continue;
             };
@@ -440,6 +411,157 @@ impl<const N: usize> Controller<N> {
             if t >= s.duration_s {
                 return Ok("duration");
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod alloc_tests {
+    //! The tick allocates nothing after start-up, apart from the one block iceoryx2 0.10 takes
+    //! per loaned sample (a reference-counted chunk state, see README). Counted on this thread
+    //! only, so other tests running in parallel do not disturb the count.
+
+    use super::*;
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    struct Counting;
+    thread_local! {
+        static COUNTING: Cell<bool> = const { Cell::new(false) };
+        static ALLOCS: Cell<u64> = const { Cell::new(0) };
+    }
+    // SAFETY: forwards to the system allocator; the thread-locals are const-initialised and
+    // never allocate.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+            if COUNTING.with(|c| c.get()) {
+                ALLOCS.with(|a| a.set(a.get() + 1));
+            }
+            unsafe { System.alloc(l) }
+        }
+        unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+            unsafe { System.dealloc(p, l) }
+        }
+        unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+            if COUNTING.with(|c| c.get()) {
+                ALLOCS.with(|a| a.set(a.get() + 1));
+            }
+            unsafe { System.realloc(p, l, n) }
+        }
+    }
+    #[global_allocator]
+    static GLOBAL: Counting = Counting;
+
+    fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
+        ALLOCS.with(|a| a.set(0));
+        COUNTING.with(|c| c.set(true));
+        let r = f();
+        COUNTING.with(|c| c.set(false));
+        (r, ALLOCS.with(|a| a.get()))
+    }
+
+    struct Probe<'a> {
+        s: &'a Scenario,
+    }
+    impl ModelVisitor for Probe<'_> {
+        type Output = (u64, u64, u64, u64, u64);
+        fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _truth: M, model: M) -> Self::Output {
+            let inst = format!("alloc-{}-{}", self.s.name, std::process::id());
+            let ep = Endpoint::new(&inst, "controller").unwrap();
+            let plant_ep = Endpoint::new(&inst, "plant").unwrap();
+            let state_pub = plant_ep.publisher::<JointState>(names::JOINT_STATE).unwrap();
+            let io = Io {
+                state: ep.subscriber(names::JOINT_STATE).unwrap(),
+                command: ep.publisher(names::TORQUE_COMMAND).unwrap(),
+                status: ep.publisher(names::CONTROLLER_STATUS).unwrap(),
+                timing: ep.publisher(names::LOOP_TIMING).unwrap(),
+            };
+            let mut ctl = Controller::<N> {
+                law: self.s.build_law::<N, P, M>(model),
+                traj: self.s.build_trajectory::<N>(),
+                io,
+                recorder: Recorder::start(None, N, &[], false).unwrap(),
+                stats: LoopStats::default(),
+                seq: 0,
+                status_seq: 0,
+                status_every: 10,
+                period_ns: 1_000_000,
+                lockstep: false,
+                t_prev: None,
+                last: None,
+            };
+            let mut js = JointState {
+                dof: N as u32,
+                ..Default::default()
+            };
+            // Warm-up: first sends set up connections and lazily allocated state.
+            for k in 0..50 {
+                js.seq = k;
+                state_pub.send(js).unwrap();
+                let got = ctl.io.state.latest().unwrap().unwrap();
+                ctl.tick(&got, k as f64 * 1e-3, now_ns(), 1000, 2000).unwrap();
+            }
+            let ticks = 1000u64;
+            let (mut recv, mut tick) = (0, 0);
+            for k in 50..50 + ticks {
+                js.seq = k;
+                js.q[0] = (k as f64 * 1e-3).sin();
+                state_pub.send(js).unwrap();
+                let (got, a) = counted(|| ctl.io.state.latest().unwrap().unwrap());
+                recv += a;
+                let (_, a) = counted(|| ctl.tick(&got, k as f64 * 1e-3, now_ns(), 1000, 2000).unwrap());
+                tick += a;
+            }
+            // The same tick without any publish: law, trajectory, statistics and trace only.
+            let (_, pure) = counted(|| {
+                for k in 0..ticks {
+                    let input = LawInput {
+                        t: k as f64 * 1e-3,
+                        q: VecN::<N>::zeros(),
+                        qd: VecN::<N>::zeros(),
+                        desired: ctl.traj.eval(k as f64 * 1e-3),
+                    };
+                    let out = ctl.law.compute(&input, 1e-3);
+                    ctl.stats.compute.record(k);
+                    ctl.recorder.push(TraceRecord {
+                        t: 0.0,
+                        state_seq: k,
+                        q: [0.0; msgs::MAX_DOF],
+                        qd: [0.0; msgs::MAX_DOF],
+                        q_des: [0.0; msgs::MAX_DOF],
+                        qd_des: [0.0; msgs::MAX_DOF],
+                        tau: pack(out.tau.as_slice()),
+                        theta: pack(ctl.law.estimates()),
+                        lateness_ns: 0,
+                        compute_ns: 0,
+                        state_age_ns: 0,
+                    });
+                }
+            });
+            let sends = ticks + 2 * (ticks / ctl.status_every);
+            drop(ctl.recorder.finish());
+            (ticks, recv, tick, sends, pure)
+        }
+    }
+
+    #[test]
+    fn tick_allocates_only_the_iceoryx2_loan_for_every_law() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        for f in [
+            "lewis_slotine_li.toml",
+            "lewis_pd.toml",
+            "lewis_computed_torque.toml",
+            "pendulum_slotine_li.toml",
+        ] {
+            let s = scenario::load(&root.join(f)).unwrap();
+            let (ticks, recv, tick, sends, pure) = s.dispatch(Probe { s: &s });
+            eprintln!("{f}: {ticks} ticks: {tick} allocations in tick (publishes {sends} samples), {recv} in receive, {pure} in law + statistics + trace");
+            assert_eq!(
+                pure, 0,
+                "{f}: law + statistics + trace allocated {pure} times in {ticks} ticks"
+            );
+            assert_eq!(recv, 0, "{f}: receive allocated {recv} times in {ticks} ticks");
+            assert!(tick <= sends, "{f}: {tick} allocations in {ticks} ticks with {sends} samples published (at most one per loan expected)");
         }
     }
 }

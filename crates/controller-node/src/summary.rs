@@ -56,7 +56,12 @@ impl Summary {
     pub fn one_line(&self) -> String {
         format!(
             "controller done ({}, {}): {} ticks, {} missed, tail max |q~| = {:?} rad, lateness p99 {:.1} us",
-            self.controller, self.mode, self.ticks, self.missed_ticks, self.tracking.tail_max_abs_rad, self.timing.lateness_us.p99
+            self.controller,
+            self.mode,
+            self.ticks,
+            self.missed_ticks,
+            self.tracking.tail_max_abs_rad,
+            self.timing.lateness_us.p99
         )
     }
 }

@@ -60,10 +60,7 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
     let (mut last_status, mut last_timing) = (None, None);
     let mut fresh = false;
     let mut last_print = Instant::now() - interval;
-    println!(
-        "[monitor {}] attached; waiting for the controller",
-        args.instance
-    );
+    println!("[monitor {}] attached; waiting for the controller", args.instance);
     while !stop.is_set() {
         if let Some(s) = status.latest()? {
             last_status = Some(s);
@@ -72,8 +69,7 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
         if let Some(t) = timing.latest()? {
             last_timing = Some(t);
         }
-        let finished =
-            last_status.is_some_and(|s: ControllerStatus| s.flags & status_flags::FINISHED != 0);
+        let finished = last_status.is_some_and(|s: ControllerStatus| s.flags & status_flags::FINISHED != 0);
         if fresh && (last_print.elapsed() >= interval || finished) {
             if let Some(s) = &last_status {
                 println!("{}", render(&args.instance, s, last_timing.as_ref()));
@@ -94,12 +90,7 @@ fn us(ns: u64) -> f64 {
 }
 
 fn lat(l: &LatencySummary) -> String {
-    format!(
-        "{:.0}/{:.0}/{:.0}",
-        us(l.p50_ns),
-        us(l.p99_ns),
-        us(l.max_ns)
-    )
+    format!("{:.0}/{:.0}/{:.0}", us(l.p50_ns), us(l.p99_ns), us(l.max_ns))
 }
 
 /// One line of the live view.
@@ -107,10 +98,7 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>) -> S
     let dof = (s.dof as usize).min(msgs::MAX_DOF);
     let law = LawId::from_u32(s.law_id).map_or("unknown law", |l| l.name());
     let e_max = s.q_err[..dof].iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    let mut line = format!(
-        "[monitor {instance}] t={:8.3} s {law} |q~|max={e_max:.2e} rad",
-        s.t
-    );
+    let mut line = format!("[monitor {instance}] t={:8.3} s {law} |q~|max={e_max:.2e} rad", s.t);
     let n = (s.n_estimates as usize).min(msgs::MAX_PARAMS);
     if n > 0 {
         line.push_str(" theta^=[");

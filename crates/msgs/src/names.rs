@@ -25,11 +25,7 @@ pub fn validate_instance(instance: &str) -> Result<(), String> {
     let ok_chars = instance
         .bytes()
         .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b));
-    if instance.is_empty()
-        || instance.len() > MAX_INSTANCE_LEN
-        || !ok_chars
-        || instance.starts_with('.')
-    {
+    if instance.is_empty() || instance.len() > MAX_INSTANCE_LEN || !ok_chars || instance.starts_with('.') {
         return Err(format!(
             "invalid instance name {instance:?}: use 1 to {MAX_INSTANCE_LEN} ASCII letters, digits, '-', '_' or '.', not starting with '.'"
         ));

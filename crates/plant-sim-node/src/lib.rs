@@ -15,10 +15,7 @@ use std::process::ExitCode;
 use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
 
 #[derive(Debug, Parser)]
-#[command(
-    name = "plant-sim-node",
-    about = "Simulated arm speaking the armctl wire contract"
-)]
+#[command(name = "plant-sim-node", about = "Simulated arm speaking the armctl wire contract")]
 pub struct Args {
     /// Scenario file (TOML).
     #[arg(long)]

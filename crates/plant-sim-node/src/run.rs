@@ -45,11 +45,7 @@ struct Runner<'a> {
 
 impl ModelVisitor for Runner<'_> {
     type Output = Result<PlantSummary>;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(
-        self,
-        truth: M,
-        _controller: M,
-    ) -> Self::Output {
+    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, truth: M, _controller: M) -> Self::Output {
         let s = self.s;
         let plant = Plant::new(
             truth,
@@ -86,11 +82,7 @@ impl ModelVisitor for Runner<'_> {
         };
         if self.args.lockstep {
             let ticks = (duration * s.rate_hz).round() as u64;
-            sim.lockstep(
-                ticks,
-                s.period_ns(),
-                Duration::from_secs_f64(self.args.peer_timeout),
-            )?;
+            sim.lockstep(ticks, s.period_ns(), Duration::from_secs_f64(self.args.peer_timeout))?;
         } else {
             let end = self.args.duration.map(|d| (d * 1e9) as u64);
             sim.realtime(s.period_ns(), (s.plant.command_timeout_s * 1e9) as u64, end)?;
@@ -114,9 +106,7 @@ struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
 
 /// A command is usable if it has our DOF and finite torques.
 fn valid<const N: usize>(c: &TorqueCommand) -> bool {
-    c.dof as usize == N
-        && c.tau[..N].iter().all(|t| t.is_finite())
-        && c.tau[N..MAX_DOF].iter().all(|t| *t == 0.0)
+    c.dof as usize == N && c.tau[..N].iter().all(|t| t.is_finite()) && c.tau[N..MAX_DOF].iter().all(|t| *t == 0.0)
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
@@ -133,19 +123,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     }
 
     fn step(&mut self, tau: &VecN<N>) -> Result<(VecN<N>, bool)> {
-        let r = self.plant.step(tau, self.period_s).map_err(|e| {
-            anyhow::anyhow!(
-                "integration failed at q = {:?}: {e}",
-                self.plant.q.as_slice()
-            )
-        })?;
-        if !self
+        let r = self
             .plant
-            .q
-            .iter()
-            .chain(self.plant.qd.iter())
-            .all(|x| x.is_finite())
-        {
+            .step(tau, self.period_s)
+            .map_err(|e| anyhow::anyhow!("integration failed at q = {:?}: {e}", self.plant.q.as_slice()))?;
+        if !self.plant.q.iter().chain(self.plant.qd.iter()).all(|x| x.is_finite()) {
             bail!(
                 "plant state diverged (non-finite q or q') after applying tau = {:?}",
                 r.applied.as_slice()
@@ -235,13 +217,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             }
             let mut rejected = 0;
             let mut fresh = None;
-            self.io.command.drain(|c| {
-                if valid::<N>(c) {
-                    fresh = Some(*c)
-                } else {
-                    rejected += 1
-                }
-            })?;
+            self.io
+                .command
+                .drain(|c| if valid::<N>(c) { fresh = Some(*c) } else { rejected += 1 })?;
             self.summary.rejected_commands += rejected;
             if let Some(c) = fresh {
                 tau = VecN::<N>::from_column_slice(&c.tau[..N]);
@@ -252,10 +230,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             if stale != timed_out {
                 // A transition, not a per-tick event: logging here is off the steady-state path.
                 if stale {
-                    tracing::warn!(
-                        "no command for {:.1} ms: applying zero torque",
-                        timeout_ns as f64 / 1e6
-                    );
+                    tracing::warn!("no command for {:.1} ms: applying zero torque", timeout_ns as f64 / 1e6);
                 } else {
                     tracing::info!("commands flowing: applying the commanded torque");
                 }

@@ -12,11 +12,7 @@ use nalgebra::{SMatrix, SVector};
 pub trait ModelVisitor {
     type Output;
     /// `plant` evaluates the true parameters, `controller` the controller's.
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(
-        self,
-        plant: M,
-        controller: M,
-    ) -> Self::Output;
+    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, controller: M) -> Self::Output;
 }
 
 fn with_theta<const N: usize, const P: usize, M: ArmModel<N, P>>(mut m: M, theta: &[f64]) -> M {
@@ -30,20 +26,12 @@ fn models<const N: usize, const P: usize, M: ArmModel<N, P>, V: ModelVisitor>(
     controller: &[f64],
     v: V,
 ) -> V::Output {
-    v.visit(
-        with_theta(base.clone(), plant),
-        with_theta(base, controller),
-    )
+    v.visit(with_theta(base.clone(), plant), with_theta(base, controller))
 }
 
 impl ArmSpec {
     /// Run `v` with this arm's model at the two parameter vectors.
-    pub fn dispatch<V: ModelVisitor>(
-        &self,
-        plant_theta: &[f64],
-        controller_theta: &[f64],
-        v: V,
-    ) -> V::Output {
+    pub fn dispatch<V: ModelVisitor>(&self, plant_theta: &[f64], controller_theta: &[f64], v: V) -> V::Output {
         let (p, c) = (plant_theta, controller_theta);
         match *self {
             ArmSpec::Link1 => models(Link1::course(), p, c, v),
@@ -66,21 +54,13 @@ impl ArmSpec {
 impl Scenario {
     /// Run `v` with the arm of this scenario: the plant's true model and the controller's model.
     pub fn dispatch<V: ModelVisitor>(&self, v: V) -> V::Output {
-        self.arm
-            .dispatch(&self.plant.theta, &self.controller.theta, v)
+        self.arm.dispatch(&self.plant.theta, &self.controller.theta, v)
     }
 
     /// The control law of this scenario on the controller's model.
-    pub fn build_law<const N: usize, const P: usize, M: ArmModel<N, P>>(
-        &self,
-        model: M,
-    ) -> Box<dyn ControlLaw<N>> {
+    pub fn build_law<const N: usize, const P: usize, M: ArmModel<N, P>>(&self, model: M) -> Box<dyn ControlLaw<N>> {
         let c = &self.controller;
-        let vec_n = |v: &Option<Vec<f64>>| {
-            diag(&VecN::<N>::from_column_slice(
-                v.as_deref().expect("validated"),
-            ))
-        };
+        let vec_n = |v: &Option<Vec<f64>>| diag(&VecN::<N>::from_column_slice(v.as_deref().expect("validated")));
         match c.law {
             LawId::PdGravity => Box::new(PdGravity {
                 model,
@@ -93,17 +73,11 @@ impl Scenario {
                 kd: vec_n(&c.kd),
             }),
             LawId::SlotineLi => {
-                let gamma = SMatrix::<f64, P, P>::from_diagonal(
-                    &SVector::<f64, P>::from_column_slice(c.gamma.as_deref().expect("validated")),
-                );
+                let gamma = SMatrix::<f64, P, P>::from_diagonal(&SVector::<f64, P>::from_column_slice(
+                    c.gamma.as_deref().expect("validated"),
+                ));
                 let theta0 = model.theta();
-                Box::new(SlotineLi::new(
-                    model,
-                    vec_n(&c.kd),
-                    vec_n(&c.lambda),
-                    gamma,
-                    theta0,
-                ))
+                Box::new(SlotineLi::new(model, vec_n(&c.kd), vec_n(&c.lambda), gamma, theta0))
             }
         }
     }
@@ -134,11 +108,7 @@ pub(crate) fn first_non_pd_configuration(arm: &ArmSpec, theta: &[f64]) -> Option
     struct Check;
     impl ModelVisitor for Check {
         type Output = Option<Vec<f64>>;
-        fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(
-            self,
-            plant: M,
-            _: M,
-        ) -> Self::Output {
+        fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, _: M) -> Self::Output {
             (0..72).find_map(|k| {
                 let mut q = VecN::<N>::zeros();
                 q[N - 1] = k as f64 * std::f64::consts::TAU / 72.0;

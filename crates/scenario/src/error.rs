@@ -42,19 +42,11 @@ impl Source<'_> {
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
         let before = &self.text[..offset.min(self.text.len())];
         let line = before.matches('\n').count() + 1;
-        let col = before
-            .rfind('\n')
-            .map_or(before.len(), |nl| before.len() - nl - 1)
-            + 1;
+        let col = before.rfind('\n').map_or(before.len(), |nl| before.len() - nl - 1) + 1;
         (line, col)
     }
 
-    pub fn error(
-        &self,
-        span: Option<Range<usize>>,
-        key: &str,
-        reason: impl Into<String>,
-    ) -> ConfigError {
+    pub fn error(&self, span: Option<Range<usize>>, key: &str, reason: impl Into<String>) -> ConfigError {
         let (line, column) = span.map_or((0, 0), |s| self.line_col(s.start));
         ConfigError {
             file: self.file.to_path_buf(),

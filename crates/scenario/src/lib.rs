@@ -154,8 +154,7 @@ pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
 /// Validate scenario text; `path` is used for messages and the default name.
 pub fn parse(path: &Path, text: &str) -> Result<Scenario, ConfigError> {
     let src = Source { file: path, text };
-    let raw: RawScenario = toml::from_str(text)
-        .map_err(|e| src.error(e.span(), "", e.message().trim().to_string()))?;
+    let raw: RawScenario = toml::from_str(text).map_err(|e| src.error(e.span(), "", e.message().trim().to_string()))?;
     Validator { src }.scenario(raw)
 }
 
@@ -166,12 +165,7 @@ struct Validator<'a> {
 type R<T> = Result<T, ConfigError>;
 
 impl Validator<'_> {
-    fn err<T>(
-        &self,
-        span: Option<std::ops::Range<usize>>,
-        key: &str,
-        reason: impl Into<String>,
-    ) -> R<T> {
+    fn err<T>(&self, span: Option<std::ops::Range<usize>>, key: &str, reason: impl Into<String>) -> R<T> {
         Err(self.src.error(span, key, reason))
     }
 
@@ -187,13 +181,7 @@ impl Validator<'_> {
         }
     }
 
-    fn vector(
-        &self,
-        v: Option<Spanned<Vec<f64>>>,
-        key: &str,
-        n: usize,
-        default: f64,
-    ) -> R<Vec<f64>> {
+    fn vector(&self, v: Option<Spanned<Vec<f64>>>, key: &str, n: usize, default: f64) -> R<Vec<f64>> {
         let Some(v) = v else {
             return Ok(vec![default; n]);
         };
@@ -201,31 +189,17 @@ impl Validator<'_> {
             return self.err(
                 Some(v.span()),
                 key,
-                format!(
-                    "needs {n} entries (one per joint), got {}",
-                    v.get_ref().len()
-                ),
+                format!("needs {n} entries (one per joint), got {}", v.get_ref().len()),
             );
         }
         if let Some(bad) = v.get_ref().iter().find(|x| !x.is_finite()) {
-            return self.err(
-                Some(v.span()),
-                key,
-                format!("entries must be finite, got {bad}"),
-            );
+            return self.err(Some(v.span()), key, format!("entries must be finite, got {bad}"));
         }
         Ok(v.into_inner())
     }
 
     /// A gain: scalar (same for all n axes) or n entries, each finite and > 0 (>= 0 if `allow_zero`).
-    fn gain(
-        &self,
-        g: Spanned<Gain>,
-        key: &str,
-        n: usize,
-        what: &str,
-        allow_zero: bool,
-    ) -> R<Vec<f64>> {
+    fn gain(&self, g: Spanned<Gain>, key: &str, n: usize, what: &str, allow_zero: bool) -> R<Vec<f64>> {
         let span = g.span();
         let v = match g.into_inner() {
             Gain::Scalar(x) => vec![x; n],
@@ -243,7 +217,13 @@ impl Validator<'_> {
             .find(|x| !x.is_finite() || **x < 0.0 || (!allow_zero && **x == 0.0))
         {
             let bound = if allow_zero { ">= 0" } else { "> 0" };
-            return self.err(Some(span), key, format!("every entry must be finite and {bound} (the gain matrix must be positive definite), got {bad}"));
+            return self.err(
+                Some(span),
+                key,
+                format!(
+                    "every entry must be finite and {bound} (the gain matrix must be positive definite), got {bad}"
+                ),
+            );
         }
         Ok(v)
     }
@@ -268,33 +248,19 @@ impl Validator<'_> {
                 return self.err(Some(v.span()), &format!("{key}.{k}"), "must be finite");
             }
         }
-        let missing: Vec<_> = names
-            .iter()
-            .filter(|n| !table.contains_key(**n))
-            .copied()
-            .collect();
+        let missing: Vec<_> = names.iter().filter(|n| !table.contains_key(**n)).copied().collect();
         if !missing.is_empty() {
             return self.err(
                 Some(span),
                 key,
-                format!(
-                    "missing parameter(s) {} for arm {}",
-                    missing.join(", "),
-                    arm.name()
-                ),
+                format!("missing parameter(s) {} for arm {}", missing.join(", "), arm.name()),
             );
         }
         Ok(names.iter().map(|n| *table[*n].get_ref()).collect())
     }
 
     /// Physical parameters: the inertia matrix must be positive definite at every q.
-    fn physical(
-        &self,
-        theta: &[f64],
-        arm: &ArmSpec,
-        key: &str,
-        span: Option<std::ops::Range<usize>>,
-    ) -> R<()> {
+    fn physical(&self, theta: &[f64], arm: &ArmSpec, key: &str, span: Option<std::ops::Range<usize>>) -> R<()> {
         if let Some(q) = build::first_non_pd_configuration(arm, theta) {
             return self.err(span, key, format!("parameters {theta:?} give an inertia matrix that is not positive definite (at q = {q:?}); masses and inertias must be positive"));
         }
@@ -361,11 +327,7 @@ impl Validator<'_> {
             theta: plant_theta,
             substeps,
             torque_limit,
-            command_timeout_s: self.positive(
-                p.command_timeout_ms,
-                "plant.command_timeout_ms",
-                50.0,
-            )? / 1e3,
+            command_timeout_s: self.positive(p.command_timeout_ms, "plant.command_timeout_ms", 50.0)? / 1e3,
         };
 
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
@@ -410,25 +372,14 @@ impl Validator<'_> {
                 return self.err(
                     Some(a.model.span()),
                     "arm.model",
-                    format!(
-                        "unknown arm {other:?}; expected one of {}",
-                        ArmSpec::NAMES.join(", ")
-                    ),
+                    format!("unknown arm {other:?}; expected one of {}", ArmSpec::NAMES.join(", ")),
                 )
             }
         };
         if !matches!(arm, ArmSpec::Lewis { .. }) {
-            for (k, v) in [
-                ("arm.a1", &a.a1),
-                ("arm.a2", &a.a2),
-                ("arm.gravity", &a.gravity),
-            ] {
+            for (k, v) in [("arm.a1", &a.a1), ("arm.a2", &a.a2), ("arm.gravity", &a.gravity)] {
                 if let Some(v) = v {
-                    return self.err(
-                        Some(v.span()),
-                        k,
-                        format!("is not a parameter of arm {model}"),
-                    );
+                    return self.err(Some(v.span()), k, format!("is not a parameter of arm {model}"));
                 }
             }
         }
@@ -449,22 +400,38 @@ impl Validator<'_> {
             return self.err(
                 Some(c.law.span()),
                 "controller.law",
-                format!(
-                    "unknown law {law_name:?}; expected one of {}",
-                    names.join(", ")
-                ),
+                format!("unknown law {law_name:?}; expected one of {}", names.join(", ")),
             );
         };
-        let (theta, theta_span) = match (c.theta, c.theta_scale) {
-            (Some(_), Some(s)) => return self.err(Some(s.span()), "controller.theta_scale", "give either controller.theta or controller.theta_scale, not both"),
-            (Some(t), None) => {
-                let sp = t.span();
-                (self.theta(t, "controller.theta", arm)?, Some(sp))
-            }
-            (None, Some(s)) if s.get_ref().is_finite() => (truth.iter().map(|x| x * s.get_ref()).collect(), Some(s.span())),
-            (None, Some(s)) => return self.err(Some(s.span()), "controller.theta_scale", format!("must be finite, got {}", s.get_ref())),
-            (None, None) => return self.err(None, "controller.theta", "missing: give the controller's model parameters / initial estimates (or controller.theta_scale)"),
-        };
+        let (theta, theta_span) =
+            match (c.theta, c.theta_scale) {
+                (Some(_), Some(s)) => {
+                    return self.err(
+                        Some(s.span()),
+                        "controller.theta_scale",
+                        "give either controller.theta or controller.theta_scale, not both",
+                    )
+                }
+                (Some(t), None) => {
+                    let sp = t.span();
+                    (self.theta(t, "controller.theta", arm)?, Some(sp))
+                }
+                (None, Some(s)) if s.get_ref().is_finite() => {
+                    (truth.iter().map(|x| x * s.get_ref()).collect(), Some(s.span()))
+                }
+                (None, Some(s)) => {
+                    return self.err(
+                        Some(s.span()),
+                        "controller.theta_scale",
+                        format!("must be finite, got {}", s.get_ref()),
+                    )
+                }
+                (None, None) => return self.err(
+                    None,
+                    "controller.theta",
+                    "missing: give the controller's model parameters / initial estimates (or controller.theta_scale)",
+                ),
+            };
         // Which gains each law takes; any other given gain is an error, not silently ignored.
         let (needs, adaptive): (&[&str], bool) = match law {
             LawId::PdGravity | LawId::ComputedTorque => (&["kp", "kd"], false),
@@ -475,28 +442,23 @@ impl Validator<'_> {
             // must be physical.
             self.physical(&theta, arm, "controller.theta", theta_span)?;
         }
-        let take =
-            |key: &str, g: Option<Spanned<Gain>>, len: usize, what: &str| -> R<Option<Vec<f64>>> {
-                let full = format!("controller.{key}");
-                match (needs.contains(&key), g) {
-                    (true, Some(g)) => self.gain(g, &full, len, what, false).map(Some),
-                    (true, None) => self.err(
-                        None,
-                        &full,
-                        format!("missing: law {} needs {}", law.name(), needs.join(", ")),
-                    ),
-                    (false, Some(g)) => self.err(
-                        Some(g.span()),
-                        &full,
-                        format!(
-                            "is not used by law {} (it takes {})",
-                            law.name(),
-                            needs.join(", ")
-                        ),
-                    ),
-                    (false, None) => Ok(None),
-                }
-            };
+        let take = |key: &str, g: Option<Spanned<Gain>>, len: usize, what: &str| -> R<Option<Vec<f64>>> {
+            let full = format!("controller.{key}");
+            match (needs.contains(&key), g) {
+                (true, Some(g)) => self.gain(g, &full, len, what, false).map(Some),
+                (true, None) => self.err(
+                    None,
+                    &full,
+                    format!("missing: law {} needs {}", law.name(), needs.join(", ")),
+                ),
+                (false, Some(g)) => self.err(
+                    Some(g.span()),
+                    &full,
+                    format!("is not used by law {} (it takes {})", law.name(), needs.join(", ")),
+                ),
+                (false, None) => Ok(None),
+            }
+        };
         Ok(ControllerSpec {
             law,
             kp: take("kp", c.kp, n, "joint")?,
@@ -517,9 +479,7 @@ impl Validator<'_> {
                 return self.err(
                     Some(t.kind.span()),
                     "trajectory.kind",
-                    format!(
-                        "unknown trajectory {other:?}; expected hold, sinusoid or sadegh_horowitz"
-                    ),
+                    format!("unknown trajectory {other:?}; expected hold, sinusoid or sadegh_horowitz"),
                 )
             }
         };
@@ -582,9 +542,7 @@ impl Validator<'_> {
                     return self.err(
                         Some(c.span()),
                         "realtime.cpu_affinity",
-                        format!(
-                            "CPU index must be in 0..1024, got {bad} (this machine has {ncpu})"
-                        ),
+                        format!("CPU index must be in 0..1024, got {bad} (this machine has {ncpu})"),
                     );
                 }
                 c.into_inner().into_iter().map(|x| x as usize).collect()

@@ -53,20 +53,10 @@ fn semantic_errors_point_at_the_value() {
     let cases: &[(&str, &str, &str, usize)] = &[
         ("rate_hz = 1000", "rate_hz = 0", "run.rate_hz", 4),
         ("kd = 20", "kd = -1", "controller.kd", 13),
-        (
-            "lambda = [5, 5]",
-            "lambda = [5, 5, 5]",
-            "controller.lambda",
-            14,
-        ),
+        ("lambda = [5, 5]", "lambda = [5, 5, 5]", "controller.lambda", 14),
         ("gamma = 10", "gamma = [1, 2, 3]", "controller.gamma", 15),
         ("model = \"lewis\"", "model = \"scara\"", "arm.model", 7),
-        (
-            "law = \"slotine_li\"",
-            "law = \"magic\"",
-            "controller.law",
-            11,
-        ),
+        ("law = \"slotine_li\"", "law = \"magic\"", "controller.law", 11),
         (
             "theta = { m1 = 0.8, m2 = 2.3 }",
             "theta = { m1 = -0.8, m2 = 2.3 }",
@@ -79,20 +69,11 @@ fn semantic_errors_point_at_the_value() {
             "controller.theta.m3",
             12,
         ),
-        (
-            "kind = \"sinusoid\"",
-            "kind = \"zigzag\"",
-            "trajectory.kind",
-            17,
-        ),
+        ("kind = \"sinusoid\"", "kind = \"zigzag\"", "trajectory.kind", 17),
     ];
     for (from, to, key, line) in cases {
         let e = err_of(&GOOD.replace(from, to));
-        assert_eq!(
-            (e.key.as_str(), e.line),
-            (*key, *line),
-            "{from} -> {to}: {e}"
-        );
+        assert_eq!((e.key.as_str(), e.line), (*key, *line), "{from} -> {to}: {e}");
     }
 }
 
@@ -115,8 +96,7 @@ fn missing_gain_is_named() {
 
 #[test]
 fn theta_scale_scales_the_truth() {
-    let s =
-        parse_str(&GOOD.replace("theta = { m1 = 0.0, m2 = 0.0 }", "theta_scale = 1.3")).unwrap();
+    let s = parse_str(&GOOD.replace("theta = { m1 = 0.0, m2 = 0.0 }", "theta_scale = 1.3")).unwrap();
     assert!((s.controller.theta[1] - 2.99).abs() < 1e-12);
 }
 
@@ -133,11 +113,7 @@ fn shipped_scenarios_parse() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|e| e == "toml")
-            && !p
-                .file_name()
-                .unwrap()
-                .to_string_lossy()
-                .starts_with("iceoryx2")
+            && !p.file_name().unwrap().to_string_lossy().starts_with("iceoryx2")
         {
             load(&p).unwrap_or_else(|e| panic!("{e}"));
             n += 1;
@@ -154,9 +130,5 @@ fn fixed_laws_need_a_physical_model() {
     let e = err_of(&pd);
     assert_eq!(e.key, "controller.theta", "{e}");
     assert!(e.reason.contains("not positive definite"), "{e}");
-    parse_str(&pd.replace(
-        "theta = { m1 = 0.0, m2 = 0.0 }",
-        "theta = { m1 = 1.0, m2 = 3.0 }",
-    ))
-    .unwrap();
+    parse_str(&pd.replace("theta = { m1 = 0.0, m2 = 0.0 }", "theta = { m1 = 1.0, m2 = 3.0 }")).unwrap();
 }

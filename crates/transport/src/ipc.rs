@@ -79,18 +79,10 @@ impl Endpoint {
             .history_size(0)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| {
-                anyhow!(
-                    "cannot open service {}: {e:?}",
-                    names::service(&self.instance, service)
-                )
-            })
+            .map_err(|e| anyhow!("cannot open service {}: {e:?}", names::service(&self.instance, service)))
     }
 
-    fn event(
-        &self,
-        service: &str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>> {
+    fn event(&self, service: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>> {
         let name = self.service_name(&format!("{service}{}", names::EVENT_SUFFIX))?;
         self.node
             .service_builder(&name)
@@ -100,28 +92,22 @@ impl Endpoint {
     }
 
     /// The only publisher of `service` (a second one fails: one writer per stream).
-    pub fn publisher<T: ZeroCopySend + Debug + Copy + 'static>(
-        &self,
-        service: &str,
-    ) -> Result<Pub<T>> {
+    pub fn publisher<T: ZeroCopySend + Debug + Copy + 'static>(&self, service: &str) -> Result<Pub<T>> {
         let publisher = self.pubsub::<T>(service)?.publisher_builder().create().map_err(|e| {
-            anyhow!("cannot publish on {}: {e:?} (is another process already publishing on this instance?)", names::service(&self.instance, service))
+            anyhow!(
+                "cannot publish on {}: {e:?} (is another process already publishing on this instance?)",
+                names::service(&self.instance, service)
+            )
         })?;
         let notifier = self
             .event(service)?
             .notifier_builder()
             .create()
             .map_err(|e| anyhow!("notifier for {service}: {e:?}"))?;
-        Ok(Pub {
-            publisher,
-            notifier,
-        })
+        Ok(Pub { publisher, notifier })
     }
 
-    pub fn subscriber<T: ZeroCopySend + Debug + Copy + 'static>(
-        &self,
-        service: &str,
-    ) -> Result<Sub<T>> {
+    pub fn subscriber<T: ZeroCopySend + Debug + Copy + 'static>(&self, service: &str) -> Result<Sub<T>> {
         let subscriber = self
             .pubsub::<T>(service)?
             .subscriber_builder()
@@ -132,10 +118,7 @@ impl Endpoint {
             .listener_builder()
             .create()
             .map_err(|e| anyhow!("listener for {service}: {e:?}"))?;
-        Ok(Sub {
-            subscriber,
-            listener,
-        })
+        Ok(Sub { subscriber, listener })
     }
 
     /// Remove what crashed processes left behind (their publisher slots, shared memory).
@@ -154,23 +137,15 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Pub<T> {
     /// Zero-copy publish: loan a chunk, write, send. Returns the number of subscribers reached.
     #[inline]
     pub fn send(&self, value: T) -> Result<usize> {
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| anyhow!("loan: {e:?}"))?;
-        sample
-            .write_payload(value)
-            .send()
-            .map_err(|e| anyhow!("send: {e:?}"))
+        let sample = self.publisher.loan_uninit().map_err(|e| anyhow!("loan: {e:?}"))?;
+        sample.write_payload(value).send().map_err(|e| anyhow!("send: {e:?}"))
     }
 
     /// Publish and wake any reader blocked in [`Sub::wait`] (lockstep).
     #[inline]
     pub fn send_and_notify(&self, value: T) -> Result<usize> {
         let n = self.send(value)?;
-        self.notifier
-            .notify()
-            .map_err(|e| anyhow!("notify: {e:?}"))?;
+        self.notifier.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
         Ok(n)
     }
 }
@@ -186,11 +161,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
     #[inline]
     pub fn latest(&self) -> Result<Option<T>> {
         let mut newest = None;
-        while let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(|e| anyhow!("receive: {e:?}"))?
-        {
+        while let Some(sample) = self.subscriber.receive().map_err(|e| anyhow!("receive: {e:?}"))? {
             newest = Some(*sample);
         }
         Ok(newest)
@@ -199,11 +170,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
     /// Call `f` on every queued sample, oldest first.
     pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize> {
         let mut n = 0;
-        while let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(|e| anyhow!("receive: {e:?}"))?
-        {
+        while let Some(sample) = self.subscriber.receive().map_err(|e| anyhow!("receive: {e:?}"))? {
             f(&sample);
             n += 1;
         }

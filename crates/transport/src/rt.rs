@@ -36,10 +36,7 @@ impl RtReport {
     /// One preflight line: `requested -> obtained` for each item.
     pub fn line(&self) -> String {
         let sched = match self.requested_fifo_priority {
-            Some(p) => format!(
-                "SCHED_FIFO {p} requested -> {} {}",
-                self.policy, self.priority
-            ),
+            Some(p) => format!("SCHED_FIFO {p} requested -> {} {}", self.policy, self.priority),
             None => format!("{} (no real-time priority requested)", self.policy),
         };
         let cpus = if self.requested_cpus.is_empty() {
@@ -90,8 +87,7 @@ fn read_back(report: &mut RtReport) {
     }
     // SAFETY: PR_GET_TIMERSLACK takes no pointer arguments.
     report.timer_slack_ns = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) } as i64;
-    report.preempt_rt =
-        std::fs::read_to_string("/sys/kernel/realtime").is_ok_and(|s| s.trim() == "1");
+    report.preempt_rt = std::fs::read_to_string("/sys/kernel/realtime").is_ok_and(|s| s.trim() == "1");
 }
 
 /// Apply the requests to the calling thread; never fails, reports instead. The timer slack is
@@ -127,21 +123,16 @@ pub fn apply_to_current_thread(req: &RtRequest) -> RtReport {
         if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
             report.memory_locked = true;
         } else {
-            report.errors.push(format!(
-                "mlockall failed: {}",
-                std::io::Error::last_os_error()
-            ));
+            report
+                .errors
+                .push(format!("mlockall failed: {}", std::io::Error::last_os_error()));
         }
     }
     if let Some(p) = req.fifo_priority {
         let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
         let res = p.try_into().map_err(|e| format!("{e:?}")).and_then(|v| {
-            set_thread_priority_and_policy(
-                thread_native_id(),
-                ThreadPriority::Crossplatform(v),
-                fifo,
-            )
-            .map_err(|e| format!("{e:?}"))
+            set_thread_priority_and_policy(thread_native_id(), ThreadPriority::Crossplatform(v), fifo)
+                .map_err(|e| format!("{e:?}"))
         });
         if let Err(e) = res {
             report.errors.push(format!("SCHED_FIFO {p} refused: {e}"));

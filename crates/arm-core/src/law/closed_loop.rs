@@ -85,8 +85,7 @@ fn slotine_li_lyapunov_function_decreases() {
         };
         let out = law.compute(&input, if n == 0 { 0.0 } else { dt });
         let th_err = law.theta_hat() - truth;
-        let v = 0.5 * out.s.dot(&(plant.model.mass_matrix(&plant.q) * out.s))
-            + 0.5 * th_err.dot(&(th_err / 10.0));
+        let v = 0.5 * out.s.dot(&(plant.model.mass_matrix(&plant.q) * out.s)) + 0.5 * th_err.dot(&(th_err / 10.0));
         assert!(
             v <= v_prev + 1e-6 * (1.0 + v_prev.min(1e6)),
             "V grew at t={t}: {v_prev} -> {v}"
@@ -111,10 +110,7 @@ fn pd_gravity_error_is_much_larger_than_adaptive() {
     let pd = tail_max(&mut lewis_plant(), &mut law, &sin_cos_traj(), 10.0);
     let mut sl = slotine_li_lewis(SVector::zeros());
     let ad = tail_max(&mut lewis_plant(), &mut sl, &sin_cos_traj(), 10.0);
-    assert!(
-        pd.amax() > 10.0 * ad.amax(),
-        "PD {pd:?} vs Slotine-Li {ad:?}"
-    );
+    assert!(pd.amax() > 10.0 * ad.amax(), "PD {pd:?} vs Slotine-Li {ad:?}");
 }
 
 #[test]
@@ -139,20 +135,10 @@ fn computed_torque_exact_model_reaches_discrete_floor_wrong_model_does_not() {
         kp: diag(&VecN::<2>::repeat(100.0)),
         kd: diag(&VecN::<2>::repeat(20.0)),
     };
-    let exact = tail_max(
-        &mut lewis_plant(),
-        &mut ct(LewisArm::lecture()),
-        &sin_cos_traj(),
-        10.0,
-    );
+    let exact = tail_max(&mut lewis_plant(), &mut ct(LewisArm::lecture()), &sin_cos_traj(), 10.0);
     let mut wrong_model = LewisArm::lecture();
     wrong_model.set_theta(&(wrong_model.theta() * 1.3));
-    let wrong = tail_max(
-        &mut lewis_plant(),
-        &mut ct(wrong_model),
-        &sin_cos_traj(),
-        10.0,
-    );
+    let wrong = tail_max(&mut lewis_plant(), &mut ct(wrong_model), &sin_cos_traj(), 10.0);
     assert!(exact.amax() < 1e-3, "exact model: {exact:?}");
     assert!(
         wrong.amax() > 5.0 * exact.amax(),

@@ -20,13 +20,7 @@ pub struct SlotineLi<const N: usize, const P: usize, M: ArmModel<N, P>> {
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
-    pub fn new(
-        model: M,
-        kd: MatN<N>,
-        lambda: MatN<N>,
-        gamma: SMatrix<f64, P, P>,
-        theta0: SVector<f64, P>,
-    ) -> Self {
+    pub fn new(model: M, kd: MatN<N>, lambda: MatN<N>, gamma: SMatrix<f64, P, P>, theta0: SVector<f64, P>) -> Self {
         let names = model.param_names();
         Self {
             model,

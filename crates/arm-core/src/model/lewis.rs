@@ -74,28 +74,18 @@ impl ArmModel<2, 2> for LewisArm {
         let g = self.gravity;
         (self.m1 + self.m2) * g * self.a1 * q[0].sin() + self.m2 * g * self.a2 * (q[0] + q[1]).sin()
     }
-    fn regressor(
-        &self,
-        q: &VecN<2>,
-        qd: &VecN<2>,
-        xi: &VecN<2>,
-        zeta: &VecN<2>,
-    ) -> SMatrix<f64, 2, 2> {
+    fn regressor(&self, q: &VecN<2>, qd: &VecN<2>, xi: &VecN<2>, zeta: &VecN<2>) -> SMatrix<f64, 2, 2> {
         let (a1, a2, g) = (self.a1, self.a2, self.gravity);
         let (c1, c2, s2, c12) = (q[0].cos(), q[1].cos(), q[1].sin(), (q[0] + q[1]).cos());
         let hs = a1 * a2 * s2; // h / m2
                                // column m1: only the a1^2 inertia and the a1 c1 gravity of the first joint
         let y11 = a1 * a1 * zeta[0] + g * a1 * c1;
         // column m2
-        let y12 = (a1 * a1 + a2 * a2 + 2.0 * a1 * a2 * c2) * zeta[0]
-            + (a2 * a2 + a1 * a2 * c2) * zeta[1]
+        let y12 = (a1 * a1 + a2 * a2 + 2.0 * a1 * a2 * c2) * zeta[0] + (a2 * a2 + a1 * a2 * c2) * zeta[1]
             - hs * qd[1] * xi[0]
             - hs * (qd[0] + qd[1]) * xi[1]
             + g * (a1 * c1 + a2 * c12);
-        let y22 = (a2 * a2 + a1 * a2 * c2) * zeta[0]
-            + a2 * a2 * zeta[1]
-            + hs * qd[0] * xi[0]
-            + g * a2 * c12;
+        let y22 = (a2 * a2 + a1 * a2 * c2) * zeta[0] + a2 * a2 * zeta[1] + hs * qd[0] * xi[0] + g * a2 * c12;
         SMatrix::<f64, 2, 2>::new(y11, y12, 0.0, y22)
     }
 }

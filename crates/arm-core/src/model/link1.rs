@@ -54,13 +54,7 @@ impl ArmModel<1, 3> for Link1 {
         self.mgd * (1.0 - q[0].cos())
     }
     // Y = [zeta, xi, sin q]
-    fn regressor(
-        &self,
-        q: &VecN<1>,
-        _qd: &VecN<1>,
-        xi: &VecN<1>,
-        zeta: &VecN<1>,
-    ) -> SMatrix<f64, 1, 3> {
+    fn regressor(&self, q: &VecN<1>, _qd: &VecN<1>, xi: &VecN<1>, zeta: &VecN<1>) -> SMatrix<f64, 1, 3> {
         SMatrix::<f64, 1, 3>::new(zeta[0], xi[0], q[0].sin())
     }
 }

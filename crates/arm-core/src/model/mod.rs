@@ -46,13 +46,7 @@ pub trait ArmModel<const N: usize, const P: usize>: Clone + Send + 'static {
     fn potential_energy(&self, q: &VecN<N>) -> f64;
 
     /// Regressor Y(q, q', xi, zeta), N x P, with Y theta = M(q) zeta + C(q,q') xi + F xi + g(q).
-    fn regressor(
-        &self,
-        q: &VecN<N>,
-        qd: &VecN<N>,
-        xi: &VecN<N>,
-        zeta: &VecN<N>,
-    ) -> SMatrix<f64, N, P>;
+    fn regressor(&self, q: &VecN<N>, qd: &VecN<N>, xi: &VecN<N>, zeta: &VecN<N>) -> SMatrix<f64, N, P>;
 
     /// Inverse dynamics M zeta + C(q,q') xi + F xi + g from the model matrices.
     fn inverse_dynamics(&self, q: &VecN<N>, qd: &VecN<N>, xi: &VecN<N>, zeta: &VecN<N>) -> VecN<N> {
@@ -109,18 +103,8 @@ mod tests {
             ..LewisArm::lecture()
         };
         let (q, qd) = (VecN::<2>::from(Q), VecN::<2>::from(QD));
-        assert_close(
-            &m.mass_matrix(&q),
-            &[8.918274, 4.059137, 4.059137, 2.3],
-            1e-6,
-            "M",
-        );
-        assert_close(
-            &m.coriolis(&q, &qd),
-            &[-2.963401, -1.481701, -1.481701, 0.0],
-            1e-6,
-            "C",
-        );
+        assert_close(&m.mass_matrix(&q), &[8.918274, 4.059137, 4.059137, 2.3], 1e-6, "M");
+        assert_close(&m.coriolis(&q, &qd), &[-2.963401, -1.481701, -1.481701, 0.0], 1e-6, "C");
         assert_close(&m.gravity(&q), &[49.834637, 20.781899], 1e-6, "g");
     }
 
@@ -133,12 +117,7 @@ mod tests {
             ..LewisArm::lecture()
         };
         let q = VecN::<2>::from(Q);
-        assert_close(
-            &m.mass_matrix(&q),
-            &[4.529684, 1.764842, 1.764842, 1.0],
-            1e-6,
-            "M",
-        );
+        assert_close(&m.mass_matrix(&q), &[4.529684, 1.764842, 1.764842, 1.0], 1e-6, "M");
         assert_close(&m.gravity(&q), &[27.779310, 9.035608], 1e-6, "g");
     }
 
@@ -153,18 +132,8 @@ mod tests {
             "a",
         );
         let (q, qd) = (VecN::<2>::from(Q), VecN::<2>::from(QD));
-        assert_close(
-            &m.mass_matrix(&q),
-            &[4.156633, 1.378317, 1.378317, 0.97],
-            1e-4,
-            "M",
-        );
-        assert_close(
-            &m.coriolis(&q, &qd),
-            &[-2.256792, -1.128396, -1.128396, 0.0],
-            1e-4,
-            "C",
-        );
+        assert_close(&m.mass_matrix(&q), &[4.156633, 1.378317, 1.378317, 0.97], 1e-4, "M");
+        assert_close(&m.coriolis(&q, &qd), &[-2.256792, -1.128396, -1.128396, 0.0], 1e-4, "C");
     }
 
     #[test]

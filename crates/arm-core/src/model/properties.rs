@@ -14,14 +14,8 @@ pub fn check_mass_matrix_spd<const N: usize, const P: usize>(m: &impl ArmModel<N
     for _ in 0..200 {
         let q = random_vec::<N>(&mut rng, 3.0);
         let mm = m.mass_matrix(&q);
-        assert!(
-            (mm - mm.transpose()).norm() < 1e-12,
-            "M not symmetric at {q:?}"
-        );
-        assert!(
-            mm.cholesky().is_some(),
-            "M not positive definite at {q:?}: {mm}"
-        );
+        assert!((mm - mm.transpose()).norm() < 1e-12, "M not symmetric at {q:?}");
+        assert!(mm.cholesky().is_some(), "M not positive definite at {q:?}: {mm}");
         let x = random_vec::<N>(&mut rng, 1.0);
         assert!(x.dot(&(mm * x)) > 0.0, "x^T M x <= 0 at {q:?}");
     }
@@ -35,18 +29,11 @@ pub fn check_skew_symmetry<const N: usize, const P: usize>(m: &impl ArmModel<N, 
         let q = random_vec::<N>(&mut rng, 3.0);
         let qd = random_vec::<N>(&mut rng, 2.0);
         let x = random_vec::<N>(&mut rng, 1.0);
-        let mdot: MatN<N> =
-            (m.mass_matrix(&(q + qd * h)) - m.mass_matrix(&(q - qd * h))) / (2.0 * h);
+        let mdot: MatN<N> = (m.mass_matrix(&(q + qd * h)) - m.mass_matrix(&(q - qd * h))) / (2.0 * h);
         let n = mdot - 2.0 * m.coriolis(&q, &qd);
         let quad = x.dot(&(n * x));
-        assert!(
-            quad.abs() < 1e-6,
-            "x^T(M'-2C)x = {quad} at q={q:?} qd={qd:?}"
-        );
-        assert!(
-            (n + n.transpose()).norm() < 1e-6,
-            "M' - 2C not skew at q={q:?}"
-        );
+        assert!(quad.abs() < 1e-6, "x^T(M'-2C)x = {quad} at q={q:?} qd={qd:?}");
+        assert!((n + n.transpose()).norm() < 1e-6, "M' - 2C not skew at q={q:?}");
     }
 }
 
@@ -56,9 +43,7 @@ pub fn check_regressor<const N: usize, const P: usize>(m: &impl ArmModel<N, P>) 
     let mut other = m.clone();
     for i in 0..200 {
         if i % 2 == 1 {
-            other.set_theta(&nalgebra::SVector::<f64, P>::from_fn(|_, _| {
-                rng.uniform(0.1, 3.0)
-            }));
+            other.set_theta(&nalgebra::SVector::<f64, P>::from_fn(|_, _| rng.uniform(0.1, 3.0)));
         }
         let q = random_vec::<N>(&mut rng, 3.0);
         let qd = random_vec::<N>(&mut rng, 2.0);
@@ -77,9 +62,7 @@ pub fn check_regressor<const N: usize, const P: usize>(m: &impl ArmModel<N, P>) 
 }
 
 /// g = dU/dq (central differences), so the energy used in the conservation test is the right one.
-pub fn check_gravity_is_potential_gradient<const N: usize, const P: usize>(
-    m: &impl ArmModel<N, P>,
-) {
+pub fn check_gravity_is_potential_gradient<const N: usize, const P: usize>(m: &impl ArmModel<N, P>) {
     let mut rng = SplitMix64::new(4);
     let h = 1e-6;
     for _ in 0..100 {

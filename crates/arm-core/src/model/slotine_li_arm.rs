@@ -14,16 +14,7 @@ impl SlotineLiArm {
     /// Textbook values: m1 = 1, l1 = 1, me = 2, delta_e = 30 deg, I1 = 0.12, lc1 = 0.5,
     /// Ie = 0.25, lce = 0.6, giving a = (3.34, 0.97, 1.0392, 0.60).
     pub fn textbook() -> Self {
-        let (m1, l1, me, de, i1, lc1, ie, lce) = (
-            1.0f64,
-            1.0f64,
-            2.0f64,
-            30f64.to_radians(),
-            0.12,
-            0.5,
-            0.25,
-            0.6,
-        );
+        let (m1, l1, me, de, i1, lc1, ie, lce) = (1.0f64, 1.0f64, 2.0f64, 30f64.to_radians(), 0.12, 0.5, 0.25, 0.6);
         Self {
             a: [
                 i1 + m1 * lc1 * lc1 + ie + me * lce * lce + me * l1 * l1,
@@ -69,13 +60,7 @@ impl ArmModel<2, 4> for SlotineLiArm {
     fn potential_energy(&self, _q: &VecN<2>) -> f64 {
         0.0
     }
-    fn regressor(
-        &self,
-        q: &VecN<2>,
-        qd: &VecN<2>,
-        xi: &VecN<2>,
-        zeta: &VecN<2>,
-    ) -> SMatrix<f64, 2, 4> {
+    fn regressor(&self, q: &VecN<2>, qd: &VecN<2>, xi: &VecN<2>, zeta: &VecN<2>) -> SMatrix<f64, 2, 4> {
         let (c2, s2) = (q[1].cos(), q[1].sin());
         let (w1, w12) = (qd[0], qd[0] + qd[1]);
         // d(h)/d(a3) = s2, d(h)/d(a4) = -c2
