@@ -1,7 +1,8 @@
 //! `armctl run`: the three processes of a run, started, watched and stopped together.
 
 use crate::report;
-use std::path::{Path, PathBuf};
+use std::os::unix::process::CommandExt;
+use std::path::PathBuf;
 use std::process::{Child, Command, ExitCode, ExitStatus};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -23,6 +24,10 @@ pub struct RunArgs {
     /// Instance name [default: a fresh one per run].
     #[arg(long)]
     pub instance: Option<String>,
+    /// Lockstep: how the nodes wait for each other: block, spin or hybrid (spinning is opt-in:
+    /// it keeps two cores busy).
+    #[arg(long, default_value = "block", value_parser = ["block", "spin", "hybrid"])]
+    pub wait: String,
     /// Do not start the monitor.
     #[arg(long)]
     pub no_monitor: bool,
@@ -67,27 +72,29 @@ impl Proc {
     }
 }
 
-fn sibling(name: &str) -> Result<PathBuf, String> {
-    let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl itself: {e}"))?;
-    let p = exe
-        .parent()
-        .map(|d| d.join(name))
-        .ok_or("armctl has no parent directory")?;
-    if p.exists() {
-        Ok(p)
-    } else {
-        Err(format!(
-            "{} not found next to armctl (build the workspace: cargo build --release)",
-            p.display()
-        ))
-    }
-}
+pub const PLANT: &str = "plant-sim-node";
+pub const CONTROLLER: &str = "controller-node";
+pub const MONITOR: &str = "monitor";
 
-fn spawn(name: &'static str, bin: &Path, args: &[String]) -> Result<Proc, String> {
-    let child = Command::new(bin)
-        .args(args)
+/// Start node `name` as `armctl <name> ARGS` in a process of its own.
+fn spawn(name: &'static str, args: &[String]) -> Result<Proc, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl itself: {e}"))?;
+    let mut cmd = Command::new(&exe);
+    cmd.arg(name).args(args);
+    // If armctl itself dies (even by SIGKILL), the kernel sends SIGTERM to its children, so a
+    // run never leaves orphaned nodes behind.
+    // SAFETY: prctl is async-signal-safe; the closure touches no memory of the parent.
+    unsafe {
+        cmd.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let child = cmd
         .spawn()
-        .map_err(|e| format!("cannot start {name} ({}): {e}", bin.display()))?;
+        .map_err(|e| format!("cannot start {name} ({} {name}): {e}", exe.display()))?;
     Ok(Proc {
         name,
         child,
@@ -147,7 +154,7 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         instance.clone(),
     ];
     if a.lockstep {
-        common.push("--lockstep".into());
+        common.extend(["--lockstep".into(), "--wait".into(), a.wait.clone()]);
     }
     let mut plant_args = common.clone();
     let mut ctl_args = common;
@@ -166,16 +173,16 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         scenario.arm.name(),
         out.display()
     );
-    let mut procs = vec![spawn("plant-sim-node", &sibling("plant-sim-node")?, &plant_args)?];
+    let mut procs = vec![spawn(PLANT, &plant_args)?];
     let started = (|| -> Result<(), String> {
-        procs.push(spawn("controller-node", &sibling("controller-node")?, &ctl_args)?);
+        procs.push(spawn(CONTROLLER, &ctl_args)?);
         if !a.no_monitor {
             let mon = [
                 "--instance".to_string(),
                 instance.clone(),
                 "--exit-when-finished".into(),
             ];
-            procs.push(spawn("monitor", &sibling("monitor")?, &mon)?);
+            procs.push(spawn(MONITOR, &mon)?);
         }
         Ok(())
     })();

@@ -36,6 +36,21 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
+    // `armctl <node> ARGS` runs that node: the launcher starts each node as a separate process
+    // of this same executable, so the three always come from the same build.
+    let mut argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    if let Some(node) = argv.get(1).and_then(|a| a.to_str()).map(str::to_owned) {
+        let run: Option<fn(Vec<std::ffi::OsString>) -> ExitCode> = match node.as_str() {
+            launch::PLANT => Some(plant_sim_node::main_with),
+            launch::CONTROLLER => Some(controller_node::main_with),
+            launch::MONITOR => Some(monitor::main_with),
+            _ => None,
+        };
+        if let Some(run) = run {
+            argv.remove(0);
+            return run(argv);
+        }
+    }
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
@@ -72,5 +87,5 @@ fn main() -> ExitCode {
 }
 
 fn transport_exit_config() -> u8 {
-    2
+    transport::process::EXIT_CONFIG
 }

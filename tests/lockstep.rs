@@ -82,8 +82,8 @@ fn one_dof_link_tracks_with_slotine_li() {
     assert!(tail[0] < 1e-3, "{tail:?}");
 }
 
-/// The same scenario gives the same trace, bit for bit: twice through armctl, and once with
-/// the two nodes started by hand.
+/// The same scenario gives the same trace, bit for bit, whatever the wait strategy: through
+/// armctl (blocking, hybrid), and with the two nodes started by hand (spinning).
 #[test]
 fn lockstep_runs_are_identical_bit_for_bit() {
     let (a, _, _) = armctl_run(
@@ -91,7 +91,11 @@ fn lockstep_runs_are_identical_bit_for_bit() {
         "lewis_slotine_li.toml",
         &["--lockstep", "--duration", "3", "--no-monitor"],
     );
-    let (b, _, _) = armctl_run("det-b", "lewis_slotine_li.toml", &["--lockstep", "--duration", "3"]);
+    let (b, _, _) = armctl_run(
+        "det-b",
+        "lewis_slotine_li.toml",
+        &["--lockstep", "--duration", "3", "--wait", "hybrid"],
+    );
 
     let c = out_dir("det-c");
     let inst = instance("det-c");
@@ -103,6 +107,8 @@ fn lockstep_runs_are_identical_bit_for_bit() {
             "--instance",
             &inst,
             "--lockstep",
+            "--wait",
+            "spin",
             "--duration",
             "3",
         ])
@@ -115,6 +121,8 @@ fn lockstep_runs_are_identical_bit_for_bit() {
             "--instance",
             &inst,
             "--lockstep",
+            "--wait",
+            "spin",
             "--duration",
             "3",
             "--out",

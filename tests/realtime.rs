@@ -34,3 +34,53 @@ fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("wake-up lateness us"), "{stdout}");
 }
+
+/// Ctrl-C (SIGINT) to armctl stops every process cleanly: the controller still writes its
+/// summary and trace, nothing is left in shared memory.
+#[test]
+fn sigint_stops_the_run_cleanly_and_keeps_the_recording() {
+    use std::process::{Command, Stdio};
+    let out = out_dir("sigint");
+    let inst = instance("sigint");
+    let child = Command::new(ARMCTL)
+        .args([
+            "run",
+            scenario("lewis_slotine_li.toml").to_str().unwrap(),
+            "--instance",
+            &inst,
+        ])
+        .args(["--out", out.to_str().unwrap(), "--duration", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the controller is demonstrably running (its status service exists).
+    let t0 = std::time::Instant::now();
+    let controller_up = || {
+        transport::ipc::leftovers(&inst)
+            .unwrap()
+            .services
+            .iter()
+            .any(|s| s.ends_with("/controller_status"))
+    };
+    while !controller_up() {
+        assert!(t0.elapsed().as_secs() < 30, "run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s = read_summary(&out);
+    assert_eq!(s["ended_by"], "signal");
+    let ticks = s["ticks"].as_u64().unwrap();
+    assert!(ticks > 0 && s["duration_s"].as_f64().unwrap() < 60.0, "{s}");
+    let rows = std::fs::read_to_string(out.join("trace.csv")).unwrap().lines().count() as u64 - 1;
+    assert_eq!(
+        rows,
+        ticks - s["trace_records_dropped"].as_u64().unwrap(),
+        "trace lost records"
+    );
+    assert_no_leftovers(&inst);
+}

@@ -36,13 +36,23 @@ pub struct Args {
     /// Directory for trace.csv and summary.json.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Lockstep: how to wait for the peer (block, spin or hybrid = spin 50 us then block).
+    /// Spinning burns a core: opt-in only.
+    #[arg(long, default_value = "block")]
+    pub wait: transport::ipc::WaitStrategy,
     /// Give up if no joint state arrives for this long, s.
     #[arg(long, default_value_t = 30.0)]
     pub peer_timeout: f64,
 }
 
 pub fn main() -> ExitCode {
-    let args = Args::parse();
+    main_with(std::env::args_os())
+}
+
+/// Entry point with an explicit command line (the first item is the program name); `armctl`
+/// runs the node this way in a process of its own.
+pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    let args = Args::parse_from(argv);
     init_logging("controller-node");
     let mut scenario = match scenario::load(&args.config) {
         Ok(s) => s,

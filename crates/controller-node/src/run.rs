@@ -12,7 +12,7 @@ use core::time::Duration;
 use msgs::{names, pack, status_flags, ControllerStatus, JointState, LoopTiming, TorqueCommand, MAX_PARAMS};
 use scenario::{ModelVisitor, Scenario};
 use transport::clock::{now_ns, Schedule};
-use transport::ipc::{Endpoint, Pub, Sub};
+use transport::ipc::{Endpoint, Pub, Sub, WaitStrategy};
 use transport::process::StopFlag;
 use transport::rt::{apply_to_current_thread, RtRequest};
 
@@ -104,6 +104,7 @@ impl ModelVisitor for Runner<'_> {
             status_every,
             period_ns: s.period_ns(),
             lockstep: args.lockstep,
+            wait: args.wait,
             t_prev: None,
             last: None,
         };
@@ -177,6 +178,8 @@ struct Controller<const N: usize> {
     status_every: u64,
     period_ns: u64,
     lockstep: bool,
+    /// How lockstep waits for the next state.
+    wait: WaitStrategy,
     t_prev: Option<f64>,
     /// Last state used and the law's answer to it.
     last: Option<(JointState, LawOutput<N>, LawInput<N>)>,
@@ -222,7 +225,7 @@ impl<const N: usize> Controller<N> {
         // to the plant, so the time is taken before it.
         let compute_ns = if self.lockstep {
             let c = now_ns().saturating_sub(wake_ns);
-            self.io.command.send_and_notify(cmd)?;
+            self.io.command.send_to_waiting(cmd, self.wait)?;
             c
         } else {
             self.io.command.send(cmd)?;
@@ -301,7 +304,7 @@ impl<const N: usize> Controller<N> {
                 if idle >= peer_timeout {
                     bail!("no joint state for {:.1} s (is plant-sim-node running with --lockstep on the same --instance?)", peer_timeout.as_secs_f64());
                 }
-                self.io.state.wait(poll)?;
+                self.io.state.wait_with(self.wait, poll)?;
                 idle += poll;
                 continue;
             };
@@ -321,7 +324,7 @@ impl<const N: usize> Controller<N> {
                 // A re-sent state we already answered: answer again, identically.
                 Some(l) if js.seq == l => {
                     if let Some(c) = last_cmd {
-                        self.io.command.send_and_notify(c)?;
+                        self.io.command.send_to_waiting(c, self.wait)?;
                     }
                     continue;
                 }
@@ -487,6 +490,7 @@ mod alloc_tests {
                 status_every: 10,
                 period_ns: 1_000_000,
                 lockstep: false,
+                wait: WaitStrategy::Block,
                 t_prev: None,
                 last: None,
             };

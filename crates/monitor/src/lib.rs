@@ -30,7 +30,13 @@ pub struct Args {
 }
 
 pub fn main() -> ExitCode {
-    let args = Args::parse();
+    main_with(std::env::args_os())
+}
+
+/// Entry point with an explicit command line (the first item is the program name); `armctl`
+/// runs the node this way in a process of its own.
+pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    let args = Args::parse_from(argv);
     init_logging("monitor");
     if let Err(e) = names::validate_instance(&args.instance) {
         eprintln!("monitor: {e}");
@@ -132,4 +138,51 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>) -> S
         line.push_str(" [finished]");
     }
     line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn render_shows_law_error_estimates_and_timing() {
+        let mut s = ControllerStatus {
+            t: 3.25,
+            law_id: LawId::SlotineLi as u32,
+            dof: 2,
+            n_estimates: 2,
+            ..Default::default()
+        };
+        s.q_err[..2].copy_from_slice(&[1e-3, -4e-3]);
+        s.theta_hat[..2].copy_from_slice(&[0.8, 2.3]);
+        let mut t = LoopTiming {
+            ticks: 3250,
+            missed_ticks: 7,
+            ..Default::default()
+        };
+        t.lateness = LatencySummary {
+            p50_ns: 12_000,
+            p99_ns: 48_000,
+            max_ns: 310_000,
+            ..Default::default()
+        };
+        let line = render("x", &s, Some(&t));
+        for want in [
+            "t=   3.250 s",
+            "slotine_li",
+            "|q~|max=4.00e-3",
+            "theta^=[0.8000, 2.3000]",
+            "late p50/p99/max=12/48/310 us",
+            "missed=7",
+        ] {
+            assert!(line.contains(want), "{want:?} not in {line:?}");
+        }
+        s.flags = status_flags::FINISHED;
+        t.lockstep = 1;
+        let line = render("x", &s, Some(&t));
+        assert!(
+            line.contains("lockstep") && line.ends_with("[finished]") && !line.contains("late "),
+            "{line}"
+        );
+    }
 }

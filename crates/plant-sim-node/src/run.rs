@@ -9,7 +9,7 @@ use msgs::{names, pack, state_flags, JointState, TorqueCommand, MAX_DOF};
 use scenario::{ModelVisitor, Scenario};
 use std::fmt;
 use transport::clock::{now_ns, Schedule};
-use transport::ipc::{Endpoint, Pub, Sub};
+use transport::ipc::{Endpoint, Pub, Sub, WaitStrategy};
 use transport::process::StopFlag;
 
 #[derive(Debug, Default)]
@@ -79,6 +79,7 @@ impl ModelVisitor for Runner<'_> {
             summary: PlantSummary::default(),
             period_s: s.period_s(),
             stop: self.stop.clone(),
+            wait: self.args.wait,
         };
         if self.args.lockstep {
             let ticks = (duration * s.rate_hz).round() as u64;
@@ -102,6 +103,7 @@ struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
     summary: PlantSummary,
     period_s: f64,
     stop: StopFlag,
+    wait: WaitStrategy,
 }
 
 /// A command is usable if it has our DOF and finite torques.
@@ -154,7 +156,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 flags |= state_flags::END_OF_RUN;
             }
             let state = self.state(n, n * period_ns, flags, &applied);
-            self.io.state.send_and_notify(state)?;
+            self.io.state.send_to_waiting(state, self.wait)?;
             self.summary.states_published += 1;
             let mut waited = Duration::ZERO;
             let tau = loop {
@@ -180,11 +182,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 if waited >= peer_timeout {
                     bail!("no controller answered state {n} within {:.1} s (is controller-node running with --lockstep on the same --instance?)", peer_timeout.as_secs_f64());
                 }
-                self.io.command.wait(resend_every)?;
+                self.io.command.wait_with(self.wait, resend_every)?;
                 waited += resend_every;
                 if waited.as_millis().is_multiple_of(100) {
                     // Nothing for a while: send the same state again.
-                    self.io.state.send_and_notify(state)?;
+                    self.io.state.send_to_waiting(state, self.wait)?;
                     self.summary.retransmits += 1;
                 }
             };

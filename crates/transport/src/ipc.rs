@@ -20,6 +20,33 @@ pub type Svc = ipc::Service;
 const SUBSCRIBER_BUFFER: usize = 4;
 const MAX_SUBSCRIBERS: usize = 8;
 
+/// How a lockstep node waits for its peer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaitStrategy {
+    /// Block on the event until notified (polite; a cross-core wake-up costs tens of us here).
+    Block,
+    /// Busy-poll the queue (fastest hand-over; burns a core: opt-in only).
+    Spin,
+    /// Busy-poll for `spin`, then block.
+    Hybrid { spin: Duration },
+}
+
+impl std::str::FromStr for WaitStrategy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "block" => Ok(Self::Block),
+            "spin" => Ok(Self::Spin),
+            "hybrid" => Ok(Self::Hybrid {
+                spin: Duration::from_micros(50),
+            }),
+            other => Err(format!(
+                "unknown wait strategy {other:?}: expected block, spin or hybrid"
+            )),
+        }
+    }
+}
+
 /// One process's membership in a run: an iceoryx2 node named `<instance>/<role>`.
 pub struct Endpoint {
     node: Node<Svc>,
@@ -141,6 +168,17 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Pub<T> {
         sample.write_payload(value).send().map_err(|e| anyhow!("send: {e:?}"))
     }
 
+    /// Publish for a lockstep peer that waits with `peer_wait`: a spinning peer polls the
+    /// queue and needs no wake-up (saving a syscall per hand-over); others are notified.
+    #[inline]
+    pub fn send_to_waiting(&self, value: T, peer_wait: WaitStrategy) -> Result<usize> {
+        if peer_wait == WaitStrategy::Spin {
+            self.send(value)
+        } else {
+            self.send_and_notify(value)
+        }
+    }
+
     /// Publish and wake any reader blocked in [`Sub::wait`] (lockstep).
     #[inline]
     pub fn send_and_notify(&self, value: T) -> Result<usize> {
@@ -184,6 +222,35 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
             .timed_wait(|_| {}, timeout)
             .map(|_| ())
             .context("waiting for a notification")
+    }
+
+    /// Wait for samples with `strategy`; returns after at most about `timeout` either way.
+    /// Wake-ups can be spurious: check [`Sub::latest`] / [`Sub::drain`] afterwards.
+    pub fn wait_with(&self, strategy: WaitStrategy, timeout: Duration) -> Result<()> {
+        let spin_for = match strategy {
+            WaitStrategy::Block => Duration::ZERO,
+            WaitStrategy::Spin => timeout,
+            WaitStrategy::Hybrid { spin } => spin.min(timeout),
+        };
+        if !spin_for.is_zero() {
+            let t0 = std::time::Instant::now();
+            while t0.elapsed() < spin_for {
+                if self
+                    .subscriber
+                    .has_samples()
+                    .map_err(|e| anyhow!("has_samples: {e:?}"))?
+                {
+                    // Consume the pending notification so it does not cause a spurious wake later.
+                    self.listener.try_wait(|_| {}).map_err(|e| anyhow!("try_wait: {e:?}"))?;
+                    return Ok(());
+                }
+                std::hint::spin_loop();
+            }
+            if strategy == WaitStrategy::Spin {
+                return Ok(());
+            }
+        }
+        self.wait(timeout.saturating_sub(spin_for))
     }
 }
 
