@@ -49,10 +49,15 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
         (out, clipped)
     }
 
-    /// Advance by `period` with `tau` held constant (zero-order hold).
+    /// Advance by `period` with `tau` held constant (zero-order hold), in `self.substeps` steps.
     pub fn step(&mut self, tau: &VecN<N>, period: f64) -> Result<StepReport<N>, SingularInertia> {
+        self.step_with(tau, period, self.substeps)
+    }
+
+    /// Advance by `dt` with `tau` held constant, in `substeps` RK4 steps.
+    pub fn step_with(&mut self, tau: &VecN<N>, dt: f64, substeps: u32) -> Result<StepReport<N>, SingularInertia> {
         let (applied, saturated) = self.saturate(tau);
-        (self.q, self.qd) = rk4_hold(&self.model, &self.q, &self.qd, &applied, period, self.substeps)?;
+        (self.q, self.qd) = rk4_hold(&self.model, &self.q, &self.qd, &applied, dt, substeps)?;
         Ok(StepReport { applied, saturated })
     }
 }

@@ -407,8 +407,10 @@ impl<const N: usize> Controller<N> {
                     (wake.now_ns - last_fresh) as f64 / 1e9
                 );
             }
-            let t0 = *t0.get_or_insert(wake.now_ns);
-            let t = (wake.now_ns - t0) as f64 * 1e-9;
+            // Trajectory time is the state's sample time: q~ = q(t_s) - q_d(t_s) compares the same
+            // instant, and a repeated (stale) state gives dt = 0 to the adaptation.
+            let t0 = *t0.get_or_insert(js.stamp_ns);
+            let t = js.stamp_ns.saturating_sub(t0) as f64 * 1e-9;
             let age = wake.now_ns.saturating_sub(js.stamp_ns);
             self.tick(&js, t, wake.now_ns, lateness, age)?;
             if t >= s.duration_s {

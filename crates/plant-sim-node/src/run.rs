@@ -198,32 +198,79 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
         Ok(())
     }
 
+    /// Integrate from wall time `from` to `to` (ns) under `tau`, with RK4 steps no longer than
+    /// the configured substep.
+    fn advance(&mut self, from: u64, to: u64, tau: &VecN<N>, max_step_ns: u64) -> Result<(VecN<N>, bool)> {
+        if to <= from {
+            return Ok((self.plant.saturate(tau).0, false));
+        }
+        let n = (to - from).div_ceil(max_step_ns.max(1)) as u32;
+        let r = self
+            .plant
+            .step_with(tau, (to - from) as f64 * 1e-9, n)
+            .map_err(|e| anyhow::anyhow!("integration failed at q = {:?}: {e}", self.plant.q.as_slice()))?;
+        if !self.plant.q.iter().chain(self.plant.qd.iter()).all(|x| x.is_finite()) {
+            bail!(
+                "plant state diverged (non-finite q or q') under tau = {:?}",
+                r.applied.as_slice()
+            );
+        }
+        self.summary.saturated_steps += u64::from(r.saturated);
+        Ok((r.applied, r.saturated))
+    }
+
+    /// The simulated arm lives on the wall clock: at each deadline t_k it integrates the
+    /// dynamics from t_(k-1) to t_k, applying each command from the moment it was sent (its
+    /// stamp) — a zero-order hold with the true compute and transport latency — and publishes
+    /// the state of t_k stamped t_k.
     fn realtime(&mut self, period_ns: u64, timeout_ns: u64, end_ns: Option<u64>) -> Result<()> {
         tracing::info!(
             "{}",
             transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
         );
+        let max_step = period_ns / u64::from(self.plant.substeps.max(1));
         let start = now_ns();
         let mut sched = Schedule::starting_at(start + period_ns, period_ns);
+        let mut sim_ns = start + period_ns; // the wall time the plant state corresponds to
         let mut tau = VecN::<N>::zeros();
         let mut last_cmd_ns: Option<u64> = None;
         let mut timed_out = true; // brakes on until the first command
         let mut seq = 0u64;
         let mut applied = VecN::<N>::zeros();
-        let mut saturated = false;
         tracing::info!("brakes on: holding q0 until the first command arrives");
         while !self.stop.is_set() {
             let wake = sched.wait();
             if end_ns.is_some_and(|e| wake.now_ns - start >= e) {
                 break;
             }
-            let mut rejected = 0;
-            let mut fresh = None;
-            self.io
-                .command
-                .drain(|c| if valid::<N>(c) { fresh = Some(*c) } else { rejected += 1 })?;
+            let target = wake.deadline_ns;
+            if target - sim_ns > 1_000_000_000 {
+                tracing::warn!(
+                    "the plant lost {:.3} s (machine stall): not integrating the gap",
+                    (target - sim_ns) as f64 / 1e9
+                );
+                sim_ns = target - period_ns;
+            }
+            // Commands in order of arrival (the queue holds at most a few).
+            let mut fresh = [None; 8];
+            let (mut n, mut rejected) = (0, 0);
+            self.io.command.drain(|c| {
+                if !valid::<N>(c) {
+                    rejected += 1;
+                } else if n < fresh.len() {
+                    fresh[n] = Some(*c);
+                    n += 1;
+                }
+            })?;
             self.summary.rejected_commands += rejected;
-            if let Some(c) = fresh {
+            let mut saturated = false;
+            for c in fresh.iter().flatten() {
+                if last_cmd_ns.is_some() && !timed_out {
+                    let at = c.stamp_ns.clamp(sim_ns, target);
+                    let (a, s) = self.advance(sim_ns, at, &tau, max_step)?;
+                    (applied, saturated) = (a, saturated || s);
+                    sim_ns = at;
+                }
                 tau = VecN::<N>::from_column_slice(&c.tau[..N]);
                 last_cmd_ns = Some(wake.now_ns);
                 self.summary.commands += 1;
@@ -231,21 +278,22 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             let stale = last_cmd_ns.is_none_or(|t| wake.now_ns - t > timeout_ns);
             if stale != timed_out {
                 // A transition, not a per-tick event: logging here is off the steady-state path.
-                if stale {
+                if last_cmd_ns.is_some() && stale {
                     tracing::warn!("no command for {:.1} ms: applying zero torque", timeout_ns as f64 / 1e6);
-                } else {
+                } else if !stale {
                     tracing::info!("commands flowing: applying the commanded torque");
                 }
                 timed_out = stale;
             }
-            if last_cmd_ns.is_some() {
-                // Integrate every period that elapsed (at most one second's worth after a stall).
-                let steps = (1 + wake.missed).min(1_000_000_000 / period_ns);
+            if last_cmd_ns.is_none() {
+                sim_ns = target; // brakes: the arm holds q0
+            } else {
                 let cmd = if stale { VecN::<N>::zeros() } else { tau };
-                for _ in 0..steps {
-                    (applied, saturated) = self.step(&cmd)?;
-                }
-                self.summary.timeout_steps += if stale { steps } else { 0 };
+                let (a, s) = self.advance(sim_ns, target, &cmd, max_step)?;
+                (applied, saturated) = (a, saturated || s);
+                self.summary.timeout_steps += u64::from(stale);
+                self.summary.steps += 1;
+                sim_ns = target;
             }
             let mut flags = 0;
             if timed_out {
@@ -254,7 +302,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             if saturated {
                 flags |= state_flags::TORQUE_SATURATED;
             }
-            let state = self.state(seq, now_ns(), flags, &applied);
+            let state = self.state(seq, sim_ns, flags, &applied);
             self.io.state.send(state)?;
             seq += 1;
             self.summary.states_published += 1;
