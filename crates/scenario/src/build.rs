@@ -79,6 +79,7 @@ impl Scenario {
                 let theta0 = model.theta();
                 Box::new(SlotineLi::new(model, vec_n(&c.kd), vec_n(&c.lambda), gamma, theta0))
             }
+            other => unreachable!("law {} rejected by validation", other.name()),
         }
     }
 

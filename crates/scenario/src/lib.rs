@@ -436,6 +436,13 @@ impl Validator<'_> {
         let (needs, adaptive): (&[&str], bool) = match law {
             LawId::PdGravity | LawId::ComputedTorque => (&["kp", "kd"], false),
             LawId::SlotineLi => (&["kd", "lambda", "gamma"], true),
+            other => {
+                return self.err(
+                    Some(c.law.span()),
+                    "controller.law",
+                    format!("law {} is not wired into scenario files yet", other.name()),
+                )
+            }
         };
         if !adaptive {
             // The model of a fixed law is used as is (M^ inverted implicitly by the plant): it

@@ -2,11 +2,15 @@
 //! `shared/reference/control-equations.md`: q~ = q - q_d, q'_r = q'_d - Lambda q~,
 //! q''_r = q''_d - Lambda q~', s = q~' + Lambda q~.
 
+pub mod adaptation;
 mod computed_torque;
+pub mod lyapunov;
 mod pd_gravity;
 mod slotine_li;
 
+pub use adaptation::Adaptation;
 pub use computed_torque::ComputedTorque;
+pub use lyapunov::ErrorLyapunov;
 pub use pd_gravity::PdGravity;
 pub use slotine_li::SlotineLi;
 
@@ -21,10 +25,34 @@ pub enum LawId {
     PdGravity = 1,
     ComputedTorque = 2,
     SlotineLi = 3,
+    PdPlus = 4,
+    ComputedTorquePid = 5,
+    ComputedTorqueFixedInertia = 6,
+    AdaptiveComputedTorque = 7,
+    AdaptiveInverseDynamics = 8,
+    DesiredCompensation = 9,
+    SlidingMode = 10,
+    RobustPassivity = 11,
+    RobustInverseDynamics = 12,
+    NeuralNetwork = 13,
 }
 
 impl LawId {
-    pub const ALL: [LawId; 3] = [LawId::PdGravity, LawId::ComputedTorque, LawId::SlotineLi];
+    pub const ALL: [LawId; 13] = [
+        LawId::PdGravity,
+        LawId::ComputedTorque,
+        LawId::SlotineLi,
+        LawId::PdPlus,
+        LawId::ComputedTorquePid,
+        LawId::ComputedTorqueFixedInertia,
+        LawId::AdaptiveComputedTorque,
+        LawId::AdaptiveInverseDynamics,
+        LawId::DesiredCompensation,
+        LawId::SlidingMode,
+        LawId::RobustPassivity,
+        LawId::RobustInverseDynamics,
+        LawId::NeuralNetwork,
+    ];
 
     /// The name used in scenario files and reports.
     pub fn name(self) -> &'static str {
@@ -32,6 +60,16 @@ impl LawId {
             LawId::PdGravity => "pd_gravity",
             LawId::ComputedTorque => "computed_torque",
             LawId::SlotineLi => "slotine_li",
+            LawId::PdPlus => "pd_plus",
+            LawId::ComputedTorquePid => "computed_torque_pid",
+            LawId::ComputedTorqueFixedInertia => "computed_torque_fixed_inertia",
+            LawId::AdaptiveComputedTorque => "adaptive_computed_torque",
+            LawId::AdaptiveInverseDynamics => "adaptive_inverse_dynamics",
+            LawId::DesiredCompensation => "desired_compensation",
+            LawId::SlidingMode => "sliding_mode",
+            LawId::RobustPassivity => "robust_passivity",
+            LawId::RobustInverseDynamics => "robust_inverse_dynamics",
+            LawId::NeuralNetwork => "neural_network",
         }
     }
     pub fn from_u32(v: u32) -> Option<LawId> {

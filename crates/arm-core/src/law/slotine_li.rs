@@ -3,8 +3,9 @@
 //! with q'_r = q'_d - Lambda q~, q''_r = q''_d - Lambda q~', s = q~' + Lambda q~.
 //! V = 1/2 s^T M s + 1/2 theta~^T Gamma^-1 theta~ gives V' = -s^T K_D s: q~ -> 0 from any
 //! theta^(0); theta^ -> theta only under persistent excitation. Needs neither q'' nor M^-1.
+//! The update may carry the drift protections of [`Adaptation`] (off by default).
 
-use super::{ControlLaw, LawId, LawInput, LawOutput};
+use super::{Adaptation, ControlLaw, LawId, LawInput, LawOutput};
 use crate::model::{ArmModel, MatN};
 use nalgebra::{SMatrix, SVector};
 
@@ -14,23 +15,36 @@ pub struct SlotineLi<const N: usize, const P: usize, M: ArmModel<N, P>> {
     pub model: M,
     pub kd: MatN<N>,
     pub lambda: MatN<N>,
-    pub gamma: SMatrix<f64, P, P>,
+    /// Gamma and the drift protections.
+    pub adapt: Adaptation<P>,
     theta_hat: SVector<f64, P>,
     names: [&'static str; P],
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
+    /// The plain law with adaptation gain `gamma`.
     pub fn new(model: M, kd: MatN<N>, lambda: MatN<N>, gamma: SMatrix<f64, P, P>, theta0: SVector<f64, P>) -> Self {
+        Self::with_adaptation(model, kd, lambda, Adaptation::plain(gamma), theta0)
+    }
+
+    pub fn with_adaptation(
+        model: M,
+        kd: MatN<N>,
+        lambda: MatN<N>,
+        adapt: Adaptation<P>,
+        theta0: SVector<f64, P>,
+    ) -> Self {
         let names = model.param_names();
         Self {
             model,
             kd,
             lambda,
-            gamma,
+            adapt,
             theta_hat: theta0,
             names,
         }
     }
+
     pub fn theta_hat(&self) -> &SVector<f64, P> {
         &self.theta_hat
     }
@@ -47,7 +61,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slotin
         let s = ed + self.lambda * e;
         let y = self.model.regressor(&x.q, &x.qd, &qr_d, &qr_dd);
         // Explicit Euler over the real elapsed time, using this sample's information first.
-        self.theta_hat -= self.gamma * (y.transpose() * s) * dt;
+        self.adapt.step(&mut self.theta_hat, &(y.transpose() * s), s.norm(), dt);
         let tau = y * self.theta_hat - self.kd * s;
         LawOutput { tau, s }
     }
