@@ -56,12 +56,13 @@ fn sigint_stops_the_run_cleanly_and_keeps_the_recording() {
         .unwrap();
     // Wait until the controller is demonstrably running (its status service exists).
     let t0 = std::time::Instant::now();
+    // The controller's iceoryx2 node is alive (a service alone could have been made by the monitor).
     let controller_up = || {
         transport::ipc::leftovers(&inst)
             .unwrap()
-            .services
+            .nodes
             .iter()
-            .any(|s| s.ends_with("/controller_status"))
+            .any(|n| n.starts_with(&format!("{inst}/controller ")) && n.ends_with("(alive)"))
     };
     while !controller_up() {
         assert!(t0.elapsed().as_secs() < 30, "run did not start");

@@ -39,6 +39,9 @@ pub struct Tracking {
     pub tail_max_abs_rad: Vec<f64>,
     pub max_abs_rad: Vec<f64>,
     pub tail_start_s: f64,
+    /// True when the run completed: the tail is exactly the last 20 % of the planned duration;
+    /// false: the last 20 % of what ran, to 100 ms.
+    pub tail_exact: bool,
     pub tau_peak_nm: Vec<f64>,
     pub tau_rms_nm: Vec<f64>,
 }
@@ -53,7 +56,14 @@ pub struct Recorder {
 impl Recorder {
     /// `out`: directory for trace.csv (none: statistics only). `theta_names` label the
     /// estimate columns.
-    pub fn start(out: Option<&Path>, dof: usize, theta_names: &[String], blocking: bool) -> Result<Self> {
+    /// `planned_s`: the planned run length (the tail is its last 20 %).
+    pub fn start(
+        out: Option<&Path>,
+        dof: usize,
+        theta_names: &[String],
+        blocking: bool,
+        planned_s: f64,
+    ) -> Result<Self> {
         let (producer, consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
         let create = |dir: &Path, name: &str| -> Result<BufWriter<File>> {
             let path = dir.join(name);
@@ -72,7 +82,7 @@ impl Recorder {
         let n_theta = theta_names.len();
         let writer = std::thread::Builder::new()
             .name("trace-writer".into())
-            .spawn(move || writer_loop(consumer, file, dof, n_theta))
+            .spawn(move || writer_loop(consumer, file, dof, n_theta, planned_s))
             .context("cannot start the trace writer thread")?;
         Ok(Self {
             producer,
@@ -155,27 +165,115 @@ fn write_row(
     )
 }
 
+/// Streaming tracking statistics: constant memory per run except one small record per 100 ms
+/// block (for the tail of a run that ended before its planned duration).
+struct TrackingAcc {
+    dof: usize,
+    planned_s: f64,
+    t_first: Option<f64>,
+    t_last: f64,
+    n: u64,
+    err_sq: [f64; MAX_DOF],
+    err_max: [f64; MAX_DOF],
+    /// Max |q~| from 80 % of the planned duration on (exact when the run completes).
+    tail_planned: [f64; MAX_DOF],
+    tau_sq: [f64; MAX_DOF],
+    tau_peak: [f64; MAX_DOF],
+    /// (block start, max |q~| in the block) for 100 ms blocks.
+    blocks: Vec<(f64, [f64; MAX_DOF])>,
+}
+
+const BLOCK_S: f64 = 0.1;
+
+impl TrackingAcc {
+    fn new(dof: usize, planned_s: f64) -> Self {
+        let z = [0.0; MAX_DOF];
+        Self {
+            dof,
+            planned_s,
+            t_first: None,
+            t_last: 0.0,
+            n: 0,
+            err_sq: z,
+            err_max: z,
+            tail_planned: z,
+            tau_sq: z,
+            tau_peak: z,
+            blocks: Vec::new(),
+        }
+    }
+
+    // Several per-joint arrays advance together: an index reads clearest.
+    #[allow(clippy::needless_range_loop)]
+    fn add(&mut self, r: &TraceRecord) {
+        let t0 = *self.t_first.get_or_insert(r.t);
+        self.t_last = r.t;
+        self.n += 1;
+        let block_start = t0 + ((r.t - t0) / BLOCK_S).floor() * BLOCK_S;
+        if self.blocks.last().is_none_or(|b| b.0 < block_start - 1e-9) {
+            self.blocks.push((block_start, [0.0; MAX_DOF]));
+        }
+        let in_tail = r.t >= t0 + 0.8 * self.planned_s;
+        let block = &mut self.blocks.last_mut().expect("pushed above").1;
+        for j in 0..self.dof {
+            let e = (r.q[j] - r.q_des[j]).abs();
+            self.err_sq[j] += e * e;
+            self.err_max[j] = self.err_max[j].max(e);
+            block[j] = block[j].max(e);
+            if in_tail {
+                self.tail_planned[j] = self.tail_planned[j].max(e);
+            }
+            self.tau_sq[j] += r.tau[j] * r.tau[j];
+            self.tau_peak[j] = self.tau_peak[j].max(r.tau[j].abs());
+        }
+    }
+
+    fn finish(self) -> Tracking {
+        let n = self.n.max(1) as f64;
+        let t0 = self.t_first.unwrap_or(0.0);
+        let ran = self.t_last - t0;
+        // A completed run: the exact tail of the planned duration. An interrupted one: the last
+        // 20 % of what ran, to the 100 ms block.
+        let complete = ran >= self.planned_s * (1.0 - 1e-9) - 1e-9;
+        let (tail_start, tail) = if complete {
+            (t0 + 0.8 * self.planned_s, self.tail_planned)
+        } else {
+            let start = t0 + 0.8 * ran;
+            let mut m = [0.0f64; MAX_DOF];
+            for (_, bm) in self.blocks.iter().filter(|b| b.0 >= start - 1e-9) {
+                for (mj, bj) in m.iter_mut().zip(bm).take(self.dof) {
+                    *mj = mj.max(*bj);
+                }
+            }
+            (start, m)
+        };
+        let d = self.dof;
+        Tracking {
+            samples: self.n,
+            rms_rad: self.err_sq[..d].iter().map(|x| (x / n).sqrt()).collect(),
+            tail_max_abs_rad: tail[..d].to_vec(),
+            max_abs_rad: self.err_max[..d].to_vec(),
+            tail_start_s: tail_start,
+            tail_exact: complete,
+            tau_peak_nm: self.tau_peak[..d].to_vec(),
+            tau_rms_nm: self.tau_sq[..d].iter().map(|x| (x / n).sqrt()).collect(),
+        }
+    }
+}
+
 fn writer_loop(
     mut rx: rtrb::Consumer<TraceRecord>,
     mut file: Option<(BufWriter<File>, BufWriter<File>)>,
     dof: usize,
     n_theta: usize,
+    planned_s: f64,
 ) -> Result<Tracking> {
-    // Errors are kept per tick (a few MB for a long run) so the tail can be taken at the end.
-    let mut errs: Vec<(f64, [f64; MAX_DOF])> = Vec::new();
-    let mut tau_sq = [0.0; MAX_DOF];
-    let mut tau_peak = [0.0f64; MAX_DOF];
+    let mut acc = TrackingAcc::new(dof, planned_s);
     loop {
         let mut got = 0;
         while let Ok(r) = rx.pop() {
             got += 1;
-            let mut e = [0.0; MAX_DOF];
-            for j in 0..dof {
-                e[j] = r.q[j] - r.q_des[j];
-                tau_sq[j] += r.tau[j] * r.tau[j];
-                tau_peak[j] = tau_peak[j].max(r.tau[j].abs());
-            }
-            errs.push((r.t, e));
+            acc.add(&r);
             if let Some((w, tw)) = file.as_mut() {
                 write_row(w, tw, &r, dof, n_theta).context("writing trace.csv / timing.csv")?;
             }
@@ -197,38 +295,7 @@ fn writer_loop(
                 .ok();
         }
     }
-    Ok(tracking(&errs, dof, &tau_sq, &tau_peak))
-}
-
-fn tracking(
-    errs: &[(f64, [f64; MAX_DOF])],
-    dof: usize,
-    tau_sq: &[f64; MAX_DOF],
-    tau_peak: &[f64; MAX_DOF],
-) -> Tracking {
-    let n = errs.len().max(1) as f64;
-    let (t0, t1) = (errs.first().map_or(0.0, |e| e.0), errs.last().map_or(0.0, |e| e.0));
-    let tail_start = t0 + 0.8 * (t1 - t0);
-    let mut t = Tracking {
-        samples: errs.len() as u64,
-        tail_start_s: tail_start,
-        ..Default::default()
-    };
-    for j in 0..dof {
-        let sq: f64 = errs.iter().map(|e| e.1[j] * e.1[j]).sum();
-        t.rms_rad.push((sq / n).sqrt());
-        t.max_abs_rad
-            .push(errs.iter().map(|e| e.1[j].abs()).fold(0.0, f64::max));
-        t.tail_max_abs_rad.push(
-            errs.iter()
-                .filter(|e| e.0 >= tail_start)
-                .map(|e| e.1[j].abs())
-                .fold(0.0, f64::max),
-        );
-        t.tau_peak_nm.push(tau_peak[j]);
-        t.tau_rms_nm.push((tau_sq[j] / n).sqrt());
-    }
-    t
+    Ok(acc.finish())
 }
 
 #[cfg(test)]
@@ -257,7 +324,7 @@ mod tests {
     fn tail_is_the_last_fifth_and_every_record_is_written() {
         let dir = std::env::temp_dir().join(format!("armctl-rec-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let mut r = Recorder::start(Some(&dir), 1, &["m".into()], true).unwrap();
+        let mut r = Recorder::start(Some(&dir), 1, &["m".into()], true, 10.0).unwrap();
         // error 1.0 for t < 8, 0.01 afterwards; 3 x the ring capacity to exercise blocking.
         let n = 3 * RING_CAPACITY;
         for k in 0..n {
@@ -278,5 +345,20 @@ mod tests {
             n + 1
         );
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn interrupted_run_takes_the_tail_of_what_ran() {
+        // Planned 20 s, stopped at 10 s: tail = from 8 s, to the 100 ms block.
+        let mut r = Recorder::start(None, 1, &[], true, 20.0).unwrap();
+        for k in 0..=10_000 {
+            let t = k as f64 * 1e-3;
+            r.push(rec(t, if t < 7.95 { 1.0 } else { 0.01 }));
+        }
+        let (tr, _) = r.finish().unwrap();
+        assert!(!tr.tail_exact);
+        assert!((tr.tail_start_s - 8.0).abs() < 1e-9);
+        assert_eq!(tr.tail_max_abs_rad, vec![0.01]);
+        assert_eq!(tr.max_abs_rad, vec![1.0]);
     }
 }

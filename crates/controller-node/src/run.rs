@@ -70,6 +70,7 @@ impl ModelVisitor for Runner<'_> {
             N,
             if adaptive { &names_p } else { &[] },
             args.lockstep,
+            s.duration_s,
         )?;
         let preflight = if args.lockstep {
             apply_to_current_thread(&RtRequest::default())
@@ -154,6 +155,7 @@ impl ModelVisitor for Runner<'_> {
                 lateness_us: stats.lateness.percentiles().into(),
                 compute_us: stats.compute.percentiles().into(),
                 state_age_us: stats.state_age.percentiles().into(),
+                status_publish_us: stats.status_publish.percentiles().into(),
             },
             preflight,
             ended_by: ended_by.to_string(),
@@ -225,7 +227,7 @@ impl<const N: usize> Controller<N> {
         // to the plant, so the time is taken before it.
         let compute_ns = if self.lockstep {
             let c = now_ns().saturating_sub(wake_ns);
-            self.io.command.send_to_waiting(cmd, self.wait)?;
+            self.io.command.send_and_notify(cmd)?;
             c
         } else {
             self.io.command.send(cmd)?;
@@ -253,7 +255,11 @@ impl<const N: usize> Controller<N> {
         });
         self.last = Some((*js, out, input));
         if self.stats.ticks.is_multiple_of(self.status_every) {
+            // Status and timing go out on the loop thread at the status rate; their cost is
+            // measured on its own (timing.status_publish_us), outside compute_us.
+            let t = now_ns();
             self.publish_status(false)?;
+            self.stats.status_publish.record(now_ns().saturating_sub(t));
         }
         Ok(cmd)
     }
@@ -324,7 +330,7 @@ impl<const N: usize> Controller<N> {
                 // A re-sent state we already answered: answer again, identically.
                 Some(l) if js.seq == l => {
                     if let Some(c) = last_cmd {
-                        self.io.command.send_to_waiting(c, self.wait)?;
+                        self.io.command.send_and_notify(c)?;
                     }
                     continue;
                 }
@@ -485,7 +491,7 @@ mod alloc_tests {
                 law: self.s.build_law::<N, P, M>(model),
                 traj: self.s.build_trajectory::<N>(),
                 io,
-                recorder: Recorder::start(None, N, &[], false).unwrap(),
+                recorder: Recorder::start(None, N, &[], false, 1.0).unwrap(),
                 stats: LoopStats::default(),
                 seq: 0,
                 status_seq: 0,

@@ -23,6 +23,8 @@ pub struct Timing {
     pub lateness_us: MicrosSummary,
     pub compute_us: MicrosSummary,
     pub state_age_us: MicrosSummary,
+    /// Cost of publishing status and timing, on the ticks that do (not in compute_us).
+    pub status_publish_us: MicrosSummary,
 }
 
 #[derive(Debug, Clone, Serialize)]

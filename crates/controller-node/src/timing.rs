@@ -10,6 +10,8 @@ pub struct LoopStats {
     pub lateness: Histogram,
     pub compute: Histogram,
     pub state_age: Histogram,
+    /// Time spent publishing ControllerStatus + LoopTiming on the ticks that do.
+    pub status_publish: Histogram,
     pub ticks: u64,
     pub missed: u64,
     pub stale: u64,

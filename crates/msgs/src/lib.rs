@@ -15,8 +15,9 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const WIRE_VERSION: u32 = 1;
 /// Largest number of joints any message carries.
 pub const MAX_DOF: usize = 7;
-/// Largest number of parameter estimates `ControllerStatus` carries.
-pub const MAX_PARAMS: usize = 32;
+/// Largest number of parameter estimates `ControllerStatus` carries: a 7-DOF arm has 10 inertial
+/// parameters per link plus one viscous friction per joint (77).
+pub const MAX_PARAMS: usize = 80;
 
 pub mod names;
 

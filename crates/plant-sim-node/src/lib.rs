@@ -61,6 +61,13 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
             return ExitCode::from(EXIT_CONFIG);
         }
     }
+    if !(args.peer_timeout.is_finite() && args.peer_timeout > 0.0) {
+        eprintln!(
+            "plant-sim-node: --peer-timeout must be a finite number of seconds > 0, got {}",
+            args.peer_timeout
+        );
+        return ExitCode::from(EXIT_CONFIG);
+    }
     let stop = match StopFlag::install() {
         Ok(s) => s,
         Err(e) => {

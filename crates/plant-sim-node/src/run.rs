@@ -156,7 +156,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 flags |= state_flags::END_OF_RUN;
             }
             let state = self.state(n, n * period_ns, flags, &applied);
-            self.io.state.send_to_waiting(state, self.wait)?;
+            self.io.state.send_and_notify(state)?;
             self.summary.states_published += 1;
             let mut waited = Duration::ZERO;
             let tau = loop {
@@ -186,7 +186,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 waited += resend_every;
                 if waited.as_millis().is_multiple_of(100) {
                     // Nothing for a while: send the same state again.
-                    self.io.state.send_to_waiting(state, self.wait)?;
+                    self.io.state.send_and_notify(state)?;
                     self.summary.retransmits += 1;
                 }
             };
@@ -265,12 +265,15 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             self.summary.rejected_commands += rejected;
             let mut saturated = false;
             for c in fresh.iter().flatten() {
-                if last_cmd_ns.is_some() && !timed_out {
-                    let at = c.stamp_ns.clamp(sim_ns, target);
-                    let (a, s) = self.advance(sim_ns, at, &tau, max_step)?;
+                // Every command acts from the instant it was sent; until then the previous
+                // torque (zero after a timeout) acts, or the brakes hold the arm.
+                let at = c.stamp_ns.clamp(sim_ns, target);
+                if last_cmd_ns.is_some() {
+                    let before = if timed_out { VecN::<N>::zeros() } else { tau };
+                    let (a, s) = self.advance(sim_ns, at, &before, max_step)?;
                     (applied, saturated) = (a, saturated || s);
-                    sim_ns = at;
                 }
+                sim_ns = at;
                 tau = VecN::<N>::from_column_slice(&c.tau[..N]);
                 last_cmd_ns = Some(wake.now_ns);
                 self.summary.commands += 1;

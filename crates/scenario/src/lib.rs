@@ -15,6 +15,9 @@ use raw::{Gain, ParamTable, RawScenario};
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
+/// Highest loop rate accepted (a 10 us period).
+pub const MAX_RATE_HZ: f64 = 100_000.0;
+
 /// Which arm, with its fixed geometry.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ArmSpec {
@@ -285,7 +288,15 @@ impl Validator<'_> {
                 .file_stem()
                 .map_or("scenario".into(), |s| s.to_string_lossy().into_owned()),
         };
+        let rate_span = raw.run.rate_hz.as_ref().map(|r| r.span());
         let rate_hz = self.positive(raw.run.rate_hz, "run.rate_hz", 1000.0)?;
+        if rate_hz > MAX_RATE_HZ {
+            return self.err(
+                rate_span,
+                "run.rate_hz",
+                format!("{rate_hz} Hz is above the supported {MAX_RATE_HZ} Hz"),
+            );
+        }
         let duration_s = self.positive(raw.run.duration_s, "run.duration_s", 10.0)?;
         let status_rate_hz = self.positive(raw.run.status_rate_hz, "run.status_rate_hz", 50.0)?;
         if status_rate_hz > rate_hz {

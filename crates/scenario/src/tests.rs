@@ -52,6 +52,7 @@ fn unknown_key_names_line_and_key() {
 fn semantic_errors_point_at_the_value() {
     let cases: &[(&str, &str, &str, usize)] = &[
         ("rate_hz = 1000", "rate_hz = 0", "run.rate_hz", 4),
+        ("rate_hz = 1000", "rate_hz = 3e9", "run.rate_hz", 4),
         ("kd = 20", "kd = -1", "controller.kd", 13),
         ("lambda = [5, 5]", "lambda = [5, 5, 5]", "controller.lambda", 14),
         ("gamma = 10", "gamma = [1, 2, 3]", "controller.gamma", 15),

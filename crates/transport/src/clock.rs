@@ -28,8 +28,8 @@ pub fn sleep_until(deadline_ns: u64) {
 }
 
 /// Fixed-rate schedule on absolute deadlines. A late wake-up never triggers a burst of
-/// catch-up ticks: the schedule skips to the next deadline in the future and counts the
-/// periods it skipped.
+/// catch-up ticks: the most recent deadline that is due runs at once (late, and its lateness
+/// is measured), the deadlines before it are skipped and counted as missed.
 #[derive(Debug, Clone)]
 pub struct Schedule {
     pub period_ns: u64,
@@ -55,8 +55,9 @@ impl Schedule {
         }
     }
 
-    /// Next deadline to sleep to, skipping (and counting) those already in the past by more
-    /// than a period relative to `now`.
+    /// The deadline of the next tick and the number of deadlines skipped before it: if several
+    /// deadlines have passed at `now`, only the most recent runs (at once), the others count as
+    /// missed.
     pub fn advance(&mut self, now: u64) -> (u64, u64) {
         let mut missed = 0;
         if now > self.next_ns + self.period_ns {

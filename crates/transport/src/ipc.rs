@@ -168,18 +168,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Pub<T> {
         sample.write_payload(value).send().map_err(|e| anyhow!("send: {e:?}"))
     }
 
-    /// Publish for a lockstep peer that waits with `peer_wait`: a spinning peer polls the
-    /// queue and needs no wake-up (saving a syscall per hand-over); others are notified.
-    #[inline]
-    pub fn send_to_waiting(&self, value: T, peer_wait: WaitStrategy) -> Result<usize> {
-        if peer_wait == WaitStrategy::Spin {
-            self.send(value)
-        } else {
-            self.send_and_notify(value)
-        }
-    }
-
-    /// Publish and wake any reader blocked in [`Sub::wait`] (lockstep).
+    /// Publish and wake any reader blocked in [`Sub::wait`] (lockstep). Always notifies: the
+    /// sender cannot know how its peer waits, and a peer that blocks must never miss a wake-up.
     #[inline]
     pub fn send_and_notify(&self, value: T) -> Result<usize> {
         let n = self.send(value)?;
