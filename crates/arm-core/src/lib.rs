@@ -2,6 +2,7 @@
 //! trajectories, integrators and loop statistics. No IPC, no allocation on the per-tick paths,
 //! so it runs the same in the real-time nodes and in an in-process simulation.
 
+pub mod conditions;
 pub mod integrator;
 pub mod law;
 pub mod model;

@@ -23,3 +23,28 @@ impl SplitMix64 {
         lo + (hi - lo) * self.unit()
     }
 }
+
+impl SplitMix64 {
+    /// Standard normal sample (Box-Muller; one of the pair is discarded for simplicity).
+    pub fn gaussian(&mut self) -> f64 {
+        let u1 = self.unit().max(f64::MIN_POSITIVE);
+        let u2 = self.unit();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_has_unit_variance_and_is_reproducible() {
+        let mut r = SplitMix64::new(42);
+        let xs: Vec<f64> = (0..200_000).map(|_| r.gaussian()).collect();
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / xs.len() as f64;
+        assert!(mean.abs() < 0.01 && (var - 1.0).abs() < 0.01, "mean {mean} var {var}");
+        let mut r2 = SplitMix64::new(42);
+        assert_eq!(r2.gaussian(), xs[0]);
+    }
+}

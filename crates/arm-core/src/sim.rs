@@ -1,6 +1,7 @@
 //! The simulated plant shared by plant-sim-node and in-process simulations: the true model,
 //! integrated with fixed-step RK4 under a zero-order-hold torque, saturated at the limits.
 
+use crate::conditions::Conditions;
 use crate::integrator::{rk4_hold, SingularInertia};
 use crate::law::{ControlLaw, LawInput};
 use crate::model::{ArmModel, VecN};
@@ -14,6 +15,10 @@ pub struct Plant<const N: usize, const P: usize, M: ArmModel<N, P>> {
     /// Symmetric torque limits |tau_i| <= limit_i (infinite = none).
     pub tau_limit: VecN<N>,
     pub substeps: u32,
+    /// Noise, disturbance and parameter change (none by default).
+    pub conditions: Conditions<N, P>,
+    /// Simulated time integrated so far, s (the clock the conditions follow).
+    pub t: f64,
 }
 
 /// What one plant step did to the commanded torque.
@@ -32,6 +37,8 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
             qd: qd0,
             tau_limit,
             substeps: substeps.max(1),
+            conditions: Conditions::default(),
+            t: 0.0,
         }
     }
 
@@ -54,11 +61,32 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
         self.step_with(tau, period, self.substeps)
     }
 
-    /// Advance by `dt` with `tau` held constant, in `substeps` RK4 steps.
+    /// Advance by `dt` with `tau` held constant, in `substeps` RK4 steps. The disturbance is
+    /// evaluated at the start of the step and held over it; a parameter change takes effect at
+    /// the first step that starts at or after its time.
     pub fn step_with(&mut self, tau: &VecN<N>, dt: f64, substeps: u32) -> Result<StepReport<N>, SingularInertia> {
+        if let Some(change) = &self.conditions.change {
+            if self.t >= change.at && self.model.theta() != change.theta {
+                self.model.set_theta(&change.theta);
+            }
+        }
         let (applied, saturated) = self.saturate(tau);
-        (self.q, self.qd) = rk4_hold(&self.model, &self.q, &self.qd, &applied, dt, substeps)?;
+        let tau_d = self
+            .conditions
+            .disturbance
+            .as_mut()
+            .map_or(VecN::<N>::zeros(), |d| d.at(self.t));
+        (self.q, self.qd) = rk4_hold(&self.model, &self.q, &self.qd, &(applied - tau_d), dt, substeps)?;
+        self.t += dt;
         Ok(StepReport { applied, saturated })
+    }
+
+    /// The state as a sensor reports it (with measurement noise, if configured).
+    pub fn measured(&mut self) -> (VecN<N>, VecN<N>) {
+        match self.conditions.noise.as_mut() {
+            Some(n) => n.measure(&self.q, &self.qd),
+            None => (self.q, self.qd),
+        }
     }
 }
 
@@ -66,6 +94,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
 #[derive(Debug, Clone, Copy)]
 pub struct SimSample<const N: usize> {
     pub t: f64,
+    /// True tracking error q - q_d (not the measured one).
     pub q_err: VecN<N>,
     pub tau: VecN<N>,
 }
@@ -84,17 +113,18 @@ pub fn simulate<const N: usize, const P: usize, M: ArmModel<N, P>>(
     let ticks = (duration * rate_hz).round() as u64;
     for n in 0..=ticks {
         let t = n as f64 * dt;
+        let (q, qd) = plant.measured();
         let input = LawInput {
             t,
-            q: plant.q,
-            qd: plant.qd,
+            q,
+            qd,
             desired: traj.eval(t),
         };
         let out = law.compute(&input, if n == 0 { 0.0 } else { dt });
         on_tick(
             &SimSample {
                 t,
-                q_err: input.q_err(),
+                q_err: plant.q - input.desired.q,
                 tau: out.tau,
             },
             law,

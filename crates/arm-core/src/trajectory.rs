@@ -23,6 +23,33 @@ pub enum Trajectory<const N: usize> {
     },
     /// Source 002: q1d = 1.5 + cos 2t - cos 4t, q2d = 1.5 + sin t + sin 2t (2-DOF only).
     SadeghHorowitz,
+    /// Per joint: q_d = offset + A (1 - cos w t), starting at rest (the Slotine-Li textbook
+    /// trajectory 30 deg (1 - cos 2 pi t) / 45 deg (1 - cos 2 pi t)).
+    RaisedCosine {
+        amplitude: VecN<N>,
+        omega: VecN<N>,
+        offset: VecN<N>,
+    },
+    /// Per joint: q''_d a square wave of +-A with period T (+A in the first half). With
+    /// q'_d(0) = -A T / 4 the velocity is a zero-mean triangle wave and q_d is periodic about
+    /// `offset` (source 001's second experiment).
+    SquareAccel {
+        amplitude: VecN<N>,
+        period: VecN<N>,
+        offset: VecN<N>,
+    },
+    /// Minimum-jerk move from `from` to `to` over `duration` s starting at `start` s
+    /// (q = from + (to - from)(10 u^3 - 15 u^4 + 6 u^5)), holding before and after.
+    MinimumJerk {
+        from: VecN<N>,
+        to: VecN<N>,
+        start: f64,
+        duration: f64,
+    },
+    /// Samples (t, q_d, q'_d, q''_d), linearly interpolated; held at the ends.
+    Table {
+        samples: std::sync::Arc<[(f64, Desired<N>)]>,
+    },
 }
 
 impl<const N: usize> Trajectory<N> {
@@ -60,6 +87,97 @@ impl<const N: usize> Trajectory<N> {
                     d.qdd[j] = -a * w * w * s;
                 }
                 d
+            }
+            Trajectory::RaisedCosine {
+                amplitude,
+                omega,
+                offset,
+            } => {
+                let mut d = Desired {
+                    q: *offset,
+                    qd: VecN::zeros(),
+                    qdd: VecN::zeros(),
+                };
+                for j in 0..N {
+                    let (a, w) = (amplitude[j], omega[j]);
+                    let (s, c) = (w * t).sin_cos();
+                    d.q[j] += a * (1.0 - c);
+                    d.qd[j] = a * w * s;
+                    d.qdd[j] = a * w * w * c;
+                }
+                d
+            }
+            Trajectory::SquareAccel {
+                amplitude,
+                period,
+                offset,
+            } => {
+                let mut d = Desired {
+                    q: *offset,
+                    qd: VecN::zeros(),
+                    qdd: VecN::zeros(),
+                };
+                for j in 0..N {
+                    let (a, p) = (amplitude[j], period[j]);
+                    let tau = t.rem_euclid(p);
+                    let h = p / 2.0;
+                    if tau < h {
+                        // v = -A T/4 + A tau, q = q0 - A T/4 tau + A tau^2 / 2
+                        d.qdd[j] = a;
+                        d.qd[j] = -a * p / 4.0 + a * tau;
+                        d.q[j] += -a * p / 4.0 * tau + 0.5 * a * tau * tau;
+                    } else {
+                        let u = tau - h;
+                        d.qdd[j] = -a;
+                        d.qd[j] = a * p / 4.0 - a * u;
+                        d.q[j] += a * p / 4.0 * u - 0.5 * a * u * u;
+                    }
+                }
+                d
+            }
+            Trajectory::MinimumJerk {
+                from,
+                to,
+                start,
+                duration,
+            } => {
+                let u = ((t - start) / duration).clamp(0.0, 1.0);
+                let moving = t > *start && t < start + duration;
+                let (u2, u3) = (u * u, u * u * u);
+                let s = 10.0 * u3 - 15.0 * u3 * u + 6.0 * u3 * u2;
+                let (ds, dds) = if moving {
+                    let ds = (30.0 * u2 - 60.0 * u3 + 30.0 * u3 * u) / duration;
+                    (ds, (60.0 * u - 180.0 * u2 + 120.0 * u3) / (duration * duration))
+                } else {
+                    (0.0, 0.0)
+                };
+                let delta = to - from;
+                Desired {
+                    q: from + delta * s,
+                    qd: delta * ds,
+                    qdd: delta * dds,
+                }
+            }
+            Trajectory::Table { samples } => {
+                let k = samples.partition_point(|(ts, _)| *ts <= t);
+                if k == 0 {
+                    let rest = Desired {
+                        q: VecN::zeros(),
+                        qd: VecN::zeros(),
+                        qdd: VecN::zeros(),
+                    };
+                    return samples.first().map_or(rest, |s| s.1);
+                }
+                if k >= samples.len() {
+                    return samples[samples.len() - 1].1;
+                }
+                let ((t0, a), (t1, b)) = (&samples[k - 1], &samples[k]);
+                let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+                Desired {
+                    q: a.q + (b.q - a.q) * w,
+                    qd: a.qd + (b.qd - a.qd) * w,
+                    qdd: a.qdd + (b.qdd - a.qdd) * w,
+                }
             }
             Trajectory::SadeghHorowitz => {
                 let mut d = Desired {
@@ -116,6 +234,77 @@ mod tests {
         check_derivatives(&tr);
         let d = tr.eval(0.0);
         assert_eq!(d.q, VecN::<2>::new(1.5, 1.5));
+    }
+
+    #[test]
+    fn raised_cosine_starts_at_rest_and_matches_its_derivatives() {
+        let tr = Trajectory::<2>::RaisedCosine {
+            amplitude: VecN::<2>::new(30f64.to_radians(), 45f64.to_radians()),
+            omega: VecN::<2>::repeat(std::f64::consts::TAU),
+            offset: VecN::zeros(),
+        };
+        check_derivatives(&tr);
+        let d = tr.eval(0.0);
+        assert_eq!((d.q, d.qd), (VecN::zeros(), VecN::zeros()));
+        assert!((tr.eval(0.5).q[0] - 60f64.to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn square_acceleration_integrates_to_a_periodic_motion() {
+        let tr = Trajectory::<1>::SquareAccel {
+            amplitude: VecN::<1>::new(2.0),
+            period: VecN::<1>::new(2.0),
+            offset: VecN::<1>::new(0.3),
+        };
+        // Away from the switching instants the derivatives are consistent.
+        let h = 1e-6;
+        for t in [0.2, 0.7, 1.3, 1.8, 2.6, 3.4] {
+            let (m, p, c) = (tr.eval(t - h), tr.eval(t + h), tr.eval(t));
+            assert!(((p.q - m.q) / (2.0 * h) - c.qd).amax() < 1e-6, "qd at {t}");
+            assert!(((p.qd - m.qd) / (2.0 * h) - c.qdd).amax() < 1e-6, "qdd at {t}");
+            assert_eq!(c.qdd[0].abs(), 2.0);
+        }
+        // q and q' are continuous at the switches and periodic.
+        for t in [1.0, 2.0, 3.0] {
+            let (a, b) = (tr.eval(t - 1e-9), tr.eval(t + 1e-9));
+            assert!((a.q - b.q).amax() < 1e-8 && (a.qd - b.qd).amax() < 1e-8, "jump at {t}");
+        }
+        assert!((tr.eval(0.0).q - tr.eval(4.0).q).amax() < 1e-12);
+        assert!((tr.eval(0.25).qd - tr.eval(4.25).qd).amax() < 1e-12);
+    }
+
+    #[test]
+    fn minimum_jerk_moves_between_rest_states() {
+        let tr = Trajectory::<2>::MinimumJerk {
+            from: VecN::<2>::new(0.0, 1.0),
+            to: VecN::<2>::new(1.0, -1.0),
+            start: 1.0,
+            duration: 2.0,
+        };
+        check_derivatives(&tr);
+        let (a, m, b) = (tr.eval(0.5), tr.eval(2.0), tr.eval(3.5));
+        assert_eq!((a.q, a.qd), (VecN::<2>::new(0.0, 1.0), VecN::zeros()));
+        assert!((m.q - VecN::<2>::new(0.5, 0.0)).amax() < 1e-12, "midpoint {:?}", m.q);
+        assert_eq!(
+            (b.q, b.qd, b.qdd),
+            (VecN::<2>::new(1.0, -1.0), VecN::zeros(), VecN::zeros())
+        );
+    }
+
+    #[test]
+    fn table_interpolates_and_holds_at_the_ends() {
+        let d = |q: f64| Desired {
+            q: VecN::<1>::new(q),
+            qd: VecN::<1>::new(2.0 * q),
+            qdd: VecN::<1>::new(0.0),
+        };
+        let tr = Trajectory::<1>::Table {
+            samples: vec![(0.0, d(0.0)), (1.0, d(1.0)), (3.0, d(0.0))].into(),
+        };
+        assert_eq!(tr.eval(-1.0).q[0], 0.0);
+        assert!((tr.eval(0.25).q[0] - 0.25).abs() < 1e-15);
+        assert!((tr.eval(2.0).q[0] - 0.5).abs() < 1e-15 && (tr.eval(2.0).qd[0] - 1.0).abs() < 1e-15);
+        assert_eq!(tr.eval(10.0).q[0], 0.0);
     }
 
     #[test]
