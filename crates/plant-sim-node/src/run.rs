@@ -47,13 +47,14 @@ impl ModelVisitor for Runner<'_> {
     type Output = Result<PlantSummary>;
     fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, truth: M, _controller: M) -> Self::Output {
         let s = self.s;
-        let plant = Plant::new(
+        let mut plant = Plant::new(
             truth,
             VecN::<N>::from_column_slice(&s.plant.q0),
             VecN::<N>::from_column_slice(&s.plant.qd0),
             VecN::<N>::from_column_slice(&s.plant.torque_limit),
             s.plant.substeps,
         );
+        plant.conditions = s.build_conditions::<N, P>();
         let ep = Endpoint::new(&self.args.instance, "plant")?;
         let cleaned = ep.cleanup_dead_nodes();
         if cleaned > 0 {
@@ -112,14 +113,16 @@ fn valid<const N: usize>(c: &TorqueCommand) -> bool {
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
-    fn state(&self, seq: u64, stamp_ns: u64, flags: u32, applied: &VecN<N>) -> JointState {
+    /// The state as the sensors report it (with the scenario's measurement noise, if any).
+    fn state(&mut self, seq: u64, stamp_ns: u64, flags: u32, applied: &VecN<N>) -> JointState {
+        let (q, qd) = self.plant.measured();
         JointState {
             seq,
             stamp_ns,
             dof: N as u32,
             flags: flags | state_flags::HAS_MEASURED_TORQUE,
-            q: pack(self.plant.q.as_slice()),
-            qd: pack(self.plant.qd.as_slice()),
+            q: pack(q.as_slice()),
+            qd: pack(qd.as_slice()),
             tau_measured: pack(applied.as_slice()),
         }
     }

@@ -1,9 +1,14 @@
 //! From a validated scenario to the core objects, monomorphised per arm.
 
-use crate::{ArmSpec, Scenario, TrajectorySpec};
-use arm_core::law::{diag, ComputedTorque, ControlLaw, LawId, PdGravity, SlotineLi};
+use crate::{ArmSpec, DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
+use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterChange};
+use arm_core::law::{
+    diag, Adaptation, AdaptiveGain, ComputedTorque, ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw,
+    DesiredCompensation, LawId, PdGravity, PdPlus, RobustPassivity, SlidingMode, SlotineLi, Switching,
+};
 use arm_core::model::{ArmModel, LewisArm, Link1, SlotineLiArm, VecN};
-use arm_core::trajectory::Trajectory;
+use arm_core::rng::SplitMix64;
+use arm_core::trajectory::{Desired, Trajectory};
 use nalgebra::{SMatrix, SVector};
 
 /// Code that runs generically over the scenario's arm: `visit` is called with N (DOF), P
@@ -60,26 +65,130 @@ impl Scenario {
     /// The control law of this scenario on the controller's model.
     pub fn build_law<const N: usize, const P: usize, M: ArmModel<N, P>>(&self, model: M) -> Box<dyn ControlLaw<N>> {
         let c = &self.controller;
-        let vec_n = |v: &Option<Vec<f64>>| diag(&VecN::<N>::from_column_slice(v.as_deref().expect("validated")));
+        let jv = |k: &str| VecN::<N>::from_column_slice(c.get(k));
+        let jm = |k: &str| diag(&jv(k));
+        let theta0 = SVector::<f64, P>::from_column_slice(&c.theta);
         match c.law {
             LawId::PdGravity => Box::new(PdGravity {
                 model,
-                kp: vec_n(&c.kp),
-                kd: vec_n(&c.kd),
+                kp: jm("kp"),
+                kd: jm("kd"),
             }),
             LawId::ComputedTorque => Box::new(ComputedTorque {
                 model,
-                kp: vec_n(&c.kp),
-                kd: vec_n(&c.kd),
+                kp: jm("kp"),
+                kd: jm("kd"),
             }),
-            LawId::SlotineLi => {
-                let gamma = SMatrix::<f64, P, P>::from_diagonal(&SVector::<f64, P>::from_column_slice(
-                    c.gamma.as_deref().expect("validated"),
-                ));
-                let theta0 = model.theta();
-                Box::new(SlotineLi::new(model, vec_n(&c.kd), vec_n(&c.lambda), gamma, theta0))
+            LawId::SlotineLi => Box::new(SlotineLi::with_adaptation(
+                model,
+                jm("kd"),
+                jm("lambda"),
+                self.adaptation::<P>(),
+                theta0,
+            )),
+            LawId::PdPlus => Box::new(PdPlus {
+                model,
+                kp: jm("kp"),
+                kd: jm("kd"),
+            }),
+            LawId::ComputedTorquePid => Box::new(ComputedTorquePid::new(
+                model,
+                jm("kp"),
+                jm("kd"),
+                jm("ki"),
+                jv("integral_limit"),
+            )),
+            LawId::ComputedTorqueFixedInertia => {
+                let q_fixed = VecN::<N>::from_column_slice(c.fixed_inertia_q.as_deref().unwrap_or(&[0.0; N]));
+                Box::new(ComputedTorqueFixedInertia::new(model, jm("kp"), jm("kd"), q_fixed))
             }
-            other => unreachable!("law {} rejected by validation", other.name()),
+            LawId::DesiredCompensation => Box::new(DesiredCompensation::new(
+                model,
+                jm("kp"),
+                jm("kv"),
+                jm("lambda"),
+                c.scalar("kn"),
+                self.adaptation::<P>(),
+                theta0,
+            )),
+            LawId::SlidingMode => {
+                let pv = |k: &str| SVector::<f64, P>::from_column_slice(c.get(k));
+                let phi = c.scalar("phi");
+                let switching = match c.switching {
+                    SwitchingForm::Parameter => Switching::Parameter {
+                        alpha: pv("alpha"),
+                        phi: SVector::repeat(phi),
+                    },
+                    SwitchingForm::Joint => Switching::Joint {
+                        k: jv("k_switch"),
+                        phi: VecN::repeat(phi),
+                    },
+                };
+                let rate = pv("switching_gamma");
+                let adaptive = (rate.iter().any(|g| *g > 0.0)).then(|| AdaptiveGain {
+                    gamma: rate,
+                    dead_zone: c.scalar("dead_zone"),
+                });
+                Box::new(SlidingMode::new(
+                    model,
+                    jm("kd"),
+                    jm("lambda"),
+                    theta0,
+                    switching,
+                    adaptive,
+                ))
+            }
+            LawId::RobustPassivity => Box::new(RobustPassivity::new(
+                model,
+                jm("kd"),
+                jm("lambda"),
+                theta0,
+                c.scalar("rho"),
+                c.scalar("eps"),
+            )),
+            other => unreachable!("law {} is rejected by validation until wired", other.name()),
+        }
+    }
+
+    /// Gamma and the drift protections of an adaptive law.
+    pub fn adaptation<const P: usize>(&self) -> Adaptation<P> {
+        let c = &self.controller;
+        let mut a = Adaptation::plain(SMatrix::<f64, P, P>::from_diagonal(
+            &SVector::<f64, P>::from_column_slice(c.get("gamma")),
+        ));
+        a.sigma = c.scalar("sigma");
+        a.e_mod = c.scalar("e_mod");
+        a.dead_zone = c.scalar("dead_zone");
+        if let Some((lo, hi)) = &c.bounds {
+            a.lower = SVector::<f64, P>::from_column_slice(lo);
+            a.upper = SVector::<f64, P>::from_column_slice(hi);
+        }
+        a
+    }
+
+    /// The plant conditions of this scenario for an N-DOF, P-parameter arm.
+    pub fn build_conditions<const N: usize, const P: usize>(&self) -> Conditions<N, P> {
+        let c = &self.conditions;
+        let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
+        Conditions {
+            noise: (c.noise_q_std > 0.0 || c.noise_qd_std > 0.0)
+                .then(|| MeasurementNoise::new(c.noise_q_std, c.noise_qd_std, c.seed)),
+            disturbance: c.disturbance.as_ref().map(|d| match d {
+                DisturbanceSpec::Constant { torque } => Disturbance::Constant { torque: v(torque) },
+                DisturbanceSpec::Sinusoid { amplitude, omega } => Disturbance::Sinusoid {
+                    amplitude: v(amplitude),
+                    omega: *omega,
+                },
+                // A stream of its own, so adding noise does not change the disturbance sequence.
+                DisturbanceSpec::Noise { std } => Disturbance::Noise {
+                    std: v(std),
+                    rng: SplitMix64::new(c.seed ^ 0x5eed_d157),
+                },
+            }),
+            change: c.parameter_change.as_ref().map(|(at, theta)| ParameterChange {
+                at: *at,
+                theta: SVector::<f64, P>::from_column_slice(theta),
+            }),
         }
     }
 
@@ -99,6 +208,50 @@ impl Scenario {
                 offset: v(offset),
             },
             TrajectorySpec::SadeghHorowitz => Trajectory::SadeghHorowitz,
+            TrajectorySpec::RaisedCosine {
+                amplitude,
+                omega,
+                offset,
+            } => Trajectory::RaisedCosine {
+                amplitude: v(amplitude),
+                omega: v(omega),
+                offset: v(offset),
+            },
+            TrajectorySpec::SquareAccel {
+                amplitude,
+                period,
+                offset,
+            } => Trajectory::SquareAccel {
+                amplitude: v(amplitude),
+                period: v(period),
+                offset: v(offset),
+            },
+            TrajectorySpec::MinimumJerk {
+                from,
+                to,
+                start,
+                duration,
+            } => Trajectory::MinimumJerk {
+                from: v(from),
+                to: v(to),
+                start: *start,
+                duration: *duration,
+            },
+            TrajectorySpec::Table { samples, .. } => Trajectory::Table {
+                samples: samples
+                    .iter()
+                    .map(|(t, q, qd, qdd)| {
+                        (
+                            *t,
+                            Desired {
+                                q: v(q),
+                                qd: v(qd),
+                                qdd: v(qdd),
+                            },
+                        )
+                    })
+                    .collect(),
+            },
         }
     }
 }

@@ -4,7 +4,9 @@
 
 mod build;
 mod error;
+pub mod laws;
 mod raw;
+mod table;
 
 pub use build::ModelVisitor;
 pub use error::ConfigError;
@@ -12,6 +14,7 @@ pub use error::ConfigError;
 use arm_core::law::LawId;
 use error::Source;
 use raw::{Gain, ParamTable, RawScenario};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
@@ -76,16 +79,42 @@ pub struct PlantSpec {
     pub command_timeout_s: f64,
 }
 
+/// Sizes of the neural-network basis that are compiled in.
+pub const NN_HIDDEN: [usize; 4] = [8, 16, 32, 64];
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SwitchingForm {
+    /// psi_i = theta0_i - alpha_i sat(w_i / phi), w = Y^T s.
+    Parameter,
+    /// tau = Y theta0 - K_D s - K sat(s / phi).
+    Joint,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSpec {
     pub law: LawId,
-    /// The controller's model parameters (fixed laws) or initial estimates theta^(0) (adaptive).
+    /// The controller's model parameters (fixed laws), nominal model (robust laws) or initial
+    /// estimates theta^(0) (adaptive laws).
     pub theta: Vec<f64>,
-    pub kp: Option<Vec<f64>>,
-    pub kd: Option<Vec<f64>>,
-    pub lambda: Option<Vec<f64>>,
-    /// Diagonal of the adaptation gain Gamma, one entry per parameter.
-    pub gamma: Option<Vec<f64>>,
+    /// The numeric keys of the law (see `laws::keys`), defaults filled in.
+    pub values: BTreeMap<&'static str, Vec<f64>>,
+    /// Projection box for adaptive estimates.
+    pub bounds: Option<(Vec<f64>, Vec<f64>)>,
+    pub switching: SwitchingForm,
+    pub fixed_inertia_q: Option<Vec<f64>>,
+    pub hidden: usize,
+    pub rbf_width: f64,
+    pub seed: u64,
+}
+
+impl ControllerSpec {
+    /// A numeric key of this law (validated to exist).
+    pub fn get(&self, key: &str) -> &[f64] {
+        self.values.get(key).map_or(&[], |v| v.as_slice())
+    }
+    pub fn scalar(&self, key: &str) -> f64 {
+        self.get(key).first().copied().unwrap_or(0.0)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -100,6 +129,55 @@ pub enum TrajectorySpec {
         offset: Vec<f64>,
     },
     SadeghHorowitz,
+    RaisedCosine {
+        amplitude: Vec<f64>,
+        omega: Vec<f64>,
+        offset: Vec<f64>,
+    },
+    SquareAccel {
+        amplitude: Vec<f64>,
+        period: Vec<f64>,
+        offset: Vec<f64>,
+    },
+    MinimumJerk {
+        from: Vec<f64>,
+        to: Vec<f64>,
+        start: f64,
+        duration: f64,
+    },
+    /// Rows (t, q_d, q'_d, q''_d) read from `file`.
+    Table {
+        file: PathBuf,
+        samples: Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    },
+}
+
+pub const TRAJECTORY_KINDS: [&str; 7] = [
+    "hold",
+    "sinusoid",
+    "raised_cosine",
+    "square_accel",
+    "minimum_jerk",
+    "table",
+    "sadegh_horowitz",
+];
+
+/// Conditions the simulated plant is put under (all off by default, seeded).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ConditionsSpec {
+    pub seed: u64,
+    pub noise_q_std: f64,
+    pub noise_qd_std: f64,
+    pub disturbance: Option<DisturbanceSpec>,
+    /// (time s, new true theta)
+    pub parameter_change: Option<(f64, Vec<f64>)>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum DisturbanceSpec {
+    Constant { torque: Vec<f64> },
+    Sinusoid { amplitude: Vec<f64>, omega: f64 },
+    Noise { std: Vec<f64> },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -124,6 +202,7 @@ pub struct Scenario {
     pub controller: ControllerSpec,
     pub trajectory: TrajectorySpec,
     pub realtime: RealtimeSpec,
+    pub conditions: ConditionsSpec,
 }
 
 impl Scenario {
@@ -344,6 +423,7 @@ impl Validator<'_> {
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
         let trajectory = self.trajectory(raw.trajectory, n)?;
         let realtime = self.realtime(raw.realtime)?;
+        let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
         Ok(Scenario {
             name,
             description: raw.description.unwrap_or_default(),
@@ -356,6 +436,7 @@ impl Validator<'_> {
             controller,
             trajectory,
             realtime,
+            conditions,
         })
     }
 
@@ -399,7 +480,7 @@ impl Validator<'_> {
 
     fn controller(
         &self,
-        c: raw::RawController,
+        mut c: raw::RawController,
         arm: &ArmSpec,
         truth: &[f64],
         n: usize,
@@ -414,77 +495,296 @@ impl Validator<'_> {
                 format!("unknown law {law_name:?}; expected one of {}", names.join(", ")),
             );
         };
-        let (theta, theta_span) =
-            match (c.theta, c.theta_scale) {
-                (Some(_), Some(s)) => {
+        if matches!(
+            law,
+            LawId::AdaptiveComputedTorque
+                | LawId::AdaptiveInverseDynamics
+                | LawId::RobustInverseDynamics
+                | LawId::NeuralNetwork
+        ) {
+            return self.err(
+                Some(c.law.span()),
+                "controller.law",
+                format!("law {} is not wired into scenario files yet", law.name()),
+            );
+        }
+        let use_ = laws::model_use(law);
+        let theta =
+            match (c.theta.take(), c.theta_scale.take(), use_) {
+                (Some(t), _, laws::ModelUse::None) => {
+                    return self.err(
+                        Some(t.span()),
+                        "controller.theta",
+                        format!("law {} uses no model", law.name()),
+                    )
+                }
+                (_, Some(s), laws::ModelUse::None) => {
+                    return self.err(
+                        Some(s.span()),
+                        "controller.theta_scale",
+                        format!("law {} uses no model", law.name()),
+                    )
+                }
+                (None, None, laws::ModelUse::None) => vec![0.0; np],
+                (Some(_), Some(s), _) => {
                     return self.err(
                         Some(s.span()),
                         "controller.theta_scale",
                         "give either controller.theta or controller.theta_scale, not both",
                     )
                 }
-                (Some(t), None) => {
+                (Some(t), None, _) => {
                     let sp = t.span();
-                    (self.theta(t, "controller.theta", arm)?, Some(sp))
+                    let th = self.theta(t, "controller.theta", arm)?;
+                    if use_ == laws::ModelUse::Physical {
+                        self.physical(&th, arm, "controller.theta", Some(sp))?;
+                    }
+                    th
                 }
-                (None, Some(s)) if s.get_ref().is_finite() => {
-                    (truth.iter().map(|x| x * s.get_ref()).collect(), Some(s.span()))
+                (None, Some(s), _) if s.get_ref().is_finite() => {
+                    let th: Vec<f64> = truth.iter().map(|x| x * s.get_ref()).collect();
+                    if use_ == laws::ModelUse::Physical {
+                        self.physical(&th, arm, "controller.theta_scale", Some(s.span()))?;
+                    }
+                    th
                 }
-                (None, Some(s)) => {
+                (None, Some(s), _) => {
                     return self.err(
                         Some(s.span()),
                         "controller.theta_scale",
                         format!("must be finite, got {}", s.get_ref()),
                     )
                 }
-                (None, None) => return self.err(
+                (None, None, _) => return self.err(
                     None,
                     "controller.theta",
                     "missing: give the controller's model parameters / initial estimates (or controller.theta_scale)",
                 ),
             };
-        // Which gains each law takes; any other given gain is an error, not silently ignored.
-        let (needs, adaptive): (&[&str], bool) = match law {
-            LawId::PdGravity | LawId::ComputedTorque => (&["kp", "kd"], false),
-            LawId::SlotineLi => (&["kd", "lambda", "gamma"], true),
-            other => {
+
+        // Numeric keys: each law takes its own set; any other given key is an error.
+        let (spec, takes_bounds) = laws::keys(law);
+        let accepted: Vec<&str> = spec.iter().map(|k| k.name).collect();
+        let mut values = BTreeMap::new();
+        for (name, given) in c.numeric() {
+            let key = format!("controller.{name}");
+            match (spec.iter().find(|k| k.name == name), given) {
+                (Some(k), Some(g)) => {
+                    let len = match k.dim {
+                        laws::Dim::Joint => n,
+                        laws::Dim::Param => np,
+                        laws::Dim::Scalar => 1,
+                    };
+                    let what = match k.dim {
+                        laws::Dim::Joint => "joint",
+                        laws::Dim::Param => "parameter",
+                        laws::Dim::Scalar => "value",
+                    };
+                    if k.dim == laws::Dim::Scalar {
+                        if let Gain::PerAxis(_) = g.get_ref() {
+                            return self.err(Some(g.span()), &key, "must be a single number");
+                        }
+                    }
+                    values.insert(
+                        k.name,
+                        self.gain(g, &key, len, what, k.sign == laws::Sign::NonNegative)?,
+                    );
+                }
+                (Some(k), None) => match k.default {
+                    Some(d) => {
+                        let len = match k.dim {
+                            laws::Dim::Joint => n,
+                            laws::Dim::Param => np,
+                            laws::Dim::Scalar => 1,
+                        };
+                        values.insert(k.name, vec![d; len]);
+                    }
+                    None => {
+                        return self.err(
+                            None,
+                            &key,
+                            format!("missing: law {} needs {} ({})", law.name(), name, k.doc),
+                        )
+                    }
+                },
+                (None, Some(g)) => {
+                    return self.err(
+                        Some(g.span()),
+                        &key,
+                        format!("is not used by law {} (it takes {})", law.name(), accepted.join(", ")),
+                    )
+                }
+                (None, None) => {}
+            }
+        }
+        let names = arm.param_names();
+        let bounds = match c.bounds.take() {
+            None => None,
+            Some(b) if !takes_bounds => {
                 return self.err(
-                    Some(c.law.span()),
-                    "controller.law",
-                    format!("law {} is not wired into scenario files yet", other.name()),
+                    Some(b.span()),
+                    "controller.bounds",
+                    format!("law {} does not adapt parameters", law.name()),
+                )
+            }
+            Some(b) => {
+                let mut lo = vec![f64::NEG_INFINITY; np];
+                let mut hi = vec![f64::INFINITY; np];
+                for (k, v) in b.get_ref() {
+                    let key = format!("controller.bounds.{k}");
+                    let Some(i) = names.iter().position(|n| n == k) else {
+                        return self.err(
+                            Some(v.span()),
+                            &key,
+                            format!("unknown parameter; expected {}", names.join(", ")),
+                        );
+                    };
+                    match v.get_ref().as_slice() {
+                        [l, h] if !l.is_nan() && !h.is_nan() && l <= h => (lo[i], hi[i]) = (*l, *h),
+                        other => {
+                            return self.err(
+                                Some(v.span()),
+                                &key,
+                                format!("must be [lower, upper] with lower <= upper, got {other:?}"),
+                            )
+                        }
+                    }
+                    if !(lo[i]..=hi[i]).contains(&theta[i]) {
+                        return self.err(
+                            Some(v.span()),
+                            &key,
+                            format!(
+                                "the initial estimate {} = {} lies outside [{}, {}]",
+                                k, theta[i], lo[i], hi[i]
+                            ),
+                        );
+                    }
+                }
+                Some((lo, hi))
+            }
+        };
+        let switching = match (c.switching.take(), law) {
+            (None, LawId::SlidingMode) => {
+                if values["k_switch"].iter().any(|x| *x > 0.0) {
+                    SwitchingForm::Joint
+                } else {
+                    SwitchingForm::Parameter
+                }
+            }
+            (None, _) => SwitchingForm::Parameter,
+            (Some(sw), LawId::SlidingMode) => match sw.get_ref().as_str() {
+                "parameter" => SwitchingForm::Parameter,
+                "joint" => SwitchingForm::Joint,
+                other => {
+                    return self.err(
+                        Some(sw.span()),
+                        "controller.switching",
+                        format!("expected \"parameter\" or \"joint\", got {other:?}"),
+                    )
+                }
+            },
+            (Some(sw), _) => {
+                return self.err(
+                    Some(sw.span()),
+                    "controller.switching",
+                    format!("is not used by law {}", law.name()),
                 )
             }
         };
-        if !adaptive {
-            // The model of a fixed law is used as is (M^ inverted implicitly by the plant): it
-            // must be physical.
-            self.physical(&theta, arm, "controller.theta", theta_span)?;
+        let fixed_inertia_q = match (c.fixed_inertia_q.take(), law) {
+            (v, LawId::ComputedTorqueFixedInertia) => Some(self.vector(v, "controller.fixed_inertia_q", n, 0.0)?),
+            (Some(v), _) => {
+                return self.err(
+                    Some(v.span()),
+                    "controller.fixed_inertia_q",
+                    format!("is not used by law {}", law.name()),
+                )
+            }
+            (None, _) => None,
+        };
+        let nn_only = [
+            ("controller.hidden", c.hidden.as_ref().map(|h| h.span())),
+            ("controller.rbf_width", c.rbf_width.as_ref().map(|h| h.span())),
+            ("controller.seed", c.seed.as_ref().map(|h| h.span())),
+        ];
+        if law != LawId::NeuralNetwork {
+            if let Some((k, Some(sp))) = nn_only.iter().find(|(_, sp)| sp.is_some()) {
+                return self.err(Some(sp.clone()), k, format!("is not used by law {}", law.name()));
+            }
         }
-        let take = |key: &str, g: Option<Spanned<Gain>>, len: usize, what: &str| -> R<Option<Vec<f64>>> {
-            let full = format!("controller.{key}");
-            match (needs.contains(&key), g) {
-                (true, Some(g)) => self.gain(g, &full, len, what, false).map(Some),
-                (true, None) => self.err(
-                    None,
-                    &full,
-                    format!("missing: law {} needs {}", law.name(), needs.join(", ")),
-                ),
-                (false, Some(g)) => self.err(
-                    Some(g.span()),
-                    &full,
-                    format!("is not used by law {} (it takes {})", law.name(), needs.join(", ")),
-                ),
-                (false, None) => Ok(None),
+        let hidden = match c.hidden.take() {
+            None => 32,
+            Some(h) if NN_HIDDEN.contains(&(*h.get_ref() as usize)) && *h.get_ref() > 0 => *h.get_ref() as usize,
+            Some(h) => {
+                return self.err(
+                    Some(h.span()),
+                    "controller.hidden",
+                    format!("must be one of {NN_HIDDEN:?}, got {}", h.get_ref()),
+                )
             }
         };
-        Ok(ControllerSpec {
+        let rbf_width = self.positive(c.rbf_width.take(), "controller.rbf_width", 1.0)?;
+        let seed = match c.seed.take() {
+            None => 1,
+            Some(v) if *v.get_ref() >= 0 => *v.get_ref() as u64,
+            Some(v) => {
+                return self.err(
+                    Some(v.span()),
+                    "controller.seed",
+                    format!("must be >= 0, got {}", v.get_ref()),
+                )
+            }
+        };
+        let spec = ControllerSpec {
             law,
-            kp: take("kp", c.kp, n, "joint")?,
-            kd: take("kd", c.kd, n, "joint")?,
-            lambda: take("lambda", c.lambda, n, "joint")?,
-            gamma: take("gamma", c.gamma, np, "parameter")?,
             theta,
-        })
+            values,
+            bounds,
+            switching,
+            fixed_inertia_q,
+            hidden,
+            rbf_width,
+            seed,
+        };
+        self.law_consistency(&spec)?;
+        Ok(spec)
+    }
+
+    /// Cross-key rules of the control theory, checked before anything runs.
+    fn law_consistency(&self, c: &ControllerSpec) -> R<()> {
+        match c.law {
+            LawId::ComputedTorquePid => {
+                let (kp, kd, ki) = (c.get("kp"), c.get("kd"), c.get("ki"));
+                if let Some(j) = (0..kp.len()).find(|&j| ki[j] >= kp[j] * kd[j]) {
+                    return self.err(
+                        None,
+                        "controller.ki",
+                        format!(
+                            "joint {}: K_i = {} must be < K_p K_d = {} for stability",
+                            j + 1,
+                            ki[j],
+                            kp[j] * kd[j]
+                        ),
+                    );
+                }
+            }
+            LawId::SlidingMode => {
+                let need = match c.switching {
+                    SwitchingForm::Parameter => "alpha",
+                    SwitchingForm::Joint => "k_switch",
+                };
+                let adaptive = c.get("switching_gamma").iter().any(|g| *g > 0.0);
+                if !adaptive && c.get(need).iter().all(|x| *x == 0.0) {
+                    return self.err(
+                        None,
+                        &format!("controller.{need}"),
+                        "missing: the switching gains are all zero (set them, or adapt them with switching_gamma)",
+                    );
+                }
+            }
+            _ => {}
+        }
+        Ok(())
     }
 
     fn trajectory(&self, t: raw::RawTrajectory, n: usize) -> R<TrajectorySpec> {
@@ -492,31 +792,51 @@ impl Validator<'_> {
         let allowed: &[&str] = match kind {
             "hold" => &["q"],
             "sinusoid" => &["amplitude", "omega_rad_s", "phase_rad", "offset"],
+            "raised_cosine" => &["amplitude", "omega_rad_s", "offset"],
+            "square_accel" => &["amplitude", "period_s", "offset"],
+            "minimum_jerk" => &["q_from", "q_to", "start_s", "move_s"],
+            "table" => &["file"],
             "sadegh_horowitz" => &[],
             other => {
                 return self.err(
                     Some(t.kind.span()),
                     "trajectory.kind",
-                    format!("unknown trajectory {other:?}; expected hold, sinusoid or sadegh_horowitz"),
+                    format!(
+                        "unknown trajectory {other:?}; expected one of {}",
+                        TRAJECTORY_KINDS.join(", ")
+                    ),
                 )
             }
         };
+        let span_of = |v: &Option<Spanned<Vec<f64>>>| v.as_ref().map(|v| v.span());
         let given = [
-            ("q", &t.q),
-            ("amplitude", &t.amplitude),
-            ("omega_rad_s", &t.omega_rad_s),
-            ("phase_rad", &t.phase_rad),
-            ("offset", &t.offset),
+            ("q", span_of(&t.q)),
+            ("amplitude", span_of(&t.amplitude)),
+            ("omega_rad_s", span_of(&t.omega_rad_s)),
+            ("phase_rad", span_of(&t.phase_rad)),
+            ("offset", span_of(&t.offset)),
+            ("period_s", span_of(&t.period_s)),
+            ("q_from", span_of(&t.q_from)),
+            ("q_to", span_of(&t.q_to)),
+            ("start_s", t.start_s.as_ref().map(|v| v.span())),
+            ("move_s", t.move_s.as_ref().map(|v| v.span())),
+            ("file", t.file.as_ref().map(|v| v.span())),
         ];
-        for (k, v) in given {
-            if let (false, Some(v)) = (allowed.contains(&k), v) {
+        for (k, sp) in given {
+            if let (false, Some(sp)) = (allowed.contains(&k), sp) {
                 return self.err(
-                    Some(v.span()),
+                    Some(sp),
                     &format!("trajectory.{k}"),
                     format!("is not used by trajectory kind {kind}"),
                 );
             }
         }
+        let required = |v: Option<Spanned<Vec<f64>>>, key: &str| -> R<Vec<f64>> {
+            if v.is_none() {
+                return self.err(None, key, format!("missing: trajectory kind {kind} needs it"));
+            }
+            self.vector(v, key, n, 0.0)
+        };
         Ok(match kind {
             "hold" => TrajectorySpec::Hold {
                 q: self.vector(t.q, "trajectory.q", n, 0.0)?,
@@ -527,6 +847,65 @@ impl Validator<'_> {
                 phase: self.vector(t.phase_rad, "trajectory.phase_rad", n, 0.0)?,
                 offset: self.vector(t.offset, "trajectory.offset", n, 0.0)?,
             },
+            "raised_cosine" => TrajectorySpec::RaisedCosine {
+                amplitude: required(t.amplitude, "trajectory.amplitude")?,
+                omega: required(t.omega_rad_s, "trajectory.omega_rad_s")?,
+                offset: self.vector(t.offset, "trajectory.offset", n, 0.0)?,
+            },
+            "square_accel" => {
+                let sp = t.period_s.as_ref().map(|p| p.span());
+                let period = required(t.period_s, "trajectory.period_s")?;
+                if let Some(p) = period.iter().find(|p| **p <= 0.0) {
+                    return self.err(sp, "trajectory.period_s", format!("periods must be > 0, got {p}"));
+                }
+                TrajectorySpec::SquareAccel {
+                    amplitude: required(t.amplitude, "trajectory.amplitude")?,
+                    period,
+                    offset: self.vector(t.offset, "trajectory.offset", n, 0.0)?,
+                }
+            }
+            "minimum_jerk" => TrajectorySpec::MinimumJerk {
+                from: required(t.q_from, "trajectory.q_from")?,
+                to: required(t.q_to, "trajectory.q_to")?,
+                start: match t.start_s {
+                    None => 0.0,
+                    Some(v) if v.get_ref().is_finite() && *v.get_ref() >= 0.0 => *v.get_ref(),
+                    Some(v) => {
+                        return self.err(
+                            Some(v.span()),
+                            "trajectory.start_s",
+                            format!("must be >= 0, got {}", v.get_ref()),
+                        )
+                    }
+                },
+                duration: match t.move_s {
+                    None => {
+                        return self.err(
+                            None,
+                            "trajectory.move_s",
+                            "missing: minimum_jerk needs the move duration",
+                        )
+                    }
+                    Some(v) => self.positive(Some(v), "trajectory.move_s", 1.0)?,
+                },
+            },
+            "table" => {
+                let Some(f) = t.file else {
+                    return self.err(None, "trajectory.file", "missing: table needs a CSV file");
+                };
+                let path = self.src.file.parent().unwrap_or(Path::new(".")).join(f.get_ref());
+                let samples = table::read(&path, n).map_err(|e| {
+                    let (line, column) = self.src.line_col(f.span().start);
+                    ConfigError {
+                        file: self.src.file.to_path_buf(),
+                        line,
+                        column,
+                        key: "trajectory.file".into(),
+                        reason: e,
+                    }
+                })?;
+                TrajectorySpec::Table { file: path, samples }
+            }
             _ => {
                 if n != 2 {
                     return self.err(
@@ -537,6 +916,144 @@ impl Validator<'_> {
                 }
                 TrajectorySpec::SadeghHorowitz
             }
+        })
+    }
+
+    fn conditions(&self, c: raw::RawConditions, arm: &ArmSpec, truth: &[f64], n: usize) -> R<ConditionsSpec> {
+        let non_neg = |v: Option<Spanned<f64>>, key: &str| -> R<f64> {
+            match v {
+                None => Ok(0.0),
+                Some(x) if x.get_ref().is_finite() && *x.get_ref() >= 0.0 => Ok(*x.get_ref()),
+                Some(x) => self.err(
+                    Some(x.span()),
+                    key,
+                    format!("must be finite and >= 0, got {}", x.get_ref()),
+                ),
+            }
+        };
+        let seed = match c.seed {
+            None => 1,
+            Some(v) if *v.get_ref() >= 0 => *v.get_ref() as u64,
+            Some(v) => {
+                return self.err(
+                    Some(v.span()),
+                    "conditions.seed",
+                    format!("must be >= 0, got {}", v.get_ref()),
+                )
+            }
+        };
+        let disturbance = match c.disturbance {
+            None => None,
+            Some(d) => {
+                let kind = d.kind.get_ref().as_str();
+                let unused = |k: &str, sp: Option<std::ops::Range<usize>>| -> R<()> {
+                    match sp {
+                        Some(sp) => self.err(
+                            Some(sp),
+                            &format!("conditions.disturbance.{k}"),
+                            format!("is not used by kind {kind}"),
+                        ),
+                        None => Ok(()),
+                    }
+                };
+                let need = |v: Option<Spanned<Vec<f64>>>, k: &str| -> R<Vec<f64>> {
+                    if v.is_none() {
+                        return self.err(
+                            None,
+                            &format!("conditions.disturbance.{k}"),
+                            format!("missing: kind {kind} needs it"),
+                        );
+                    }
+                    self.vector(v, &format!("conditions.disturbance.{k}"), n, 0.0)
+                };
+                Some(match kind {
+                    "constant" => {
+                        unused("amplitude", d.amplitude.as_ref().map(|v| v.span()))?;
+                        unused("omega_rad_s", d.omega_rad_s.as_ref().map(|v| v.span()))?;
+                        unused("std", d.std.as_ref().map(|v| v.span()))?;
+                        DisturbanceSpec::Constant {
+                            torque: need(d.torque, "torque")?,
+                        }
+                    }
+                    "sinusoid" => {
+                        unused("torque", d.torque.as_ref().map(|v| v.span()))?;
+                        unused("std", d.std.as_ref().map(|v| v.span()))?;
+                        let omega = match d.omega_rad_s {
+                            None => {
+                                return self.err(
+                                    None,
+                                    "conditions.disturbance.omega_rad_s",
+                                    "missing: kind sinusoid needs it",
+                                )
+                            }
+                            Some(w) if w.get_ref().is_finite() => *w.get_ref(),
+                            Some(w) => {
+                                return self.err(Some(w.span()), "conditions.disturbance.omega_rad_s", "must be finite")
+                            }
+                        };
+                        DisturbanceSpec::Sinusoid {
+                            amplitude: need(d.amplitude, "amplitude")?,
+                            omega,
+                        }
+                    }
+                    "noise" => {
+                        unused("torque", d.torque.as_ref().map(|v| v.span()))?;
+                        unused("amplitude", d.amplitude.as_ref().map(|v| v.span()))?;
+                        unused("omega_rad_s", d.omega_rad_s.as_ref().map(|v| v.span()))?;
+                        let sp = d.std.as_ref().map(|v| v.span());
+                        let std = need(d.std, "std")?;
+                        if let Some(b) = std.iter().find(|x| **x < 0.0) {
+                            return self.err(sp, "conditions.disturbance.std", format!("must be >= 0, got {b}"));
+                        }
+                        DisturbanceSpec::Noise { std }
+                    }
+                    other => {
+                        return self.err(
+                            Some(d.kind.span()),
+                            "conditions.disturbance.kind",
+                            format!("unknown disturbance {other:?}; expected constant, sinusoid or noise"),
+                        )
+                    }
+                })
+            }
+        };
+        let change = match c.parameter_change {
+            None => None,
+            Some(ch) => {
+                let at = match ch.at_s.get_ref() {
+                    x if x.is_finite() && *x >= 0.0 => *x,
+                    x => {
+                        return self.err(
+                            Some(ch.at_s.span()),
+                            "conditions.parameter_change.at_s",
+                            format!("must be >= 0, got {x}"),
+                        )
+                    }
+                };
+                let names = arm.param_names();
+                let mut theta = truth.to_vec();
+                let span = ch.theta.span();
+                for (k, v) in ch.theta.get_ref() {
+                    let key = format!("conditions.parameter_change.theta.{k}");
+                    let Some(i) = names.iter().position(|n| n == k) else {
+                        return self.err(
+                            Some(v.span()),
+                            &key,
+                            format!("unknown parameter; expected {}", names.join(", ")),
+                        );
+                    };
+                    theta[i] = *v.get_ref();
+                }
+                self.physical(&theta, arm, "conditions.parameter_change.theta", Some(span))?;
+                Some((at, theta))
+            }
+        };
+        Ok(ConditionsSpec {
+            seed,
+            noise_q_std: non_neg(c.noise_q_std, "conditions.noise_q_std")?,
+            noise_qd_std: non_neg(c.noise_qd_std, "conditions.noise_qd_std")?,
+            disturbance,
+            parameter_change: change,
         })
     }
 

@@ -19,6 +19,8 @@ pub struct RawScenario {
     pub trajectory: RawTrajectory,
     #[serde(default)]
     pub realtime: RawRealtime,
+    #[serde(default)]
+    pub conditions: RawConditions,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -69,10 +71,74 @@ pub struct RawController {
     pub theta: Option<ParamTable>,
     /// Alternative to `theta`: the plant's true parameters times this factor.
     pub theta_scale: Option<Spanned<f64>>,
+    /// Projection box of the adaptive estimates: name = [lower, upper].
+    pub bounds: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
+    /// Sliding mode: "parameter" (per-parameter switching) or "joint" (K sat(s / phi)).
+    pub switching: Option<Spanned<String>>,
+    /// Fixed-inertia computed torque: the configuration M is evaluated at (default q0 = 0).
+    pub fixed_inertia_q: Option<Spanned<Vec<f64>>>,
+    /// Neural network: number of basis functions.
+    pub hidden: Option<Spanned<i64>>,
+    /// Neural network: width of the Gaussian basis functions.
+    pub rbf_width: Option<Spanned<f64>>,
+    /// Neural network: seed for the basis centres.
+    pub seed: Option<Spanned<i64>>,
     pub kp: Option<Spanned<Gain>>,
     pub kd: Option<Spanned<Gain>>,
+    pub kv: Option<Spanned<Gain>>,
+    pub ki: Option<Spanned<Gain>>,
+    pub integral_limit: Option<Spanned<Gain>>,
     pub lambda: Option<Spanned<Gain>>,
     pub gamma: Option<Spanned<Gain>>,
+    pub kn: Option<Spanned<Gain>>,
+    pub q_pos: Option<Spanned<Gain>>,
+    pub q_vel: Option<Spanned<Gain>>,
+    pub accel_cutoff_hz: Option<Spanned<Gain>>,
+    pub min_inertia_eig: Option<Spanned<Gain>>,
+    pub rho: Option<Spanned<Gain>>,
+    pub eps: Option<Spanned<Gain>>,
+    pub alpha: Option<Spanned<Gain>>,
+    pub k_switch: Option<Spanned<Gain>>,
+    pub phi: Option<Spanned<Gain>>,
+    pub switching_gamma: Option<Spanned<Gain>>,
+    pub sigma: Option<Spanned<Gain>>,
+    pub e_mod: Option<Spanned<Gain>>,
+    pub dead_zone: Option<Spanned<Gain>>,
+    pub f_gain: Option<Spanned<Gain>>,
+    pub kappa: Option<Spanned<Gain>>,
+    pub kz: Option<Spanned<Gain>>,
+}
+
+impl RawController {
+    /// The numeric keys, by name (taken out of the struct).
+    pub fn numeric(&mut self) -> Vec<(&'static str, Option<Spanned<Gain>>)> {
+        vec![
+            ("kp", self.kp.take()),
+            ("kd", self.kd.take()),
+            ("kv", self.kv.take()),
+            ("ki", self.ki.take()),
+            ("integral_limit", self.integral_limit.take()),
+            ("lambda", self.lambda.take()),
+            ("gamma", self.gamma.take()),
+            ("kn", self.kn.take()),
+            ("q_pos", self.q_pos.take()),
+            ("q_vel", self.q_vel.take()),
+            ("accel_cutoff_hz", self.accel_cutoff_hz.take()),
+            ("min_inertia_eig", self.min_inertia_eig.take()),
+            ("rho", self.rho.take()),
+            ("eps", self.eps.take()),
+            ("alpha", self.alpha.take()),
+            ("k_switch", self.k_switch.take()),
+            ("phi", self.phi.take()),
+            ("switching_gamma", self.switching_gamma.take()),
+            ("sigma", self.sigma.take()),
+            ("e_mod", self.e_mod.take()),
+            ("dead_zone", self.dead_zone.take()),
+            ("f_gain", self.f_gain.take()),
+            ("kappa", self.kappa.take()),
+            ("kz", self.kz.take()),
+        ]
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -84,6 +150,44 @@ pub struct RawTrajectory {
     pub omega_rad_s: Option<Spanned<Vec<f64>>>,
     pub phase_rad: Option<Spanned<Vec<f64>>>,
     pub offset: Option<Spanned<Vec<f64>>>,
+    pub period_s: Option<Spanned<Vec<f64>>>,
+    pub q_from: Option<Spanned<Vec<f64>>>,
+    pub q_to: Option<Spanned<Vec<f64>>>,
+    pub start_s: Option<Spanned<f64>>,
+    pub move_s: Option<Spanned<f64>>,
+    /// CSV of t, q_d (N), q'_d (N), q''_d (N); relative to the scenario file.
+    pub file: Option<Spanned<String>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConditions {
+    pub seed: Option<Spanned<i64>>,
+    /// Standard deviation of the measurement noise on q, rad.
+    pub noise_q_std: Option<Spanned<f64>>,
+    /// Standard deviation of the measurement noise on q', rad/s.
+    pub noise_qd_std: Option<Spanned<f64>>,
+    pub disturbance: Option<RawDisturbance>,
+    pub parameter_change: Option<RawChange>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDisturbance {
+    /// "constant", "sinusoid" or "noise".
+    pub kind: Spanned<String>,
+    pub torque: Option<Spanned<Vec<f64>>>,
+    pub amplitude: Option<Spanned<Vec<f64>>>,
+    pub omega_rad_s: Option<Spanned<f64>>,
+    pub std: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawChange {
+    pub at_s: Spanned<f64>,
+    /// New values of some or all true parameters, by name.
+    pub theta: ParamTable,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -35,7 +35,7 @@ fn good_scenario_parses() {
     let s = parse_str(GOOD).unwrap();
     assert_eq!(s.arm.dof(), 2);
     assert_eq!(s.plant.theta, vec![0.8, 2.3]);
-    assert_eq!(s.controller.gamma, Some(vec![10.0, 10.0]));
+    assert_eq!(s.controller.get("gamma"), &[10.0, 10.0]);
     assert_eq!(s.ticks(), 2000);
     assert_eq!(s.period_ns(), 1_000_000);
 }

@@ -4,14 +4,26 @@
 
 pub mod adaptation;
 mod computed_torque;
+mod computed_torque_fixed_inertia;
+mod computed_torque_pid;
+mod desired_compensation;
 pub mod lyapunov;
 mod pd_gravity;
+mod pd_plus;
+mod robust_passivity;
+mod sliding_mode;
 mod slotine_li;
 
 pub use adaptation::Adaptation;
 pub use computed_torque::ComputedTorque;
+pub use computed_torque_fixed_inertia::ComputedTorqueFixedInertia;
+pub use computed_torque_pid::ComputedTorquePid;
+pub use desired_compensation::DesiredCompensation;
 pub use lyapunov::ErrorLyapunov;
 pub use pd_gravity::PdGravity;
+pub use pd_plus::PdPlus;
+pub use robust_passivity::RobustPassivity;
+pub use sliding_mode::{AdaptiveGain, SlidingMode, Switching};
 pub use slotine_li::SlotineLi;
 
 use crate::model::{MatN, VecN};
