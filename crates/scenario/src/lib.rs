@@ -7,6 +7,7 @@ mod error;
 pub mod laws;
 mod raw;
 mod table;
+pub use table::Row as TableRow;
 
 pub use build::ModelVisitor;
 pub use error::ConfigError;
@@ -148,7 +149,7 @@ pub enum TrajectorySpec {
     /// Rows (t, q_d, q'_d, q''_d) read from `file`.
     Table {
         file: PathBuf,
-        samples: Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)>,
+        samples: Vec<TableRow>,
     },
 }
 

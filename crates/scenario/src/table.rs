@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+/// (t, q_d, q'_d, q''_d)
 pub type Row = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Read a table for `n` joints; the error names the file, line and what is wrong.
