@@ -3,8 +3,9 @@
 use crate::{ArmSpec, DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
 use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterChange};
 use arm_core::law::{
-    diag, Adaptation, AdaptiveGain, ComputedTorque, ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw,
-    DesiredCompensation, LawId, PdGravity, PdPlus, RobustPassivity, SlidingMode, SlotineLi, Switching,
+    diag, Adaptation, AdaptiveComputedTorque, AdaptiveGain, AdaptiveInverseDynamics, ComputedTorque,
+    ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw, DesiredCompensation, LawId, NeuralNetwork, PdGravity,
+    PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, SlidingMode, SlotineLi, Switching, NN_INPUT_BLOCKS,
 };
 use arm_core::model::{ArmModel, LewisArm, Link1, SlotineLiArm, VecN};
 use arm_core::rng::SplitMix64;
@@ -111,6 +112,65 @@ impl Scenario {
                 self.adaptation::<P>(),
                 theta0,
             )),
+            LawId::AdaptiveComputedTorque => Box::new(AdaptiveComputedTorque::new(
+                model,
+                jv("kp"),
+                jv("kd"),
+                jv("q_pos"),
+                jv("q_vel"),
+                self.adaptation::<P>(),
+                theta0,
+                c.scalar("accel_cutoff_hz"),
+                c.scalar("min_inertia_eig"),
+            )),
+            LawId::AdaptiveInverseDynamics => Box::new(AdaptiveInverseDynamics::new(
+                model,
+                jv("kp"),
+                jv("kd"),
+                jv("q_pos"),
+                jv("q_vel"),
+                self.adaptation::<P>(),
+                theta0,
+                c.scalar("accel_cutoff_hz"),
+            )),
+            LawId::RobustInverseDynamics => Box::new(RobustInverseDynamics::new(
+                model,
+                jv("kp"),
+                jv("kd"),
+                jv("q_pos"),
+                jv("q_vel"),
+                c.scalar("rho"),
+                c.scalar("eps"),
+            )),
+            LawId::NeuralNetwork => {
+                let (kv, lambda, f, kappa, kz) = (
+                    jm("kv"),
+                    jm("lambda"),
+                    c.scalar("f_gain"),
+                    c.scalar("kappa"),
+                    c.scalar("kz"),
+                );
+                let half = [c.scalar("rbf_half_width"); NN_INPUT_BLOCKS];
+                macro_rules! nn {
+                    ($l:literal) => {
+                        Box::new(NeuralNetwork::<N, $l>::new(
+                            kv,
+                            lambda,
+                            f,
+                            kappa,
+                            kz,
+                            RbfBasis::symmetric(half, c.rbf_width, true, c.seed),
+                        ))
+                    };
+                }
+                // The sizes of NN_HIDDEN, each compiled in (static sizes, no allocation per tick).
+                match c.hidden {
+                    8 => nn!(8),
+                    16 => nn!(16),
+                    32 => nn!(32),
+                    _ => nn!(64),
+                }
+            }
             LawId::SlidingMode => {
                 let pv = |k: &str| SVector::<f64, P>::from_column_slice(c.get(k));
                 let phi = c.scalar("phi");
@@ -146,7 +206,6 @@ impl Scenario {
                 c.scalar("rho"),
                 c.scalar("eps"),
             )),
-            other => unreachable!("law {} is rejected by validation until wired", other.name()),
         }
     }
 

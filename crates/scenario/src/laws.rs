@@ -168,6 +168,13 @@ const KEYS_11: &[Key] = &[
     req("f_gain", Dim::Scalar, "weight adaptation gain F = f I"),
     opt("kappa", Dim::Scalar, Sign::NonNegative, 0.0, "e-modification kappa"),
     opt("kz", Dim::Scalar, Sign::NonNegative, 0.0, "robustifying term gain"),
+    opt(
+        "rbf_half_width",
+        Dim::Scalar,
+        Sign::Positive,
+        1.0,
+        "RBF centres drawn in [-w, w] per input coordinate",
+    ),
 ];
 
 pub fn keys(law: LawId) -> (&'static [Key], bool) {

@@ -496,19 +496,6 @@ impl Validator<'_> {
                 format!("unknown law {law_name:?}; expected one of {}", names.join(", ")),
             );
         };
-        if matches!(
-            law,
-            LawId::AdaptiveComputedTorque
-                | LawId::AdaptiveInverseDynamics
-                | LawId::RobustInverseDynamics
-                | LawId::NeuralNetwork
-        ) {
-            return self.err(
-                Some(c.law.span()),
-                "controller.law",
-                format!("law {} is not wired into scenario files yet", law.name()),
-            );
-        }
         let use_ = laws::model_use(law);
         let theta =
             match (c.theta.take(), c.theta_scale.take(), use_) {

@@ -2,26 +2,36 @@
 //! `shared/reference/control-equations.md`: q~ = q - q_d, q'_r = q'_d - Lambda q~,
 //! q''_r = q''_d - Lambda q~', s = q~' + Lambda q~.
 
+pub mod accel_estimator;
 pub mod adaptation;
+mod adaptive_computed_torque;
+mod adaptive_inverse_dynamics;
 mod computed_torque;
 mod computed_torque_fixed_inertia;
 mod computed_torque_pid;
 mod desired_compensation;
 pub mod lyapunov;
+mod neural_network;
 mod pd_gravity;
 mod pd_plus;
+mod robust_inverse_dynamics;
 mod robust_passivity;
 mod sliding_mode;
 mod slotine_li;
 
+pub use accel_estimator::AccelEstimator;
 pub use adaptation::Adaptation;
+pub use adaptive_computed_torque::AdaptiveComputedTorque;
+pub use adaptive_inverse_dynamics::AdaptiveInverseDynamics;
 pub use computed_torque::ComputedTorque;
 pub use computed_torque_fixed_inertia::ComputedTorqueFixedInertia;
 pub use computed_torque_pid::ComputedTorquePid;
 pub use desired_compensation::DesiredCompensation;
 pub use lyapunov::ErrorLyapunov;
+pub use neural_network::{NeuralNetwork, NnInput, RbfBasis, NN_INPUT_BLOCKS};
 pub use pd_gravity::PdGravity;
 pub use pd_plus::PdPlus;
+pub use robust_inverse_dynamics::RobustInverseDynamics;
 pub use robust_passivity::RobustPassivity;
 pub use sliding_mode::{AdaptiveGain, SlidingMode, Switching};
 pub use slotine_li::SlotineLi;
