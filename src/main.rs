@@ -2,6 +2,7 @@
 //! monitor as separate processes on a fresh instance, stops them cleanly at the end or on
 //! Ctrl-C, and prints a summary of the run directory the controller wrote.
 
+mod compare;
 mod launch;
 mod report;
 
@@ -23,6 +24,8 @@ struct Cli {
 enum Cmd {
     /// Run a scenario: plant, controller and monitor as separate processes.
     Run(launch::RunArgs),
+    /// Run a set of scenarios in lockstep and write a comparison report (tables and figures).
+    Compare(compare::CompareArgs),
     /// Validate scenario files without running them.
     Check {
         /// Scenario files (TOML).
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
+        Cmd::Compare(args) => compare::run(args),
         Cmd::Check { files } => {
             let mut ok = true;
             for f in &files {

@@ -37,10 +37,22 @@ impl ModelVisitor for Runner<'_> {
     type Output = Result<Summary>;
     fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _truth: M, model: M) -> Self::Output {
         let (s, args) = (self.s, self.args);
-        let names_p: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
+        let model_names: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
         let fixed_theta = model.theta().as_slice().to_vec();
         let law = s.build_law::<N, P, M>(model);
         let adaptive = !law.estimates().is_empty();
+        // What the estimates are: model parameters (comparable with the plant's truth), or the
+        // law's own quantities (switching gains, network weight norms).
+        let names_p: Vec<String> = if adaptive {
+            law.estimate_names().iter().map(|n| n.to_string()).collect()
+        } else {
+            model_names.clone()
+        };
+        let truth = if names_p == model_names {
+            s.plant.theta.clone()
+        } else {
+            Vec::new()
+        };
         let initial = if adaptive {
             law.estimates().to_vec()
         } else {
@@ -149,7 +161,7 @@ impl ModelVisitor for Runner<'_> {
                 names: names_p,
                 initial,
                 final_,
-                truth: s.plant.theta.clone(),
+                truth,
             },
             timing: Timing {
                 lateness_us: stats.lateness.percentiles().into(),
@@ -558,14 +570,27 @@ mod alloc_tests {
 
     #[test]
     fn tick_allocates_only_the_iceoryx2_loan_for_every_law() {
+        // Every shipped scenario: all laws, every arm.
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
-        for f in [
-            "lewis_slotine_li.toml",
-            "lewis_pd.toml",
-            "lewis_computed_torque.toml",
-            "pendulum_slotine_li.toml",
-        ] {
-            let s = scenario::load(&root.join(f)).unwrap();
+        let mut files: Vec<std::path::PathBuf> = Vec::new();
+        for dir in std::iter::once(root.clone()).chain(
+            std::fs::read_dir(root.join("experiments"))
+                .unwrap()
+                .map(|e| e.unwrap().path()),
+        ) {
+            files.extend(
+                std::fs::read_dir(&dir)
+                    .unwrap()
+                    .map(|e| e.unwrap().path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "toml")),
+            );
+        }
+        files.sort();
+        let mut laws = std::collections::BTreeSet::new();
+        for path in &files {
+            let f = path.display();
+            let s = scenario::load(path).unwrap();
+            laws.insert(s.controller.law.name());
             let (ticks, recv, tick, sends, pure) = s.dispatch(Probe { s: &s });
             eprintln!("{f}: {ticks} ticks: {tick} allocations in tick (publishes {sends} samples), {recv} in receive, {pure} in law + statistics + trace");
             assert_eq!(
@@ -575,5 +600,10 @@ mod alloc_tests {
             assert_eq!(recv, 0, "{f}: receive allocated {recv} times in {ticks} ticks");
             assert!(tick <= sends, "{f}: {tick} allocations in {ticks} ticks with {sends} samples published (at most one per loan expected)");
         }
+        let all: std::collections::BTreeSet<_> = arm_core::law::LawId::ALL.iter().map(|l| l.name()).collect();
+        assert_eq!(
+            laws, all,
+            "every law must have a shipped scenario (and so be checked here)"
+        );
     }
 }

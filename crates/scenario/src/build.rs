@@ -7,7 +7,7 @@ use arm_core::law::{
     ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw, DesiredCompensation, LawId, NeuralNetwork, PdGravity,
     PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, SlidingMode, SlotineLi, Switching, NN_INPUT_BLOCKS,
 };
-use arm_core::model::{ArmModel, LewisArm, Link1, SlotineLiArm, VecN};
+use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm, VecN};
 use arm_core::rng::SplitMix64;
 use arm_core::trajectory::{Desired, Trajectory};
 use nalgebra::{SMatrix, SVector};
@@ -53,6 +53,7 @@ impl ArmSpec {
                 v,
             ),
             ArmSpec::SlotineLi => models(SlotineLiArm::textbook(), p, c, v),
+            ArmSpec::Experimental2Dof => models(Experimental2Dof::illustrative(), p, c, v),
         }
     }
 }

@@ -31,16 +31,19 @@ pub enum ArmSpec {
     Lewis { a1: f64, a2: f64, gravity: f64 },
     /// Slotine-Li 2-link horizontal arm, theta = (a1, a2, a3, a4).
     SlotineLi,
+    /// The experimental 2-DOF arm of source 000 (absolute angles), theta = (a1, a2, a3, a4).
+    Experimental2Dof,
 }
 
 impl ArmSpec {
-    pub const NAMES: [&'static str; 3] = ["link1", "lewis", "slotine_li"];
+    pub const NAMES: [&'static str; 4] = ["link1", "lewis", "slotine_li", "experimental_2dof"];
 
     pub fn name(&self) -> &'static str {
         match self {
             ArmSpec::Link1 => "link1",
             ArmSpec::Lewis { .. } => "lewis",
             ArmSpec::SlotineLi => "slotine_li",
+            ArmSpec::Experimental2Dof => "experimental_2dof",
         }
     }
     pub fn dof(&self) -> usize {
@@ -53,16 +56,17 @@ impl ArmSpec {
         match self {
             ArmSpec::Link1 => &["I", "F", "mgd"],
             ArmSpec::Lewis { .. } => &["m1", "m2"],
-            ArmSpec::SlotineLi => &["a1", "a2", "a3", "a4"],
+            ArmSpec::SlotineLi | ArmSpec::Experimental2Dof => &["a1", "a2", "a3", "a4"],
         }
     }
     /// The reference values of the design sources, used when the plant's theta is not given.
     pub fn reference_theta(&self) -> Vec<f64> {
-        use arm_core::model::{ArmModel, LewisArm, Link1, SlotineLiArm};
+        use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm};
         match self {
             ArmSpec::Link1 => Link1::course().theta().as_slice().to_vec(),
             ArmSpec::Lewis { .. } => LewisArm::lecture().theta().as_slice().to_vec(),
             ArmSpec::SlotineLi => SlotineLiArm::textbook().theta().as_slice().to_vec(),
+            ArmSpec::Experimental2Dof => Experimental2Dof::illustrative().theta().as_slice().to_vec(),
         }
     }
 }
@@ -446,6 +450,7 @@ impl Validator<'_> {
         let arm = match model {
             "link1" => ArmSpec::Link1,
             "slotine_li" => ArmSpec::SlotineLi,
+            "experimental_2dof" => ArmSpec::Experimental2Dof,
             "lewis" => ArmSpec::Lewis {
                 a1: self.positive(a.a1.clone(), "arm.a1", 1.0)?,
                 a2: self.positive(a.a2.clone(), "arm.a2", 1.0)?,

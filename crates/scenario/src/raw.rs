@@ -107,6 +107,7 @@ pub struct RawController {
     pub f_gain: Option<Spanned<Gain>>,
     pub kappa: Option<Spanned<Gain>>,
     pub kz: Option<Spanned<Gain>>,
+    pub rbf_half_width: Option<Spanned<Gain>>,
 }
 
 impl RawController {
@@ -137,6 +138,7 @@ impl RawController {
             ("f_gain", self.f_gain.take()),
             ("kappa", self.kappa.take()),
             ("kz", self.kz.take()),
+            ("rbf_half_width", self.rbf_half_width.take()),
         ]
     }
 }

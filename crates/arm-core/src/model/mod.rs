@@ -4,10 +4,12 @@
 //! Every model is parameterised by its base parameters theta (plus fixed geometry), so the same
 //! type gives the true plant (theta) and the controller's model at an estimate (theta^).
 
+mod experimental_2dof;
 mod lewis;
 mod link1;
 mod slotine_li_arm;
 
+pub use experimental_2dof::Experimental2Dof;
 pub use lewis::LewisArm;
 pub use link1::Link1;
 pub use slotine_li_arm::SlotineLiArm;
@@ -90,6 +92,10 @@ mod tests {
             ..LewisArm::lecture()
         });
         all_checks(&SlotineLiArm::textbook());
+        all_checks(&Experimental2Dof::illustrative());
+        all_checks(&Experimental2Dof {
+            a: [1.2, 0.9, -0.4, 0.5],
+        });
     }
 
     // Test vectors of control-equations.md (checked there against Pinocchio and MuJoCo).
@@ -152,6 +158,9 @@ mod tests {
             "Lewis arm drift ratio {} (expected ~16 for RK4)",
             d2 / d1
         );
+        let ex = Experimental2Dof::illustrative();
+        let d = energy_drift_free_motion(&ex, q0, qd0, 2.5e-4);
+        assert!(d < 1e-8, "experimental arm relative energy drift {d}");
         let sl = SlotineLiArm::textbook();
         let d = energy_drift_free_motion(&sl, q0, qd0, 2.5e-4);
         assert!(d < 1e-8, "Slotine-Li arm relative energy drift {d}");

@@ -1,0 +1,349 @@
+//! The comparison report: every number comes from a run's own summary.json and trace.csv.
+
+use super::svg::{figure, Panel, Series};
+use super::Run;
+use scenario::Scenario;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The columns of one run's trace.csv.
+pub struct Trace {
+    pub t: Vec<f64>,
+    pub q_err: Vec<Vec<f64>>,
+    pub tau: Vec<Vec<f64>>,
+    pub theta_names: Vec<String>,
+    pub theta: Vec<Vec<f64>>,
+}
+
+pub fn read_trace(path: &Path) -> Result<Trace, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty", path.display()))?
+        .split(',')
+        .collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let dof = (1..).take_while(|j| col(&format!("q{j}")).is_some()).count();
+    let theta_cols: Vec<(String, usize)> = header
+        .iter()
+        .enumerate()
+        .filter_map(|(i, h)| h.strip_prefix("theta_").map(|n| (n.to_string(), i)))
+        .collect();
+    let t_col = col("t").ok_or_else(|| format!("{}: no t column", path.display()))?;
+    let idx = |p: &str| -> Result<Vec<usize>, String> {
+        (1..=dof)
+            .map(|j| col(&format!("{p}{j}")).ok_or_else(|| format!("{}: no {p}{j} column", path.display())))
+            .collect()
+    };
+    let (qi, qdi, ti) = (idx("q")?, idx("q_des")?, idx("tau")?);
+    let mut tr = Trace {
+        t: vec![],
+        q_err: vec![vec![]; dof],
+        tau: vec![vec![]; dof],
+        theta_names: theta_cols.iter().map(|c| c.0.clone()).collect(),
+        theta: vec![vec![]; theta_cols.len()],
+    };
+    for (n, line) in lines.enumerate() {
+        let v: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
+        let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), n + 2))?;
+        tr.t.push(v[t_col]);
+        for j in 0..dof {
+            tr.q_err[j].push(v[qi[j]] - v[qdi[j]]);
+            tr.tau[j].push(v[ti[j]]);
+        }
+        for (k, (_, c)) in theta_cols.iter().enumerate() {
+            tr.theta[k].push(v[*c]);
+        }
+    }
+    Ok(tr)
+}
+
+/// Torque total variation per second over t >= from: sum |tau_k - tau_(k-1)| / duration, per
+/// joint — the chattering measure.
+pub fn tv_rate(t: &[f64], tau: &[f64], from: f64) -> f64 {
+    let mut tv = 0.0;
+    let mut first = None;
+    let mut last = from;
+    for k in 1..t.len() {
+        if t[k - 1] >= from {
+            tv += (tau[k] - tau[k - 1]).abs();
+            first.get_or_insert(t[k - 1]);
+            last = t[k];
+        }
+    }
+    match first {
+        Some(f) if last > f => tv / (last - f),
+        _ => 0.0,
+    }
+}
+
+fn nums(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default()
+}
+
+fn sci(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x:.2e}")).collect::<Vec<_>>().join(", ")
+}
+
+fn fixed(v: &[f64], p: usize) -> String {
+    v.iter().map(|x| format!("{x:.p$}")).collect::<Vec<_>>().join(", ")
+}
+
+/// Write report.json, report.md and the figures; returns the markdown table for the console.
+pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> Result<String, String> {
+    let mut rows = Vec::new();
+    let mut traces = Vec::new();
+    for (r, s) in runs.iter().zip(scenarios) {
+        let summary_path = r.dir.join("summary.json");
+        let Ok(text) = std::fs::read_to_string(&summary_path) else {
+            rows.push(json!({ "scenario": r.name, "file": r.file.display().to_string(), "failed": true }));
+            continue;
+        };
+        let sm: Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
+        let tr = read_trace(&r.dir.join("trace.csv"))?;
+        let tail_from = sm["tracking"]["tail_start_s"].as_f64().unwrap_or(0.0);
+        let tv: Vec<f64> = tr.tau.iter().map(|tau| tv_rate(&tr.t, tau, tail_from)).collect();
+        rows.push(json!({
+            "scenario": r.name,
+            "description": s.description,
+            "file": r.file.display().to_string(),
+            "law": sm["controller"],
+            "arm": sm["plant"],
+            "duration_s": sm["duration_s"],
+            "ticks": sm["ticks"],
+            "tracking": {
+                "rms_rad": sm["tracking"]["rms_rad"],
+                "tail_max_abs_rad": sm["tracking"]["tail_max_abs_rad"],
+                "tail_start_s": sm["tracking"]["tail_start_s"],
+            },
+            "torque": {
+                "peak_nm": sm["tracking"]["tau_peak_nm"],
+                "rms_nm": sm["tracking"]["tau_rms_nm"],
+                "tail_total_variation_nm_per_s": tv,
+            },
+            "estimates": sm["estimates"],
+            "compute_us": { "p50": sm["timing"]["compute_us"]["p50"], "p99": sm["timing"]["compute_us"]["p99"], "max": sm["timing"]["compute_us"]["max"] },
+            "run_dir": r.dir.strip_prefix(out).unwrap_or(&r.dir).display().to_string(),
+        }));
+        traces.push((r.name.clone(), sm, tr));
+    }
+    let report = json!({ "title": title, "runs": rows });
+    std::fs::write(
+        out.join("report.json"),
+        serde_json::to_string_pretty(&report).map_err(|e| e.to_string())? + "\n",
+    )
+    .map_err(|e| format!("report.json: {e}"))?;
+
+    // Markdown tables.
+    let mut md = String::new();
+    let _ = writeln!(md, "# {title}\n");
+    let _ = writeln!(
+        md,
+        "Lockstep runs at the scenario rate; tail = last 20 % of each run. Torque variation is the total variation of the commanded torque over the tail per second (a chattering measure). Compute is the controller's time per tick (law and publish).\n"
+    );
+    let _ = writeln!(md, "| scenario | law | tail max abs q~ [rad] | RMS q~ [rad] | peak tau [N m] | RMS tau [N m] | tau variation [N m/s] | compute p50 / p99 [us] |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        if r["failed"].as_bool() == Some(true) {
+            let _ = writeln!(md, "| {} | FAILED | | | | | | |", r["scenario"].as_str().unwrap_or("?"));
+            continue;
+        }
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} / {:.2} |",
+            r["scenario"].as_str().unwrap_or("?"),
+            r["law"].as_str().unwrap_or("?"),
+            sci(&nums(&r["tracking"]["tail_max_abs_rad"])),
+            sci(&nums(&r["tracking"]["rms_rad"])),
+            fixed(&nums(&r["torque"]["peak_nm"]), 1),
+            fixed(&nums(&r["torque"]["rms_nm"]), 1),
+            sci(&nums(&r["torque"]["tail_total_variation_nm_per_s"])),
+            r["compute_us"]["p50"].as_f64().unwrap_or(f64::NAN),
+            r["compute_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    let table = md.clone();
+    let adaptive: Vec<&Value> = rows
+        .iter()
+        .filter(|r| r["estimates"]["adaptive"].as_bool() == Some(true))
+        .collect();
+    if !adaptive.is_empty() {
+        let _ = writeln!(md, "\n## Parameter estimates (adaptive laws)\n");
+        let _ = writeln!(md, "| scenario | law | parameter | initial | final | true |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|");
+        for r in adaptive {
+            let e = &r["estimates"];
+            let (ini, fin, tru) = (nums(&e["initial"]), nums(&e["final"]), nums(&e["true"]));
+            let names = e["names"].as_array().cloned().unwrap_or_default();
+            let model_based = tru.len() == fin.len();
+            for (k, n) in names.iter().enumerate() {
+                let g = |v: &[f64]| v.get(k).map_or("-".to_string(), |x| format!("{x:.4}"));
+                let truth = if model_based { g(&tru) } else { "-".into() };
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} | {} | {} |",
+                    r["scenario"].as_str().unwrap_or("?"),
+                    r["law"].as_str().unwrap_or("?"),
+                    n.as_str().unwrap_or("?"),
+                    g(&ini),
+                    g(&fin),
+                    truth
+                );
+            }
+        }
+    }
+    let _ = writeln!(md, "\n## Figures\n");
+    for (f, what) in [
+        ("tracking_error.svg", "tracking error |q~| per joint (log scale)"),
+        ("torque.svg", "commanded torque per joint"),
+        (
+            "estimates.svg",
+            "parameter estimates of the adaptive laws, normalised by the true values",
+        ),
+    ] {
+        let _ = writeln!(md, "![{what}]({f})\n");
+    }
+    std::fs::write(out.join("report.md"), &md).map_err(|e| format!("report.md: {e}"))?;
+    figures(title, out, &traces)?;
+    Ok(table)
+}
+
+/// Length of the common prefix of the names, cut back to an underscore; 0 for a single name.
+fn common_prefix<'a>(mut names: impl Iterator<Item = &'a str>) -> usize {
+    let Some(first) = names.next() else { return 0 };
+    let mut n = first.len();
+    let mut many = false;
+    for s in names {
+        many = true;
+        n = first.bytes().zip(s.bytes()).take(n).take_while(|(a, b)| a == b).count();
+    }
+    if !many {
+        return 0;
+    }
+    first[..n].rfind('_').map_or(0, |i| i + 1)
+}
+
+fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result<(), String> {
+    let dof = traces.iter().map(|t| t.2.q_err.len()).max().unwrap_or(0);
+    // Legends name the scenario without the prefix all of them share.
+    let prefix_len = common_prefix(traces.iter().map(|t| t.0.as_str()));
+    let label = |name: &str, _sm: &Value| name[prefix_len.min(name.len())..].to_string();
+    let per_joint = |f: &dyn Fn(&Trace, usize) -> Vec<(f64, f64)>, y: &str, log: bool| -> Vec<Panel> {
+        (0..dof)
+            .map(|j| Panel {
+                title: format!("joint {}", j + 1),
+                y_label: y.into(),
+                log_y: log,
+                series: traces
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, t)| t.2.q_err.len() > j)
+                    .map(|(i, (n, sm, tr))| Series {
+                        label: label(n, sm),
+                        points: f(tr, j),
+                        dashed: false,
+                        color: i,
+                    })
+                    .collect(),
+            })
+            .collect()
+    };
+    let err = per_joint(
+        &|tr, j| tr.t.iter().zip(&tr.q_err[j]).map(|(t, e)| (*t, e.abs())).collect(),
+        "|q~| [rad]",
+        true,
+    );
+    let tau = per_joint(
+        &|tr, j| tr.t.iter().zip(&tr.tau[j]).map(|(t, x)| (*t, *x)).collect(),
+        "tau [N m]",
+        false,
+    );
+    let mut est = Vec::new();
+    for (i, (n, sm, tr)) in traces.iter().enumerate() {
+        if sm["estimates"]["adaptive"].as_bool() != Some(true) || tr.theta.is_empty() {
+            continue;
+        }
+        let truth = nums(&sm["estimates"]["true"]);
+        let normalised = truth.len() == tr.theta.len() && truth.iter().all(|x| x.abs() > 1e-12);
+        let mut series: Vec<Series> = tr
+            .theta
+            .iter()
+            .enumerate()
+            .map(|(k, th)| Series {
+                label: tr.theta_names[k].clone(),
+                points: tr
+                    .t
+                    .iter()
+                    .zip(th)
+                    .map(|(t, x)| (*t, if normalised { x / truth[k] } else { *x }))
+                    .collect(),
+                dashed: false,
+                color: i + k,
+            })
+            .collect();
+        if normalised {
+            let (t0, t1) = (
+                tr.t.first().copied().unwrap_or(0.0),
+                tr.t.last().copied().unwrap_or(1.0),
+            );
+            series.push(Series {
+                label: "true".into(),
+                points: vec![(t0, 1.0), (t1, 1.0)],
+                dashed: true,
+                color: 8,
+            });
+        }
+        est.push(Panel {
+            title: label(n, sm),
+            y_label: if normalised {
+                "theta^ / theta [-]".into()
+            } else {
+                "estimate [-]".into()
+            },
+            log_y: false,
+            series,
+        });
+    }
+    let write = |f: &str, svg: String| std::fs::write(out.join(f), svg).map_err(|e| format!("{f}: {e}"));
+    write(
+        "tracking_error.svg",
+        figure(&format!("{title}: tracking error"), "time [s]", &err),
+    )?;
+    write("torque.svg", figure(&format!("{title}: torque"), "time [s]", &tau))?;
+    write(
+        "estimates.svg",
+        figure(&format!("{title}: parameter estimates"), "time [s]", &est),
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn total_variation_rate_over_the_tail() {
+        let t: Vec<f64> = (0..=10).map(|k| k as f64 * 0.1).collect();
+        // Alternating +-1 from t = 0.5: each step varies by 2.
+        let tau: Vec<f64> = t
+            .iter()
+            .enumerate()
+            .map(|(k, x)| {
+                if *x < 0.45 {
+                    0.0
+                } else if k % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            })
+            .collect();
+        let r = tv_rate(&t, &tau, 0.5);
+        assert!((r - 2.0 * 5.0 / 0.5).abs() < 1e-9, "{r}");
+        assert_eq!(tv_rate(&t, &vec![3.0; 11], 0.0), 0.0);
+    }
+}
