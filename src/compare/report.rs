@@ -227,12 +227,15 @@ fn common_prefix<'a>(mut names: impl Iterator<Item = &'a str>) -> usize {
     first[..n].rfind('_').map_or(0, |i| i + 1)
 }
 
+/// Extracts one joint's (t, value) series from a trace.
+type SeriesOf = dyn Fn(&Trace, usize) -> Vec<(f64, f64)>;
+
 fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result<(), String> {
     let dof = traces.iter().map(|t| t.2.q_err.len()).max().unwrap_or(0);
     // Legends name the scenario without the prefix all of them share.
     let prefix_len = common_prefix(traces.iter().map(|t| t.0.as_str()));
     let label = |name: &str, _sm: &Value| name[prefix_len.min(name.len())..].to_string();
-    let per_joint = |f: &dyn Fn(&Trace, usize) -> Vec<(f64, f64)>, y: &str, log: bool| -> Vec<Panel> {
+    let per_joint = |f: &SeriesOf, y: &str, log: bool| -> Vec<Panel> {
         (0..dof)
             .map(|j| Panel {
                 title: format!("joint {}", j + 1),

@@ -34,7 +34,7 @@ fn esc(s: &str) -> String {
 
 /// Ticks at 1, 2 or 5 times a power of ten covering [lo, hi].
 pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
-    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) || !lo.is_finite() || !hi.is_finite() {
         return vec![lo];
     }
     let raw = (hi - lo) / target.max(1) as f64;
@@ -121,7 +121,7 @@ pub fn figure(title: &str, x_label: &str, panels: &[Panel]) -> String {
         let (mut y0, mut y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
             (a.min(tr(y)), b.max(tr(y)))
         });
-        if !(y1 > y0) {
+        if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
             (y0, y1) = if y0.is_finite() {
                 (y0 - 1.0, y0 + 1.0)
             } else {
