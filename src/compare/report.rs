@@ -347,6 +347,6 @@ mod tests {
             .collect();
         let r = tv_rate(&t, &tau, 0.5);
         assert!((r - 2.0 * 5.0 / 0.5).abs() < 1e-9, "{r}");
-        assert_eq!(tv_rate(&t, &vec![3.0; 11], 0.0), 0.0);
+        assert_eq!(tv_rate(&t, &[3.0; 11], 0.0), 0.0);
     }
 }
