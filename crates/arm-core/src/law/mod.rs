@@ -155,3 +155,5 @@ pub fn diag<const N: usize>(v: &VecN<N>) -> MatN<N> {
 
 #[cfg(test)]
 pub(crate) mod closed_loop;
+#[cfg(test)]
+mod drift_tests;
