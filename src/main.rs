@@ -26,6 +26,8 @@ enum Cmd {
     Run(launch::RunArgs),
     /// Run a set of scenarios in lockstep and write a comparison report (tables and figures).
     Compare(compare::CompareArgs),
+    /// List the control laws and the `[controller]` keys each one takes.
+    Laws,
     /// Validate scenario files without running them.
     Check {
         /// Scenario files (TOML).
@@ -58,6 +60,10 @@ fn main() -> ExitCode {
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
         Cmd::Compare(args) => compare::run(args),
+        Cmd::Laws => {
+            print!("{}", laws_table());
+            ExitCode::SUCCESS
+        }
         Cmd::Check { files } => {
             let mut ok = true;
             for f in &files {
@@ -88,6 +94,38 @@ fn main() -> ExitCode {
             }
         },
     }
+}
+
+/// One line per law: its name and keys (required keys bare, optional ones with their default).
+fn laws_table() -> String {
+    use scenario::laws::{extra_keys, keys, model_use, Dim, ModelUse};
+    let mut out = String::new();
+    for law in arm_core::law::LawId::ALL {
+        let (ks, bounds) = keys(law);
+        let model = match model_use(law) {
+            ModelUse::Physical => "theta: model (physical)",
+            ModelUse::AnyEstimate => "theta: initial estimate / nominal",
+            ModelUse::None => "no model",
+        };
+        let mut list: Vec<String> = ks
+            .iter()
+            .map(|k| {
+                let dim = match k.dim {
+                    Dim::Joint => "[joint]",
+                    Dim::Param => "[param]",
+                    Dim::Scalar => "",
+                };
+                match k.default {
+                    None => format!("{}{dim}", k.name),
+                    Some(d) => format!("{}{dim}={d}", k.name),
+                }
+            })
+            .collect();
+        list.extend(extra_keys(law).iter().map(|s| s.to_string()));
+        let extra = if bounds { ", bounds" } else { "" };
+        out.push_str(&format!("{:<32} {model}; {}{extra}\n", law.name(), list.join(", ")));
+    }
+    out
 }
 
 fn transport_exit_config() -> u8 {

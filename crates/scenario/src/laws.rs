@@ -213,3 +213,13 @@ pub fn model_use(law: LawId) -> ModelUse {
         _ => ModelUse::Physical,
     }
 }
+
+/// The non-numeric keys of `law` (documented, validated in the parser).
+pub fn extra_keys(law: LawId) -> &'static [&'static str] {
+    match law {
+        LawId::ComputedTorqueFixedInertia => &["fixed_inertia_q[joint]=0"],
+        LawId::SlidingMode => &["switching=\"parameter\"|\"joint\""],
+        LawId::NeuralNetwork => &["hidden=8|16|32|64 (32)", "rbf_width=1", "seed=1"],
+        _ => &[],
+    }
+}
