@@ -13,7 +13,7 @@ pub struct RunArgs {
     /// Scenario file (TOML).
     pub scenario: PathBuf,
     /// Run length in seconds (overrides run.duration_s).
-    #[arg(long)]
+    #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
     /// Lockstep: deterministic and faster than real time (simulated time).
     #[arg(long)]
@@ -121,12 +121,6 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             return Ok(ExitCode::from(2));
         }
     };
-    if let Some(d) = a.duration {
-        if !(d.is_finite() && d > 0.0) {
-            eprintln!("armctl: --duration must be a finite number > 0, got {d}");
-            return Ok(ExitCode::from(2));
-        }
-    }
     let mode = if a.lockstep { "lockstep" } else { "realtime" };
     let instance = a
         .instance

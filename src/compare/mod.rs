@@ -20,7 +20,7 @@ pub struct CompareArgs {
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Override every scenario's duration, s.
-    #[arg(long)]
+    #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
     /// Title of the report.
     #[arg(long, default_value = "Control law comparison")]
@@ -81,12 +81,6 @@ pub fn run(a: CompareArgs) -> ExitCode {
             w[0]
         );
         return ExitCode::from(2);
-    }
-    if let Some(d) = a.duration {
-        if !(d.is_finite() && d > 0.0) {
-            eprintln!("armctl compare: --duration must be a finite number > 0, got {d}");
-            return ExitCode::from(2);
-        }
     }
     let runs_dir = a.out.join("runs");
     if let Err(e) = std::fs::create_dir_all(&runs_dir) {

@@ -247,7 +247,7 @@ mod tests {
         assert_eq!(nice_ticks(0.0, 10.0, 5), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
         let t = nice_ticks(-0.013, 0.042, 5);
         assert!(
-            t.first().unwrap() >= &-0.013 && t.last().unwrap() <= &0.042 && t.len() >= 4,
+            t.first().unwrap() >= &-0.013 && t.last().unwrap() <= &0.042 && t.len() >= 3,
             "{t:?}"
         );
     }

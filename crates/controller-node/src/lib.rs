@@ -13,7 +13,7 @@ mod timing;
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
+use transport::process::{init_logging, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long)]
     pub lockstep: bool,
     /// Run length in seconds (overrides run.duration_s; lockstep: simulated, real time: wall).
-    #[arg(long)]
+    #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
     /// Directory for trace.csv and summary.json.
     #[arg(long)]
@@ -41,7 +41,7 @@ pub struct Args {
     #[arg(long, default_value = "block")]
     pub wait: transport::ipc::WaitStrategy,
     /// Give up if no joint state arrives for this long, s.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = transport::process::positive_seconds)]
     pub peer_timeout: f64,
 }
 
@@ -62,10 +62,6 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         }
     };
     if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            eprintln!("controller-node: --duration must be a finite number > 0, got {d}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
         scenario.duration_s = d;
     }
     if let Some(out) = &args.out {
@@ -74,28 +70,12 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
             return ExitCode::from(EXIT_CONFIG);
         }
     }
-    if !(args.peer_timeout.is_finite() && args.peer_timeout > 0.0) {
-        eprintln!(
-            "controller-node: --peer-timeout must be a finite number of seconds > 0, got {}",
-            args.peer_timeout
-        );
-        return ExitCode::from(EXIT_CONFIG);
-    }
-    let stop = match StopFlag::install() {
+    let stop = match transport::process::stop_flag_or_exit("controller-node") {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("controller-node: cannot install signal handler: {e}");
-            return ExitCode::from(EXIT_RUNTIME);
-        }
+        Err(code) => return code,
     };
-    match run::run(&scenario, &args, &stop) {
-        Ok(summary) => {
-            tracing::info!("{}", summary.one_line());
-            ExitCode::from(EXIT_OK)
-        }
-        Err(e) => {
-            eprintln!("controller-node: {e:#}");
-            ExitCode::from(EXIT_RUNTIME)
-        }
-    }
+    transport::process::finish(
+        "controller-node",
+        run::run(&scenario, &args, &stop).map(|s| s.one_line()),
+    )
 }

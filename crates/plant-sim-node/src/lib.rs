@@ -12,7 +12,7 @@ mod run;
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
+use transport::process::{init_logging, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
 #[command(name = "plant-sim-node", about = "Simulated arm speaking the armctl wire contract")]
@@ -28,14 +28,14 @@ pub struct Args {
     pub lockstep: bool,
     /// Run length in seconds (lockstep: simulated; real time: wall). Real time without it:
     /// until SIGINT/SIGTERM.
-    #[arg(long)]
+    #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
     /// Lockstep: how to wait for the peer (block, spin or hybrid = spin 50 us then block).
     /// Spinning burns a core: opt-in only.
     #[arg(long, default_value = "block")]
     pub wait: transport::ipc::WaitStrategy,
     /// Lockstep only: give up if no controller answers for this long, s.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = transport::process::positive_seconds)]
     pub peer_timeout: f64,
 }
 
@@ -55,34 +55,9 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
             return ExitCode::from(EXIT_CONFIG);
         }
     };
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            eprintln!("plant-sim-node: --duration must be a finite number > 0, got {d}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
-    }
-    if !(args.peer_timeout.is_finite() && args.peer_timeout > 0.0) {
-        eprintln!(
-            "plant-sim-node: --peer-timeout must be a finite number of seconds > 0, got {}",
-            args.peer_timeout
-        );
-        return ExitCode::from(EXIT_CONFIG);
-    }
-    let stop = match StopFlag::install() {
+    let stop = match transport::process::stop_flag_or_exit("plant-sim-node") {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("plant-sim-node: cannot install signal handler: {e}");
-            return ExitCode::from(EXIT_RUNTIME);
-        }
+        Err(code) => return code,
     };
-    match run::run(&scenario, &args, &stop) {
-        Ok(summary) => {
-            tracing::info!("{summary}");
-            ExitCode::from(EXIT_OK)
-        }
-        Err(e) => {
-            eprintln!("plant-sim-node: {e:#}");
-            ExitCode::from(EXIT_RUNTIME)
-        }
-    }
+    transport::process::finish("plant-sim-node", run::run(&scenario, &args, &stop))
 }

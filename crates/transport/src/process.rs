@@ -47,3 +47,48 @@ impl StopFlag {
         self.0.store(true, Ordering::SeqCst)
     }
 }
+
+/// Command-line parser for a duration in seconds: finite and > 0 (clap reports a bad value
+/// with exit code 2, like every other input error).
+pub fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number of seconds > 0, got {v}")),
+        Err(e) => Err(format!("not a number: {e}")),
+    }
+}
+
+/// The stop flag, or the exit code for a process that cannot install its signal handler.
+pub fn stop_flag_or_exit(component: &str) -> Result<StopFlag, std::process::ExitCode> {
+    StopFlag::install().map_err(|e| {
+        eprintln!("{component}: cannot install signal handler: {e}");
+        std::process::ExitCode::from(EXIT_RUNTIME)
+    })
+}
+
+/// The exit of a node's run: its summary logged on success, the error chain printed otherwise.
+pub fn finish<T: std::fmt::Display>(component: &str, result: anyhow::Result<T>) -> std::process::ExitCode {
+    match result {
+        Ok(summary) => {
+            tracing::info!("{summary}");
+            std::process::ExitCode::from(EXIT_OK)
+        }
+        Err(e) => {
+            eprintln!("{component}: {e:#}");
+            std::process::ExitCode::from(EXIT_RUNTIME)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seconds_must_be_positive_and_finite() {
+        assert_eq!(positive_seconds("2.5"), Ok(2.5));
+        for bad in ["0", "-1", "inf", "NaN", "x"] {
+            assert!(positive_seconds(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -137,24 +137,15 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Adapti
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::law::test_support::sin_cos_traj;
     use crate::law::ComputedTorque;
     use crate::model::LewisArm;
     use crate::sim::{simulate, Plant};
-    use crate::trajectory::Trajectory;
     use nalgebra::SMatrix;
 
     const MU: f64 = 0.01;
     const GAMMA: f64 = 500.0;
     const T: f64 = 5.0;
-
-    fn sin_cos_traj() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     /// The true arm, starting on the path (q = q_d(0), q' = q'_d(0)) so that only the parameter
     /// error drives the loop. From rest the 1 rad initial error of q_d(0) = (0, 1) gives ~1400 N m

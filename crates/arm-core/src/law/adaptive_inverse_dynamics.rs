@@ -118,20 +118,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Adapti
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::law::test_support::sin_cos_traj;
     use crate::law::ComputedTorque;
     use crate::model::LewisArm;
     use crate::sim::{simulate, Plant};
-    use crate::trajectory::Trajectory;
     use nalgebra::SMatrix;
-
-    fn sin_cos_traj() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     fn tail_max(law: &mut dyn ControlLaw<2>, duration: f64) -> f64 {
         // Start on the path: only the model error drives the loop (see adaptive_computed_torque).

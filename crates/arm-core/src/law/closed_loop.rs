@@ -1,19 +1,11 @@
 //! Closed-loop tests of the laws against the true plant, in process, at 1 kHz with ZOH.
 
 use super::*;
+use crate::law::test_support::sin_cos_traj;
 use crate::model::{ArmModel, LewisArm, Link1, SlotineLiArm, VecN};
 use crate::sim::{simulate, Plant};
 use crate::trajectory::Trajectory;
 use nalgebra::{SMatrix, SVector};
-
-fn sin_cos_traj() -> Trajectory<2> {
-    Trajectory::Sinusoid {
-        amplitude: VecN::<2>::new(1.0, 1.0),
-        omega: VecN::<2>::new(1.0, 1.0),
-        phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-        offset: VecN::<2>::zeros(),
-    }
-}
 
 fn lewis_plant() -> Plant<2, 2, LewisArm> {
     Plant::new(

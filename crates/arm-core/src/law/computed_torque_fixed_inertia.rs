@@ -42,19 +42,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Comput
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::law::test_support::sin_cos_traj as sin_cos;
     use crate::law::{diag, ComputedTorque, PdGravity};
     use crate::model::LewisArm;
     use crate::sim::{simulate, Plant};
-    use crate::trajectory::Trajectory;
-
-    fn sin_cos() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     /// (max |q~| after the initial transient (t >= 2 s), max |q~| over the last 20 %) on the true
     /// Lewis arm, starting at rest at 0 (q_d(0) = (0, 1)); 1 kHz ZOH, one RK4 step per tick.

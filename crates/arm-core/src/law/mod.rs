@@ -157,3 +157,5 @@ pub fn diag<const N: usize>(v: &VecN<N>) -> MatN<N> {
 pub(crate) mod closed_loop;
 #[cfg(test)]
 mod drift_tests;
+#[cfg(test)]
+pub(crate) mod test_support;

@@ -184,24 +184,15 @@ impl<const N: usize, const L: usize> ControlLaw<N> for NeuralNetwork<N, L> {
 mod tests {
     use super::*;
     use crate::law::diag;
+    use crate::law::test_support::sin_cos_traj;
     use crate::model::LewisArm;
     use crate::rng::SplitMix64;
     use crate::sim::{simulate, Plant};
-    use crate::trajectory::Trajectory;
 
     /// 63 Gaussians + bias over x in R^10 (2 joints x 5 blocks).
     const L: usize = 64;
     const SIGMA: f64 = 1.5;
     const F_GAIN: f64 = 50.0;
-
-    fn sin_cos_traj() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     /// The true arm, starting at rest at q = 0 (q~(0) = (0, -1), q~'(0) = (-1, 0)). One RK4 step
     /// per 1 ms tick is far inside the discrete-time floor here and keeps the debug tests fast.

@@ -33,19 +33,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for PdPlus
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::law::test_support::sin_cos_traj as sin_cos;
     use crate::law::{diag, PdGravity};
     use crate::model::{LewisArm, VecN};
     use crate::sim::{simulate, Plant};
     use crate::trajectory::Trajectory;
-
-    fn sin_cos() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     /// Max |q~_i| over the last 20 % of a 1 kHz ZOH run on the true Lewis arm from rest at 0, one RK4
     /// step per tick (same numbers as 4 substeps to ~1e-11 here, 4x cheaper in debug).

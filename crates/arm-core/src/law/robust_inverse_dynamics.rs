@@ -73,19 +73,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Robust
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::law::test_support::sin_cos_traj;
     use crate::law::ComputedTorque;
     use crate::model::LewisArm;
     use crate::sim::{simulate, Plant};
-    use crate::trajectory::Trajectory;
-
-    fn sin_cos_traj() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     const K: f64 = 1.5;
 

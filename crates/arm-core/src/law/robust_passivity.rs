@@ -81,18 +81,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Robust
 mod tests {
     use super::*;
     use crate::law::diag;
+    use crate::law::test_support::sin_cos_traj;
     use crate::model::{LewisArm, VecN};
     use crate::sim::{simulate, Plant};
-    use crate::trajectory::Trajectory;
-
-    fn sin_cos_traj() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     fn law(rho: f64, eps: f64) -> RobustPassivity<2, 2, LewisArm> {
         RobustPassivity::new(

@@ -206,22 +206,13 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slidin
 mod tests {
     use super::*;
     use crate::law::diag;
+    use crate::law::test_support::sin_cos_traj;
     use crate::model::LewisArm;
     use crate::sim::Plant;
-    use crate::trajectory::Trajectory;
 
     const DT: f64 = 1e-3;
     const KD: f64 = 20.0;
     const LAMBDA: f64 = 5.0;
-
-    fn sin_cos_traj() -> Trajectory<2> {
-        Trajectory::Sinusoid {
-            amplitude: VecN::<2>::new(1.0, 1.0),
-            omega: VecN::<2>::new(1.0, 1.0),
-            phase: VecN::<2>::new(0.0, std::f64::consts::FRAC_PI_2),
-            offset: VecN::<2>::zeros(),
-        }
-    }
 
     /// The controller's nominal parameters: masses x 0.5 (true (0.8, 2.3)).
     fn theta0() -> SVector<f64, 2> {
