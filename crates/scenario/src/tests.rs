@@ -133,3 +133,120 @@ fn fixed_laws_need_a_physical_model() {
     assert!(e.reason.contains("not positive definite"), "{e}");
     parse_str(&pd.replace("theta = { m1 = 0.0, m2 = 0.0 }", "theta = { m1 = 1.0, m2 = 3.0 }")).unwrap();
 }
+
+fn with_traj(traj: &str) -> String {
+    let i = GOOD.find("[trajectory]").unwrap();
+    format!("{}[trajectory]\n{traj}\n", &GOOD[..i])
+}
+
+#[test]
+fn csv_table_trajectory_is_read_and_bad_rows_are_located() {
+    let dir = std::env::temp_dir().join(format!("scenario-table-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("t.csv"),
+        "t,q1,q2,qd1,qd2,qdd1,qdd2\n0,0,0,0,0,0,0\n1,1,2,0,0,0,0\n",
+    )
+    .unwrap();
+    let text = with_traj("kind = \"table\"\nfile = \"t.csv\"");
+    let s = parse(&dir.join("s.toml"), &text).unwrap();
+    let TrajectorySpec::Table { samples, .. } = &s.trajectory else {
+        panic!("not a table")
+    };
+    assert_eq!(samples.len(), 2);
+    assert_eq!(samples[1].1, vec![1.0, 2.0]);
+    std::fs::write(dir.join("t.csv"), "0,0,0,0,0,0,0\n1,1,2,0,0\n").unwrap();
+    let e = parse(&dir.join("s.toml"), &text).unwrap_err();
+    assert_eq!(e.key, "trajectory.file");
+    assert!(
+        e.reason.contains("t.csv:2:") && e.reason.contains("expected 7 columns"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn trajectory_kinds_take_only_their_keys() {
+    parse_str(&with_traj(
+        "kind = \"raised_cosine\"\namplitude = [0.5, 0.8]\nomega_rad_s = [6.28, 6.28]",
+    ))
+    .unwrap();
+    parse_str(&with_traj(
+        "kind = \"minimum_jerk\"\nq_from = [0, 0]\nq_to = [1, 1]\nmove_s = 2",
+    ))
+    .unwrap();
+    parse_str(&with_traj(
+        "kind = \"square_accel\"\namplitude = [1, 1]\nperiod_s = [2, 2]",
+    ))
+    .unwrap();
+    let e = err_of(&with_traj(
+        "kind = \"raised_cosine\"\namplitude = [0.5, 0.8]\nomega_rad_s = [1, 1]\nphase_rad = [0, 0]",
+    ));
+    assert_eq!(e.key, "trajectory.phase_rad", "{e}");
+    let e = err_of(&with_traj("kind = \"minimum_jerk\"\nq_from = [0, 0]\nq_to = [1, 1]"));
+    assert_eq!(e.key, "trajectory.move_s", "{e}");
+    let e = err_of(&with_traj(
+        "kind = \"square_accel\"\namplitude = [1, 1]\nperiod_s = [2, 0]",
+    ));
+    assert_eq!(e.key, "trajectory.period_s", "{e}");
+}
+
+#[test]
+fn conditions_are_validated() {
+    let s = parse_str(&format!(
+        "{GOOD}\n[conditions]\nseed = 3\nnoise_q_std = 1e-4\ndisturbance = {{ kind = \"sinusoid\", amplitude = [1, 2], omega_rad_s = 3.0 }}\nparameter_change = {{ at_s = 5.0, theta = {{ m2 = 3.45 }} }}\n"
+    ))
+    .unwrap();
+    assert_eq!(s.conditions.parameter_change, Some((5.0, vec![0.8, 3.45])));
+    assert_eq!(
+        s.conditions.disturbance,
+        Some(DisturbanceSpec::Sinusoid {
+            amplitude: vec![1.0, 2.0],
+            omega: 3.0
+        })
+    );
+    let e = err_of(&format!(
+        "{GOOD}\n[conditions]\nparameter_change = {{ at_s = 5.0, theta = {{ m3 = 1.0 }} }}\n"
+    ));
+    assert_eq!(e.key, "conditions.parameter_change.theta.m3", "{e}");
+    let e = err_of(&format!(
+        "{GOOD}\n[conditions]\nparameter_change = {{ at_s = 5.0, theta = {{ m2 = -1.0 }} }}\n"
+    ));
+    assert!(e.reason.contains("not positive definite"), "{e}");
+    let e = err_of(&format!("{GOOD}\n[conditions]\nnoise_qd_std = -1.0\n"));
+    assert_eq!(e.key, "conditions.noise_qd_std", "{e}");
+    let e = err_of(&format!(
+        "{GOOD}\n[conditions]\ndisturbance = {{ kind = \"constant\", torque = [1, 2], std = [1, 1] }}\n"
+    ));
+    assert_eq!(e.key, "conditions.disturbance.std", "{e}");
+}
+
+#[test]
+fn projection_bounds_are_checked() {
+    let b = |s: &str| GOOD.replace("gamma = 10\n", &format!("gamma = 10\nbounds = {s}\n"));
+    let s = parse_str(&b("{ m1 = [0.0, 2.0] }")).unwrap();
+    assert_eq!(s.controller.bounds.as_ref().unwrap().0[0], 0.0);
+    assert!(s.controller.bounds.as_ref().unwrap().1[1].is_infinite());
+    let e = err_of(&b("{ m1 = [2.0, 1.0] }"));
+    assert!(e.reason.contains("lower <= upper"), "{e}");
+    let e = err_of(&b("{ m1 = [0.5, 2.0] }"));
+    assert!(e.reason.contains("outside"), "{e}");
+    let pd = GOOD
+        .replace("law = \"slotine_li\"", "law = \"sliding_mode\"")
+        .replace("gamma = 10\n", "alpha = 1.0\nphi = 0.1\ngamma = 10\n");
+    let e = err_of(&pd);
+    assert_eq!(e.key, "controller.gamma", "{e}");
+    assert!(e.reason.contains("not used by law sliding_mode"), "{e}");
+}
+
+#[test]
+fn pid_integral_gain_must_satisfy_the_stability_bound() {
+    let pid = GOOD
+        .replace("law = \"slotine_li\"", "law = \"computed_torque_pid\"")
+        .replace("theta = { m1 = 0.0, m2 = 0.0 }", "theta_scale = 1.0")
+        .replace("lambda = [5, 5]\ngamma = 10", "kp = 100\nki = 5000");
+    let e = err_of(&pid);
+    assert_eq!(e.key, "controller.ki", "{e}");
+    assert!(e.reason.contains("K_p K_d"), "{e}");
+    parse_str(&pid.replace("ki = 5000", "ki = 200")).unwrap();
+}
