@@ -24,10 +24,13 @@ pub struct RunArgs {
     /// Instance name [default: a fresh one per run].
     #[arg(long)]
     pub instance: Option<String>,
-    /// Lockstep: how the nodes wait for each other: block, spin or hybrid (spinning is opt-in:
-    /// it keeps two cores busy).
-    #[arg(long, default_value = "block", value_parser = ["block", "spin", "hybrid"])]
+    /// How both nodes wait: for their deadlines (real time) or for each other (lockstep):
+    /// block (sleep), spin or hybrid. Spinning is opt-in: it keeps a core busy per node.
+    #[arg(long, default_value = "block", value_parser = ["block", "sleep", "spin", "hybrid"])]
     pub wait: String,
+    /// Real time: what paces the controller, timer or plant [default: the scenario's].
+    #[arg(long, value_parser = ["timer", "plant"])]
+    pub clock: Option<String>,
     /// Do not start the monitor.
     #[arg(long)]
     pub no_monitor: bool,
@@ -147,11 +150,15 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         "--instance".to_string(),
         instance.clone(),
     ];
+    common.extend(["--wait".into(), a.wait.clone()]);
     if a.lockstep {
-        common.extend(["--lockstep".into(), "--wait".into(), a.wait.clone()]);
+        common.push("--lockstep".into());
     }
     let mut plant_args = common.clone();
     let mut ctl_args = common;
+    if let Some(c) = &a.clock {
+        ctl_args.extend(["--clock".into(), c.clone()]);
+    }
     if let Some(d) = a.duration {
         ctl_args.extend(["--duration".into(), d.to_string()]);
         if a.lockstep {

@@ -33,6 +33,34 @@ fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
     assert_eq!(lines, ticks + 1 - s["trace_records_dropped"].as_u64().unwrap());
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("wake-up lateness us"), "{stdout}");
+    // The plant's own view arrived, and missed periods are classified.
+    assert!(
+        s["timing"]["plant_sensor_to_actuation_us"]["count"]
+            .as_u64()
+            .is_some_and(|c| c > 0),
+        "{}",
+        s["timing"]
+    );
+    let st = &s["stalls"];
+    assert_eq!(
+        st["missed_in_machine_stalls"].as_u64().unwrap() + st["missed_overruns"].as_u64().unwrap(),
+        s["missed_ticks"].as_u64().unwrap(),
+        "{st}"
+    );
+}
+
+/// The loop clocked by the plant's samples, with the hybrid wait on both nodes.
+#[test]
+fn plant_clocked_loop_runs_and_reports() {
+    let (_, s, _) = armctl_run(
+        "rt-plant",
+        "lewis_slotine_li.toml",
+        &["--duration", "2", "--clock", "plant", "--wait", "hybrid"],
+    );
+    assert_eq!(s["clock"], "plant");
+    assert_eq!(s["wait"], "hybrid");
+    assert!(s["ticks"].as_u64().unwrap() > 0);
+    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
 }
 
 /// Ctrl-C (SIGINT) to armctl stops every process cleanly: the controller still writes its

@@ -6,7 +6,7 @@
 //! the trace into a wait-free ring drained by a writer thread.
 
 mod recorder;
-mod run;
+pub mod run;
 mod summary;
 mod timing;
 
@@ -36,8 +36,13 @@ pub struct Args {
     /// Directory for trace.csv and summary.json.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Lockstep: how to wait for the peer (block, spin or hybrid = spin 50 us then block).
-    /// Spinning burns a core: opt-in only.
+    /// Real time: what paces the loop, `timer` (own absolute deadlines) or `plant` (each new
+    /// state) [default: the scenario's realtime.clock].
+    #[arg(long)]
+    pub clock: Option<run::ClockMode>,
+    /// How to wait: real time, for the next deadline (block = clock_nanosleep, spin, hybrid =
+    /// sleep then spin the last 100 us); lockstep or plant clock, for the peer. Spinning burns a
+    /// core: opt-in only.
     #[arg(long, default_value = "block")]
     pub wait: transport::ipc::WaitStrategy,
     /// Give up if no joint state arrives for this long, s.

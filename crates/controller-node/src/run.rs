@@ -9,12 +9,16 @@ use arm_core::law::{ControlLaw, LawInput, LawOutput};
 use arm_core::model::{ArmModel, VecN};
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
-use msgs::{names, pack, status_flags, ControllerStatus, JointState, LoopTiming, TorqueCommand, MAX_PARAMS};
+use msgs::{
+    names, pack, status_flags, ControllerStatus, JointState, LoopTiming, PlantTiming, TorqueCommand, MAX_PARAMS,
+};
+pub use scenario::ClockMode;
 use scenario::{ModelVisitor, Scenario};
 use transport::clock::{now_ns, Schedule};
 use transport::ipc::{Endpoint, Pub, Sub, WaitStrategy};
 use transport::process::StopFlag;
 use transport::rt::{apply_to_current_thread, RtRequest};
+use transport::stall::{MissLog, StallWatch};
 
 pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<Summary> {
     s.dispatch(Runner { s, args, stop })
@@ -31,6 +35,7 @@ struct Io {
     command: Pub<TorqueCommand>,
     status: Pub<ControllerStatus>,
     timing: Pub<LoopTiming>,
+    plant_timing: Sub<PlantTiming>,
 }
 
 impl ModelVisitor for Runner<'_> {
@@ -75,6 +80,17 @@ impl ModelVisitor for Runner<'_> {
             command: ep.publisher(names::TORQUE_COMMAND)?,
             status: ep.publisher(names::CONTROLLER_STATUS)?,
             timing: ep.publisher(names::LOOP_TIMING)?,
+            plant_timing: ep.subscriber(names::PLANT_TIMING)?,
+        };
+        let rt_loop = RtLoop {
+            clock: args.clock.unwrap_or(s.realtime.clock),
+            wait: args.wait,
+        };
+        // The reference thread that tells machine stalls from our own overruns (real time only).
+        let stall_watch = if args.lockstep {
+            None
+        } else {
+            Some(StallWatch::start(2 * s.period_ns())?)
         };
         // The writer thread is spawned before the RT settings so it keeps normal scheduling.
         let recorder = Recorder::start(
@@ -120,14 +136,17 @@ impl ModelVisitor for Runner<'_> {
             wait: args.wait,
             t_prev: None,
             last: None,
+            misses: MissLog::with_capacity(16_384),
+            plant_timing: None,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
         let ended_by = if args.lockstep {
             ctl.lockstep(s, self.stop, peer_timeout)?
         } else {
-            ctl.realtime(s, self.stop, peer_timeout)?
+            ctl.realtime(s, &rt_loop, self.stop, peer_timeout)?
         };
+        let stalls = stall_watch.map(|w| ctl.misses.classify(&w.finish(), s.period_ns()));
         let wall = wall0.elapsed().as_secs_f64();
         ctl.publish_status(true)?;
 
@@ -168,7 +187,19 @@ impl ModelVisitor for Runner<'_> {
                 compute_us: stats.compute.percentiles().into(),
                 state_age_us: stats.state_age.percentiles().into(),
                 status_publish_us: stats.status_publish.percentiles().into(),
+                period_us: stats.period.percentiles().into(),
+                plant_sensor_to_command_us: ctl.plant_timing.map(|p| p.sensor_to_command.into()),
+                plant_sensor_to_actuation_us: ctl.plant_timing.map(|p| p.sensor_to_actuation.into()),
+                plant_lateness_us: ctl.plant_timing.map(|p| p.lateness.into()),
             },
+            clock: if args.lockstep {
+                "lockstep"
+            } else {
+                rt_loop.clock.name()
+            }
+            .to_string(),
+            wait: args.wait.name().to_string(),
+            stalls,
             preflight,
             ended_by: ended_by.to_string(),
         };
@@ -197,6 +228,10 @@ struct Controller<const N: usize> {
     t_prev: Option<f64>,
     /// Last state used and the law's answer to it.
     last: Option<(JointState, LawOutput<N>, LawInput<N>)>,
+    /// Missed periods, classified against machine stalls at the end.
+    misses: MissLog,
+    /// The plant's latest timing report.
+    plant_timing: Option<PlantTiming>,
 }
 
 /// A sample is usable if it has our DOF and finite values.
@@ -364,44 +399,97 @@ impl<const N: usize> Controller<N> {
         }
     }
 
-    /// Fixed rate on absolute deadlines; each tick uses the newest state.
-    fn realtime(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
+    /// Take the newest usable state, counting rejected ones; a wrong DOF is fatal.
+    #[inline]
+    fn newest_state(&mut self, s: &Scenario) -> Result<Option<JointState>> {
+        match self.io.state.latest()? {
+            Some(js) if usable::<N>(&js) => Ok(Some(js)),
+            Some(js) => {
+                self.stats.rejected_states += 1;
+                if js.dof as usize != N {
+                    bail!(
+                        "the plant publishes {} joints, the scenario's arm {} has {N}",
+                        js.dof,
+                        s.arm.name()
+                    );
+                }
+                Ok(None)
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// Real time. `Clock::Timer`: own fixed-rate schedule on absolute deadlines, phase-locked to
+    /// the plant's stamps; each tick uses the newest state. `Clock::Plant`: the plant's samples
+    /// set the pace; the loop wakes on each arrival, and a sample later than 1.5 periods after
+    /// the previous one counts as missed.
+    fn realtime(&mut self, s: &Scenario, rt: &RtLoop, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
         let period = s.period_ns();
+        let peer_ns = peer_timeout.as_nanos() as u64;
         let mut sched = Schedule::starting_at(now_ns() + period, period);
         let mut latest: Option<JointState> = None;
         let mut t0: Option<u64> = None;
         let started = now_ns();
         let mut last_fresh = started;
+        let mut prev_wake: Option<u64> = None;
         loop {
-            let wake = sched.wait();
+            // Wait for the next tick: a deadline of our own, or the plant's next sample.
+            let (now, lateness, fresh) = match rt.clock {
+                ClockMode::Timer => {
+                    let wake = sched.wait_with(rt.wait);
+                    if wake.missed > 0 {
+                        let from = wake.deadline_ns - wake.missed * period;
+                        self.misses.record(from, wake.now_ns, wake.missed);
+                    }
+                    self.stats.missed += wake.missed;
+                    let fresh = self.newest_state(s)?;
+                    (wake.now_ns, wake.now_ns.saturating_sub(wake.deadline_ns), fresh)
+                }
+                ClockMode::Plant => {
+                    let last_stamp = latest.map_or(now_ns(), |l| l.stamp_ns);
+                    let expected = last_stamp + period;
+                    let deadline = last_stamp + period + period / 2;
+                    let arrived = self.io.state.wait_until(rt.wait, expected, deadline)?;
+                    let now = now_ns();
+                    if !arrived {
+                        if latest.is_some() {
+                            // A late or missing sample: count it, never compute on old data.
+                            self.stats.missed += 1;
+                            self.misses.record(last_stamp + period, now, 1);
+                        }
+                        if stop.is_set() {
+                            return Ok("signal");
+                        }
+                        if now - last_fresh > peer_ns {
+                            bail!(
+                                "joint states stopped arriving {:.1} s ago",
+                                (now - last_fresh) as f64 / 1e9
+                            );
+                        }
+                        // Keep waiting for the sample; the next deadline follows the last one.
+                        if let Some(l) = latest.as_mut() {
+                            l.stamp_ns += period;
+                        }
+                        continue;
+                    }
+                    let fresh = self.newest_state(s)?;
+                    // Lateness in this mode: how long after its stamp the sample woke us.
+                    (now, fresh.map_or(0, |f| now.saturating_sub(f.stamp_ns)), fresh)
+                }
+            };
             if stop.is_set() {
                 return Ok("signal");
             }
-            self.stats.missed += wake.missed;
-            let lateness = wake.now_ns.saturating_sub(wake.deadline_ns);
-            match self.io.state.latest()? {
-                Some(js) if usable::<N>(&js) => {
-                    latest = Some(js);
-                    last_fresh = wake.now_ns;
-                }
+            match fresh {
                 Some(js) => {
-                    self.stats.rejected_states += 1;
-                    if js.dof as usize != N {
-                        bail!(
-                            "the plant publishes {} joints, the scenario's arm {} has {N}",
-                            js.dof,
-                            s.arm.name()
-                        );
-                    }
+                    latest = Some(js);
+                    last_fresh = now;
                 }
-                None => {
-                    if t0.is_some() {
-                        self.stats.stale += 1;
-                    }
-                }
+                None if t0.is_some() => self.stats.stale += 1,
+                None => {}
             }
             let Some(js) = latest else {
-                if wake.now_ns - started > peer_timeout.as_nanos() as u64 {
+                if now - started > peer_ns {
                     bail!(
                         "no joint state for {:.1} s (is plant-sim-node running on the same --instance?)",
                         peer_timeout.as_secs_f64()
@@ -409,33 +497,46 @@ impl<const N: usize> Controller<N> {
                 }
                 continue;
             };
-            if t0.is_none() {
+            if t0.is_none() && rt.clock == ClockMode::Timer {
                 // Phase-lock to the plant: tick a fixed time after each state is stamped, so the
                 // state used is fresh (both schedules are absolute on CLOCK_MONOTONIC: no drift).
                 let phase = (s.realtime.phase_after_state_s * 1e9) as u64 % period;
                 let mut next = js.stamp_ns + phase;
-                while next <= wake.now_ns {
+                while next <= now {
                     next += period;
                 }
                 sched.rephase(next);
             }
-            if wake.now_ns - last_fresh > peer_timeout.as_nanos() as u64 {
+            if now - last_fresh > peer_ns {
                 bail!(
                     "joint states stopped arriving {:.1} s ago",
-                    (wake.now_ns - last_fresh) as f64 / 1e9
+                    (now - last_fresh) as f64 / 1e9
                 );
             }
+            if let Some(p) = prev_wake {
+                self.stats.period.record(now - p);
+            }
+            prev_wake = Some(now);
             // Trajectory time is the state's sample time: q~ = q(t_s) - q_d(t_s) compares the same
             // instant, and a repeated (stale) state gives dt = 0 to the adaptation.
             let t0 = *t0.get_or_insert(js.stamp_ns);
             let t = js.stamp_ns.saturating_sub(t0) as f64 * 1e-9;
-            let age = wake.now_ns.saturating_sub(js.stamp_ns);
-            self.tick(&js, t, wake.now_ns, lateness, age)?;
+            let age = now.saturating_sub(js.stamp_ns);
+            self.tick(&js, t, now, lateness, age)?;
+            if let Some(pt) = self.io.plant_timing.latest()? {
+                self.plant_timing = Some(pt);
+            }
             if t >= s.duration_s {
                 return Ok("duration");
             }
         }
     }
+}
+
+/// How the real-time loop is paced and waits.
+pub struct RtLoop {
+    pub clock: ClockMode,
+    pub wait: WaitStrategy,
 }
 
 #[cfg(test)]
@@ -498,6 +599,7 @@ mod alloc_tests {
                 command: ep.publisher(names::TORQUE_COMMAND).unwrap(),
                 status: ep.publisher(names::CONTROLLER_STATUS).unwrap(),
                 timing: ep.publisher(names::LOOP_TIMING).unwrap(),
+                plant_timing: ep.subscriber(names::PLANT_TIMING).unwrap(),
             };
             let mut ctl = Controller::<N> {
                 law: self.s.build_law::<N, P, M>(model),
@@ -513,6 +615,8 @@ mod alloc_tests {
                 wait: WaitStrategy::Block,
                 t_prev: None,
                 last: None,
+                misses: MissLog::with_capacity(16),
+                plant_timing: None,
             };
             let mut js = JointState {
                 dof: N as u32,

@@ -4,6 +4,7 @@ use crate::recorder::Tracking;
 use crate::timing::MicrosSummary;
 use serde::Serialize;
 use transport::rt::RtReport;
+use transport::stall::StallReport;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Estimates {
@@ -25,6 +26,13 @@ pub struct Timing {
     pub state_age_us: MicrosSummary,
     /// Cost of publishing status and timing, on the ticks that do (not in compute_us).
     pub status_publish_us: MicrosSummary,
+    /// Time between consecutive ticks.
+    pub period_us: MicrosSummary,
+    /// From the plant's last PlantTiming: state stamp -> command sent.
+    pub plant_sensor_to_command_us: Option<MicrosSummary>,
+    /// From the plant's last PlantTiming: state stamp -> command picked up by the plant.
+    pub plant_sensor_to_actuation_us: Option<MicrosSummary>,
+    pub plant_lateness_us: Option<MicrosSummary>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -50,6 +58,11 @@ pub struct Summary {
     pub estimates: Estimates,
     pub timing: Timing,
     pub preflight: RtReport,
+    /// "timer", "plant" or "lockstep".
+    pub clock: String,
+    pub wait: String,
+    /// Missed periods split into machine stalls and own overruns (real time).
+    pub stalls: Option<StallReport>,
     /// Why the run ended: "duration", "end_of_run" (plant said so) or "signal".
     pub ended_by: String,
 }

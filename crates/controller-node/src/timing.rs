@@ -4,6 +4,7 @@
 use arm_core::stats::{Histogram, Percentiles};
 use msgs::{LatencySummary, LoopTiming};
 use serde::Serialize;
+use transport::wire::latency_summary as summary;
 
 #[derive(Debug, Default)]
 pub struct LoopStats {
@@ -12,23 +13,12 @@ pub struct LoopStats {
     pub state_age: Histogram,
     /// Time spent publishing ControllerStatus + LoopTiming on the ticks that do.
     pub status_publish: Histogram,
+    /// Time between consecutive ticks.
+    pub period: Histogram,
     pub ticks: u64,
     pub missed: u64,
     pub stale: u64,
     pub rejected_states: u64,
-}
-
-fn summary(p: Percentiles) -> LatencySummary {
-    LatencySummary {
-        count: p.count,
-        p50_ns: p.p50,
-        p90_ns: p.p90,
-        p99_ns: p.p99,
-        p999_ns: p.p999,
-        p9999_ns: p.p9999,
-        max_ns: p.max,
-        mean_ns: p.mean,
-    }
 }
 
 /// Percentiles in microseconds, as written to summary.json.
@@ -42,6 +32,22 @@ pub struct MicrosSummary {
     pub p999: f64,
     pub p9999: f64,
     pub max: f64,
+}
+
+impl From<LatencySummary> for MicrosSummary {
+    fn from(l: LatencySummary) -> Self {
+        let us = |v: u64| v as f64 / 1e3;
+        Self {
+            count: l.count,
+            mean: l.mean_ns / 1e3,
+            p50: us(l.p50_ns),
+            p90: us(l.p90_ns),
+            p99: us(l.p99_ns),
+            p999: us(l.p999_ns),
+            p9999: us(l.p9999_ns),
+            max: us(l.max_ns),
+        }
+    }
 }
 
 impl From<Percentiles> for MicrosSummary {

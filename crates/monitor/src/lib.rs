@@ -5,7 +5,7 @@
 use anyhow::Result;
 use arm_core::law::LawId;
 use clap::Parser;
-use msgs::{names, status_flags, ControllerStatus, LatencySummary, LoopTiming};
+use msgs::{names, status_flags, ControllerStatus, LatencySummary, LoopTiming, PlantTiming};
 use std::fmt::Write as _;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -62,8 +62,9 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
     let ep = Endpoint::new(&args.instance, &format!("monitor-{}", std::process::id()))?;
     let status = ep.subscriber::<ControllerStatus>(names::CONTROLLER_STATUS)?;
     let timing = ep.subscriber::<LoopTiming>(names::LOOP_TIMING)?;
+    let plant = ep.subscriber::<PlantTiming>(names::PLANT_TIMING)?;
     let interval = Duration::from_millis(args.interval_ms.max(10));
-    let (mut last_status, mut last_timing) = (None, None);
+    let (mut last_status, mut last_timing, mut last_plant) = (None, None, None);
     let mut fresh = false;
     let mut last_print = Instant::now() - interval;
     println!("[monitor {}] attached; waiting for the controller", args.instance);
@@ -75,10 +76,16 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
         if let Some(t) = timing.latest()? {
             last_timing = Some(t);
         }
+        if let Some(p) = plant.latest()? {
+            last_plant = Some(p);
+        }
         let finished = last_status.is_some_and(|s: ControllerStatus| s.flags & status_flags::FINISHED != 0);
         if fresh && (last_print.elapsed() >= interval || finished) {
             if let Some(s) = &last_status {
-                println!("{}", render(&args.instance, s, last_timing.as_ref()));
+                println!(
+                    "{}",
+                    render(&args.instance, s, last_timing.as_ref(), last_plant.as_ref())
+                );
             }
             fresh = false;
             last_print = Instant::now();
@@ -100,7 +107,7 @@ fn lat(l: &LatencySummary) -> String {
 }
 
 /// One line of the live view.
-pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>) -> String {
+pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: Option<&PlantTiming>) -> String {
     let dof = (s.dof as usize).min(msgs::MAX_DOF);
     let law = LawId::from_u32(s.law_id).map_or("unknown law", |l| l.name());
     let e_max = s.q_err[..dof].iter().fold(0.0f64, |m, e| m.max(e.abs()));
@@ -134,6 +141,14 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>) -> S
             );
         }
     }
+    if let Some(p) = p {
+        let _ = write!(
+            line,
+            " sensor-to-actuation p50/p99={:.0}/{:.0} us",
+            us(p.sensor_to_actuation.p50_ns),
+            us(p.sensor_to_actuation.p99_ns)
+        );
+    }
     if s.flags & status_flags::FINISHED != 0 {
         line.push_str(" [finished]");
     }
@@ -166,7 +181,9 @@ mod tests {
             max_ns: 310_000,
             ..Default::default()
         };
-        let line = render("x", &s, Some(&t));
+        let mut p = PlantTiming::default();
+        p.sensor_to_actuation.p99_ns = 1_100_000;
+        let line = render("x", &s, Some(&t), Some(&p));
         for want in [
             "t=   3.250 s",
             "slotine_li",
@@ -174,12 +191,13 @@ mod tests {
             "theta^=[0.8000, 2.3000]",
             "late p50/p99/max=12/48/310 us",
             "missed=7",
+            "sensor-to-actuation p50/p99=0/1100 us",
         ] {
             assert!(line.contains(want), "{want:?} not in {line:?}");
         }
         s.flags = status_flags::FINISHED;
         t.lockstep = 1;
-        let line = render("x", &s, Some(&t));
+        let line = render("x", &s, Some(&t), None);
         assert!(
             line.contains("lockstep") && line.ends_with("[finished]") && !line.contains("late "),
             "{line}"

@@ -149,6 +149,29 @@ pub struct LoopTiming {
     pub _reserved: u32,
 }
 
+/// The plant's (or bridge's) view of the loop, published at a low rate.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::PlantTiming")]
+pub struct PlantTiming {
+    pub seq: u64,
+    pub stamp_ns: u64,
+    /// States published.
+    pub states: u64,
+    /// Commands applied.
+    pub commands: u64,
+    /// Commands rejected (wrong DOF, non-finite).
+    pub rejected_commands: u64,
+    /// Periods integrated without a fresh command (zero torque applied).
+    pub timeout_periods: u64,
+    /// State stamp -> the command answering it was sent (its `stamp_ns`).
+    pub sensor_to_command: LatencySummary,
+    /// State stamp -> the plant picked the answering command up (sensor-to-actuation).
+    pub sensor_to_actuation: LatencySummary,
+    /// The plant's own wake-up lateness.
+    pub lateness: LatencySummary,
+}
+
 macro_rules! zeroed_default {
     ($($t:ty),*) => {$(
         impl Default for $t {
@@ -159,7 +182,7 @@ macro_rules! zeroed_default {
         }
     )*};
 }
-zeroed_default!(JointState, TorqueCommand, ControllerStatus, LoopTiming);
+zeroed_default!(JointState, TorqueCommand, ControllerStatus, LoopTiming, PlantTiming);
 
 /// Copy the first `dof` entries of `src` into a zero-padded wire array.
 pub fn pack<const M: usize>(src: &[f64]) -> [f64; M] {

@@ -9,6 +9,8 @@ pub const TORQUE_COMMAND: &str = "torque_command";
 pub const CONTROLLER_STATUS: &str = "controller_status";
 /// Controller -> monitors: `LoopTiming`.
 pub const LOOP_TIMING: &str = "loop_timing";
+/// Plant -> controller, monitors: `PlantTiming`.
+pub const PLANT_TIMING: &str = "plant_timing";
 /// Suffix of the event service that signals new samples on a pub/sub service (lockstep wake-up).
 pub const EVENT_SUFFIX: &str = "/event";
 

@@ -30,8 +30,9 @@ pub struct Args {
     /// until SIGINT/SIGTERM.
     #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
-    /// Lockstep: how to wait for the peer (block, spin or hybrid = spin 50 us then block).
-    /// Spinning burns a core: opt-in only.
+    /// How to wait: real time, for the next deadline (block = clock_nanosleep, spin, hybrid =
+    /// sleep then spin the last 100 us); lockstep or plant clock, for the peer. Spinning burns a
+    /// core: opt-in only.
     #[arg(long, default_value = "block")]
     pub wait: transport::ipc::WaitStrategy,
     /// Lockstep only: give up if no controller answers for this long, s.

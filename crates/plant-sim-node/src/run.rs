@@ -4,13 +4,15 @@ use crate::Args;
 use anyhow::{bail, Result};
 use arm_core::model::{ArmModel, VecN};
 use arm_core::sim::Plant;
+use arm_core::stats::Histogram;
 use core::time::Duration;
-use msgs::{names, pack, state_flags, JointState, TorqueCommand, MAX_DOF};
+use msgs::{names, pack, state_flags, JointState, PlantTiming, TorqueCommand, MAX_DOF};
 use scenario::{ModelVisitor, Scenario};
 use std::fmt;
 use transport::clock::{now_ns, Schedule};
 use transport::ipc::{Endpoint, Pub, Sub, WaitStrategy};
 use transport::process::StopFlag;
+use transport::wire::latency_summary as summary;
 
 #[derive(Debug, Default)]
 pub struct PlantSummary {
@@ -63,6 +65,7 @@ impl ModelVisitor for Runner<'_> {
         let io = Io {
             state: ep.publisher::<JointState>(names::JOINT_STATE)?,
             command: ep.subscriber::<TorqueCommand>(names::TORQUE_COMMAND)?,
+            timing: ep.publisher::<PlantTiming>(names::PLANT_TIMING)?,
         };
         let duration = self.args.duration.unwrap_or(s.duration_s);
         tracing::info!(
@@ -96,6 +99,15 @@ impl ModelVisitor for Runner<'_> {
 struct Io {
     state: Pub<JointState>,
     command: Sub<TorqueCommand>,
+    timing: Pub<PlantTiming>,
+}
+
+/// The plant's loop statistics (allocation-free).
+#[derive(Default)]
+struct PlantStats {
+    sensor_to_command: Histogram,
+    sensor_to_actuation: Histogram,
+    lateness: Histogram,
 }
 
 struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
@@ -240,9 +252,12 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
         let mut timed_out = true; // brakes on until the first command
         let mut seq = 0u64;
         let mut applied = VecN::<N>::zeros();
+        let mut stats = PlantStats::default();
+        let timing_every = 20; // 50 Hz at 1 kHz
         tracing::info!("brakes on: holding q0 until the first command arrives");
         while !self.stop.is_set() {
-            let wake = sched.wait();
+            let wake = sched.wait_with(self.wait);
+            stats.lateness.record(wake.now_ns.saturating_sub(wake.deadline_ns));
             if end_ns.is_some_and(|e| wake.now_ns - start >= e) {
                 break;
             }
@@ -280,6 +295,12 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 tau = VecN::<N>::from_column_slice(&c.tau[..N]);
                 last_cmd_ns = Some(wake.now_ns);
                 self.summary.commands += 1;
+                stats
+                    .sensor_to_command
+                    .record(c.stamp_ns.saturating_sub(c.state_stamp_ns));
+                stats
+                    .sensor_to_actuation
+                    .record(wake.now_ns.saturating_sub(c.state_stamp_ns));
             }
             let stale = last_cmd_ns.is_none_or(|t| wake.now_ns - t > timeout_ns);
             if stale != timed_out {
@@ -309,10 +330,32 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 flags |= state_flags::TORQUE_SATURATED;
             }
             let state = self.state(seq, sim_ns, flags, &applied);
-            self.io.state.send(state)?;
+            // Notified: a controller clocked by the plant blocks on this event.
+            self.io.state.send_and_notify(state)?;
             seq += 1;
             self.summary.states_published += 1;
+            if seq.is_multiple_of(timing_every) {
+                self.io.timing.send(PlantTiming {
+                    seq: seq / timing_every,
+                    stamp_ns: now_ns(),
+                    states: self.summary.states_published,
+                    commands: self.summary.commands,
+                    rejected_commands: self.summary.rejected_commands,
+                    timeout_periods: self.summary.timeout_steps,
+                    sensor_to_command: summary(stats.sensor_to_command.percentiles()),
+                    sensor_to_actuation: summary(stats.sensor_to_actuation.percentiles()),
+                    lateness: summary(stats.lateness.percentiles()),
+                })?;
+            }
         }
+        let p = |h: &Histogram| h.percentiles();
+        tracing::info!(
+            "plant timing: sensor-to-actuation p50 {:.1} us, p99 {:.1} us, max {:.1} us; lateness p99 {:.1} us",
+            p(&stats.sensor_to_actuation).p50 as f64 / 1e3,
+            p(&stats.sensor_to_actuation).p99 as f64 / 1e3,
+            p(&stats.sensor_to_actuation).max as f64 / 1e3,
+            p(&stats.lateness).p99 as f64 / 1e3
+        );
         Ok(())
     }
 }

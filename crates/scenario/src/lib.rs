@@ -185,13 +185,44 @@ pub enum DisturbanceSpec {
     Noise { std: Vec<f64> },
 }
 
+/// What sets the pace of the real-time loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClockMode {
+    /// The controller's own timer on absolute deadlines.
+    Timer,
+    /// The arrival of each new state (the robot's clock).
+    Plant,
+}
+
+impl std::str::FromStr for ClockMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "timer" => Ok(Self::Timer),
+            "plant" => Ok(Self::Plant),
+            other => Err(format!("unknown clock {other:?}: expected timer or plant")),
+        }
+    }
+}
+
+impl ClockMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            ClockMode::Timer => "timer",
+            ClockMode::Plant => "plant",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct RealtimeSpec {
     pub fifo_priority: Option<u8>,
     pub cpu_affinity: Vec<usize>,
     pub lock_memory: bool,
-    /// Controller tick phase after the plant's state stamp, s.
+    /// Controller tick phase after the plant's state stamp, s (timer clock).
     pub phase_after_state_s: f64,
+    /// What paces the controller's real-time loop.
+    pub clock: ClockMode,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -1087,11 +1118,19 @@ impl Validator<'_> {
                 )
             }
         };
+        let clock = match r.clock {
+            None => ClockMode::Timer,
+            Some(c) => c
+                .get_ref()
+                .parse()
+                .map_err(|e: String| self.src.error(Some(c.span()), "realtime.clock", e))?,
+        };
         Ok(RealtimeSpec {
             fifo_priority,
             cpu_affinity,
             lock_memory: r.lock_memory.unwrap_or(false),
             phase_after_state_s,
+            clock,
         })
     }
 }

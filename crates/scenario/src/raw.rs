@@ -204,4 +204,6 @@ pub struct RawRealtime {
     /// The controller ticks this long after the plant's state stamp (phase-locked to the
     /// plant), us.
     pub phase_after_state_us: Option<Spanned<f64>>,
+    /// "timer" (own deadlines) or "plant" (wake on each new state).
+    pub clock: Option<Spanned<String>>,
 }

@@ -27,6 +27,65 @@ pub fn sleep_until(deadline_ns: u64) {
     }
 }
 
+/// How a node waits: for a deadline (real time) or for its peer (lockstep, or a loop clocked by
+/// the plant's samples).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaitStrategy {
+    /// Sleep (clock_nanosleep to an absolute time) or block on the peer's event. Polite; a
+    /// blocking cross-core wake-up costs tens of microseconds on a VM.
+    Block,
+    /// Busy-poll the clock or the queue: about a microsecond, but it burns a core. Opt-in.
+    Spin,
+    /// Sleep until `spin` before the deadline (or the expected arrival), then spin.
+    Hybrid { spin: std::time::Duration },
+}
+
+impl std::str::FromStr for WaitStrategy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "block" | "sleep" => Ok(Self::Block),
+            "spin" => Ok(Self::Spin),
+            "hybrid" => Ok(Self::Hybrid {
+                spin: std::time::Duration::from_micros(100),
+            }),
+            other => Err(format!(
+                "unknown wait strategy {other:?}: expected sleep (= block), spin or hybrid"
+            )),
+        }
+    }
+}
+
+impl WaitStrategy {
+    pub fn name(self) -> &'static str {
+        match self {
+            WaitStrategy::Block => "block",
+            WaitStrategy::Spin => "spin",
+            WaitStrategy::Hybrid { .. } => "hybrid",
+        }
+    }
+}
+
+/// Wait until the absolute time `deadline_ns` with `strategy`.
+#[inline]
+pub fn wait_until(strategy: WaitStrategy, deadline_ns: u64) {
+    match strategy {
+        WaitStrategy::Block => sleep_until(deadline_ns),
+        WaitStrategy::Spin => spin_until(deadline_ns),
+        WaitStrategy::Hybrid { spin } => {
+            sleep_until(deadline_ns.saturating_sub(spin.as_nanos() as u64));
+            spin_until(deadline_ns);
+        }
+    }
+}
+
+#[inline]
+fn spin_until(deadline_ns: u64) {
+    while now_ns() < deadline_ns {
+        std::hint::spin_loop();
+    }
+}
+
 /// Fixed-rate schedule on absolute deadlines. A late wake-up never triggers a burst of
 /// catch-up ticks: the most recent deadline that is due runs at once (late, and its lateness
 /// is measured), the deadlines before it are skipped and counted as missed.
@@ -77,8 +136,14 @@ impl Schedule {
 
     /// Sleep to the next deadline.
     pub fn wait(&mut self) -> Wake {
+        self.wait_with(WaitStrategy::Block)
+    }
+
+    /// Wait for the next deadline with `strategy`.
+    #[inline]
+    pub fn wait_with(&mut self, strategy: WaitStrategy) -> Wake {
         let (deadline_ns, missed) = self.advance(now_ns());
-        sleep_until(deadline_ns);
+        wait_until(strategy, deadline_ns);
         Wake {
             deadline_ns,
             now_ns: now_ns(),
@@ -113,6 +178,17 @@ mod tests {
             last = d;
         }
         assert_eq!(last, 9_999_000_000);
+    }
+
+    #[test]
+    fn every_wait_strategy_reaches_the_deadline() {
+        for w in ["sleep", "spin", "hybrid"] {
+            let w: WaitStrategy = w.parse().unwrap();
+            let t0 = now_ns();
+            wait_until(w, t0 + 1_000_000);
+            assert!(now_ns() >= t0 + 1_000_000, "{w:?}");
+        }
+        assert!("fast".parse::<WaitStrategy>().is_err());
     }
 
     #[test]

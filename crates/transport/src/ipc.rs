@@ -20,32 +20,7 @@ pub type Svc = ipc::Service;
 const SUBSCRIBER_BUFFER: usize = 4;
 const MAX_SUBSCRIBERS: usize = 8;
 
-/// How a lockstep node waits for its peer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WaitStrategy {
-    /// Block on the event until notified (polite; a cross-core wake-up costs tens of us here).
-    Block,
-    /// Busy-poll the queue (fastest hand-over; burns a core: opt-in only).
-    Spin,
-    /// Busy-poll for `spin`, then block.
-    Hybrid { spin: Duration },
-}
-
-impl std::str::FromStr for WaitStrategy {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "block" => Ok(Self::Block),
-            "spin" => Ok(Self::Spin),
-            "hybrid" => Ok(Self::Hybrid {
-                spin: Duration::from_micros(50),
-            }),
-            other => Err(format!(
-                "unknown wait strategy {other:?}: expected block, spin or hybrid"
-            )),
-        }
-    }
-}
+pub use crate::clock::WaitStrategy;
 
 /// One process's membership in a run: an iceoryx2 node named `<instance>/<role>`.
 pub struct Endpoint {
@@ -212,6 +187,52 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
             .timed_wait(|_| {}, timeout)
             .map(|_| ())
             .context("waiting for a notification")
+    }
+
+    /// Wait until a sample is queued or the absolute time `deadline_ns` passes; returns whether
+    /// one is queued. `expected_ns` is when the next sample should arrive: `Hybrid` blocks until
+    /// `spin` before it, then spins. Every strategy returns as soon as a sample is there.
+    #[inline]
+    pub fn wait_until(&self, strategy: WaitStrategy, expected_ns: u64, deadline_ns: u64) -> Result<bool> {
+        let ready = || self.subscriber.has_samples().map_err(|e| anyhow!("has_samples: {e:?}"));
+        let block_until = |until: u64| -> Result<bool> {
+            loop {
+                if ready()? {
+                    return Ok(true);
+                }
+                let now = crate::clock::now_ns();
+                if now >= until {
+                    return Ok(false);
+                }
+                self.listener
+                    .timed_wait(|_| {}, Duration::from_nanos(until - now))
+                    .map_err(|e| anyhow!("waiting for a notification: {e:?}"))?;
+            }
+        };
+        let spin_until = |until: u64| -> Result<bool> {
+            loop {
+                if ready()? {
+                    // The notification that came with it would wake a later block: consume it.
+                    self.listener.try_wait(|_| {}).map_err(|e| anyhow!("try_wait: {e:?}"))?;
+                    return Ok(true);
+                }
+                if crate::clock::now_ns() >= until {
+                    return Ok(false);
+                }
+                std::hint::spin_loop();
+            }
+        };
+        match strategy {
+            WaitStrategy::Block => block_until(deadline_ns),
+            WaitStrategy::Spin => spin_until(deadline_ns),
+            WaitStrategy::Hybrid { spin } => {
+                let switch = expected_ns.saturating_sub(spin.as_nanos() as u64).min(deadline_ns);
+                if block_until(switch)? {
+                    return Ok(true);
+                }
+                spin_until(deadline_ns)
+            }
+        }
     }
 
     /// Wait for samples with `strategy`; returns after at most about `timeout` either way.

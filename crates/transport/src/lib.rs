@@ -6,3 +6,5 @@ pub mod clock;
 pub mod ipc;
 pub mod process;
 pub mod rt;
+pub mod stall;
+pub mod wire;

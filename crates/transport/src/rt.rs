@@ -26,6 +26,10 @@ pub struct RtReport {
     pub requested_lock_memory: bool,
     pub memory_locked: bool,
     pub preempt_rt: bool,
+    /// cpufreq governor of each CPU the thread may run on ("unavailable" in most VMs).
+    pub cpu_governors: Vec<String>,
+    /// CPUs isolated from the scheduler (isolcpus=), as the kernel lists them.
+    pub isolated_cpus: String,
     /// Timer slack of the thread, ns (the kernel may delay a SCHED_OTHER wake-up by this much).
     pub timer_slack_ns: i64,
     /// Why a request did not take effect.
@@ -50,8 +54,10 @@ impl RtReport {
             (true, false) => "requested -> NOT locked".to_string(),
         };
         let mut s = format!(
-            "preflight: scheduling {sched}; cpu affinity {cpus}; mlockall {mem}; timer slack {} ns; PREEMPT_RT {}",
+            "preflight: scheduling {sched}; cpu affinity {cpus}; mlockall {mem}; timer slack {} ns; governor {}; isolated CPUs {}; PREEMPT_RT {}",
             self.timer_slack_ns,
+            { let mut g = self.cpu_governors.clone(); g.dedup(); g.join("/") },
+            self.isolated_cpus,
             if self.preempt_rt { "yes" } else { "no" }
         );
         for e in &self.errors {
@@ -87,6 +93,18 @@ fn read_back(report: &mut RtReport) {
     }
     // SAFETY: PR_GET_TIMERSLACK takes no pointer arguments.
     report.timer_slack_ns = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) } as i64;
+    let read = |p: &str| std::fs::read_to_string(p).map(|s| s.trim().to_string());
+    report.cpu_governors = report
+        .cpus
+        .iter()
+        .map(|c| {
+            read(&format!("/sys/devices/system/cpu/cpu{c}/cpufreq/scaling_governor"))
+                .unwrap_or_else(|_| "unavailable".into())
+        })
+        .collect();
+    report.isolated_cpus = read("/sys/devices/system/cpu/isolated")
+        .map(|s| if s.is_empty() { "none".into() } else { s })
+        .unwrap_or_else(|_| "unknown".into());
     report.preempt_rt = std::fs::read_to_string("/sys/kernel/realtime").is_ok_and(|s| s.trim() == "1");
 }
 
