@@ -2,6 +2,7 @@
 //! monitor as separate processes on a fresh instance, stops them cleanly at the end or on
 //! Ctrl-C, and prints a summary of the run directory the controller wrote.
 
+mod bench;
 mod compare;
 mod launch;
 mod report;
@@ -26,6 +27,9 @@ enum Cmd {
     Run(launch::RunArgs),
     /// Run a set of scenarios in lockstep and write a comparison report (tables and figures).
     Compare(compare::CompareArgs),
+    /// Benchmarks against same-run baselines: compute, ipc, loop, lockstep.
+    #[command(subcommand)]
+    Bench(bench::BenchCmd),
     /// List the control laws and the `[controller]` keys each one takes.
     Laws,
     /// Validate scenario files without running them.
@@ -60,6 +64,7 @@ fn main() -> ExitCode {
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
         Cmd::Compare(args) => compare::run(args),
+        Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS

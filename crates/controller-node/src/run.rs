@@ -389,6 +389,9 @@ impl<const N: usize> Controller<N> {
             }
             let wake = now_ns();
             last_cmd = Some(self.tick(&js, js.stamp_ns as f64 * 1e-9, wake, 0, 0)?);
+            if let Some(pt) = self.io.plant_timing.latest()? {
+                self.plant_timing = Some(pt);
+            }
             last_seq = Some(js.seq);
             if js.flags & msgs::state_flags::END_OF_RUN != 0 {
                 return Ok("end_of_run");

@@ -162,6 +162,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
         let resend_every = Duration::from_millis(20);
         let mut applied = VecN::<N>::zeros();
         let mut saturated = false;
+        // In lockstep the hand-over round trip (state sent -> its command received) is the
+        // project's IPC round trip: wake-up of the controller, law, publish, wake-up of the plant.
+        let mut round_trip = Histogram::new();
         for n in 0..=ticks {
             let mut flags = state_flags::LOCKSTEP;
             if saturated {
@@ -171,6 +174,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 flags |= state_flags::END_OF_RUN;
             }
             let state = self.state(n, n * period_ns, flags, &applied);
+            let sent = now_ns();
             self.io.state.send_and_notify(state)?;
             self.summary.states_published += 1;
             let mut waited = Duration::ZERO;
@@ -189,6 +193,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 self.summary.rejected_commands += rejected;
                 if let Some(t) = answer {
                     self.summary.commands += 1;
+                    if self.summary.retransmits == 0 || n > 0 {
+                        round_trip.record(now_ns().saturating_sub(sent));
+                    }
                     break t;
                 }
                 if self.stop.is_set() {
@@ -205,11 +212,32 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                     self.summary.retransmits += 1;
                 }
             };
+            if n.is_multiple_of(20) || n == ticks {
+                let rt = summary(round_trip.percentiles());
+                self.io.timing.send(PlantTiming {
+                    seq: n,
+                    stamp_ns: now_ns(),
+                    states: self.summary.states_published,
+                    commands: self.summary.commands,
+                    rejected_commands: self.summary.rejected_commands,
+                    timeout_periods: 0,
+                    sensor_to_command: rt,
+                    sensor_to_actuation: rt,
+                    lateness: Default::default(),
+                })?;
+            }
             if n == ticks {
                 break;
             }
             (applied, saturated) = self.step(&tau)?;
         }
+        let p = round_trip.percentiles();
+        tracing::info!(
+            "plant: lockstep round trip (state sent -> command received) p50 {:.1} us, p99 {:.1} us, max {:.1} us",
+            p.p50 as f64 / 1e3,
+            p.p99 as f64 / 1e3,
+            p.max as f64 / 1e3
+        );
         Ok(())
     }
 

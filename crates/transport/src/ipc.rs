@@ -212,8 +212,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
         let spin_until = |until: u64| -> Result<bool> {
             loop {
                 if ready()? {
-                    // The notification that came with it would wake a later block: consume it.
-                    self.listener.try_wait(|_| {}).map_err(|e| anyhow!("try_wait: {e:?}"))?;
+                    // Leave the notification pending: see `wait_with`.
                     return Ok(true);
                 }
                 if crate::clock::now_ns() >= until {
@@ -251,8 +250,9 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
                     .has_samples()
                     .map_err(|e| anyhow!("has_samples: {e:?}"))?
                 {
-                    // Consume the pending notification so it does not cause a spurious wake later.
-                    self.listener.try_wait(|_| {}).map_err(|e| anyhow!("try_wait: {e:?}"))?;
+                    // The pending notification is left in place: while it is pending, further
+                    // notifies are a plain atomic (no syscall); a later blocking wait may wake
+                    // once spuriously, which every caller tolerates.
                     return Ok(());
                 }
                 std::hint::spin_loop();

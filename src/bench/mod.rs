@@ -1,0 +1,170 @@
+//! `armctl bench`: measurements of the loop against baselines taken in the same run, because
+//! absolute times on a shared machine mean little. Each prints a table and writes JSON.
+//!
+//! - `compute`: time per tick of every law on every arm (in process).
+//! - `ipc`: a raw iceoryx2 ping-pong with the same messages, then the project's
+//!   state -> controller -> torque -> plant round trip (lockstep hand-over), per wait strategy.
+//! - `loop`: a bare reference loop (same clock, settings and wait, no work) alternated with the
+//!   full controller loop against the plant; lateness and period of both and their ratio.
+//! - `lockstep`: simulated seconds per wall second, per wait strategy.
+
+pub mod compute;
+pub mod ipc_raw;
+mod runs;
+
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use transport::clock::WaitStrategy;
+
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchCmd {
+    /// Time per tick of every control law on every arm.
+    Compute {
+        /// Scenario files or directories [default: config/ and config/experiments/*].
+        files: Vec<PathBuf>,
+        #[arg(long, default_value_t = 100_000)]
+        ticks: u64,
+        #[arg(long, default_value = "out/bench/compute.json")]
+        out: PathBuf,
+    },
+    /// Raw iceoryx2 round trip vs the project's round trip, per wait strategy.
+    Ipc {
+        #[arg(long, default_value_t = 20_000)]
+        round_trips: u64,
+        #[arg(long, default_value = "block,hybrid,spin")]
+        strategies: String,
+        #[arg(long, default_value = "config/lewis_slotine_li.toml")]
+        scenario: PathBuf,
+        #[arg(long, default_value = "out/bench/ipc.json")]
+        out: PathBuf,
+    },
+    /// Bare reference loop vs the full controller loop, alternated.
+    Loop {
+        #[arg(long, default_value = "config/lewis_slotine_li.toml")]
+        scenario: PathBuf,
+        /// Seconds per segment.
+        #[arg(long, default_value_t = 5.0, value_parser = transport::process::positive_seconds)]
+        seconds: f64,
+        #[arg(long, default_value_t = 3)]
+        rounds: u32,
+        /// Wait strategy of both loops (block, spin, hybrid).
+        #[arg(long, default_value = "block")]
+        wait: WaitStrategy,
+        #[arg(long, default_value = "out/bench/loop.json")]
+        out: PathBuf,
+    },
+    /// Simulated seconds per wall second in lockstep, per wait strategy.
+    Lockstep {
+        #[arg(long, default_value = "config/lewis_slotine_li.toml")]
+        scenario: PathBuf,
+        #[arg(long, default_value_t = 3)]
+        runs: u32,
+        #[arg(long, default_value = "block,hybrid,spin")]
+        strategies: String,
+        #[arg(long, default_value = "out/bench/lockstep.json")]
+        out: PathBuf,
+    },
+}
+
+fn strategies(list: &str) -> Result<Vec<WaitStrategy>, String> {
+    list.split(',').map(|s| s.trim().parse::<WaitStrategy>()).collect()
+}
+
+fn write_json(path: &PathBuf, v: &Value) -> Result<(), String> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+    }
+    std::fs::write(path, serde_json::to_string_pretty(v).map_err(|e| e.to_string())? + "\n")
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn default_scenarios() -> Vec<PathBuf> {
+    let mut v = vec![PathBuf::from("config")];
+    if let Ok(rd) = std::fs::read_dir("config/experiments") {
+        let mut dirs: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_dir())
+            .collect();
+        dirs.sort();
+        v.extend(dirs);
+    }
+    v
+}
+
+fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| format!("{}: {e}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            v.sort();
+            files.extend(v);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    Ok(files)
+}
+
+pub fn run(cmd: BenchCmd) -> ExitCode {
+    let r = match cmd {
+        BenchCmd::Compute { files, ticks, out } => {
+            let files = if files.is_empty() { default_scenarios() } else { files };
+            expand(&files).and_then(|f| compute::run(&f, ticks)).and_then(|rows| {
+                print!("{}", compute::table(&rows));
+                write_json(&out, &compute::to_json(&rows)).map(|_| out)
+            })
+        }
+        BenchCmd::Ipc {
+            round_trips,
+            strategies: list,
+            scenario,
+            out,
+        } => strategies(&list)
+            .and_then(|st| runs::ipc(&st, round_trips, &scenario))
+            .and_then(|(text, v)| {
+                print!("{text}");
+                write_json(&out, &v).map(|_| out)
+            }),
+        BenchCmd::Loop {
+            scenario,
+            seconds,
+            rounds,
+            wait,
+            out,
+        } => runs::bench_loop(&scenario, seconds, rounds, wait).and_then(|(text, v)| {
+            print!("{text}");
+            write_json(&out, &v).map(|_| out)
+        }),
+        BenchCmd::Lockstep {
+            scenario,
+            runs: n,
+            strategies: list,
+            out,
+        } => strategies(&list)
+            .and_then(|st| runs::lockstep(&st, n, &scenario))
+            .and_then(|(text, v)| {
+                print!("{text}");
+                write_json(&out, &v).map(|_| out)
+            }),
+    };
+    match r {
+        Ok(out) => {
+            println!("written: {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("armctl bench: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Percentiles of a summary.json timing entry, in us.
+fn us(v: &Value) -> Value {
+    json!({ "p50": v["p50"], "p99": v["p99"], "p999": v["p999"], "max": v["max"], "count": v["count"] })
+}

@@ -1,0 +1,204 @@
+//! The benchmarks that run the real processes, each against a baseline measured in the same run.
+
+use super::{ipc_raw, us};
+use arm_core::stats::Histogram;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+use transport::clock::{now_ns, Schedule, WaitStrategy};
+
+/// `armctl run` as a child on a fresh instance; returns its summary.json.
+fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Value, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
+    let out = std::env::temp_dir().join(format!("armctl-bench-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let inst = format!("bench-{}-{tag}", std::process::id());
+    let o = Command::new(&exe)
+        .arg("run")
+        .arg(scenario)
+        .args(["--no-monitor", "--instance", &inst, "--out"])
+        .arg(&out)
+        .args(args)
+        .output()
+        .map_err(|e| format!("cannot start armctl run: {e}"))?;
+    if !o.status.success() {
+        return Err(format!(
+            "armctl run {} failed: {}",
+            scenario.display(),
+            String::from_utf8_lossy(&o.stderr)
+        ));
+    }
+    let text = std::fs::read_to_string(out.join("summary.json")).map_err(|e| format!("summary.json: {e}"))?;
+    let v = serde_json::from_str(&text).map_err(|e| format!("summary.json: {e}"));
+    let _ = std::fs::remove_dir_all(&out);
+    v
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// Raw iceoryx2 ping-pong vs the project's lockstep hand-over (state sent by the plant ->
+/// controller wakes, computes, publishes -> plant has the command), per strategy.
+pub fn ipc(strategies: &[WaitStrategy], round_trips: u64, scenario: &Path) -> Result<(String, Value), String> {
+    let s = scenario::load(scenario).map_err(|e| e.to_string())?;
+    let duration = (round_trips as f64 / s.rate_hz).max(0.01);
+    let mut rows = Vec::new();
+    let mut t = String::from("strategy | raw p50 / p99 [us] | project p50 / p99 [us] | ratio p50 / p99\n");
+    for &w in strategies {
+        let raw = ipc_raw::run(w, round_trips)?;
+        let sm = armctl_run(
+            scenario,
+            &format!("ipc-{}", w.name()),
+            &["--lockstep", "--wait", w.name(), "--duration", &duration.to_string()],
+        )?;
+        let p = &sm["timing"]["plant_sensor_to_actuation_us"];
+        let (rp50, rp99) = (raw.p50_ns as f64 / 1e3, raw.p99_ns as f64 / 1e3);
+        let (pp50, pp99) = (f(&p["p50"]), f(&p["p99"]));
+        let _ = writeln!(
+            t,
+            "{:<8} | {rp50:8.2} / {rp99:8.2} | {pp50:8.2} / {pp99:8.2} | {:5.2} / {:5.2}",
+            w.name(),
+            pp50 / rp50,
+            pp99 / rp99
+        );
+        rows.push(json!({
+            "strategy": w.name(),
+            "raw_round_trip": raw.to_json(),
+            "project_round_trip_us": us(p),
+            "ratio_p50": pp50 / rp50,
+            "ratio_p99": pp99 / rp99,
+        }));
+    }
+    Ok((
+        t,
+        json!({ "bench": "ipc", "scenario": scenario.display().to_string(), "rows": rows }),
+    ))
+}
+
+/// A loop that does nothing but wait for its deadlines, with the controller's real-time
+/// settings and wait strategy: the OS floor.
+fn bare_loop(s: &scenario::Scenario, seconds: f64, wait: WaitStrategy) -> Result<(Histogram, Histogram, u64), String> {
+    let rt = s.realtime.clone();
+    let period = s.period_ns();
+    std::thread::spawn(move || {
+        let _report = transport::rt::apply_to_current_thread(&transport::rt::RtRequest {
+            fifo_priority: rt.fifo_priority,
+            cpus: rt.cpu_affinity.clone(),
+            lock_memory: false,
+        });
+        let (mut late, mut per, mut missed) = (Histogram::new(), Histogram::new(), 0u64);
+        let start = now_ns();
+        let end = start + (seconds * 1e9) as u64;
+        let mut sched = Schedule::starting_at(start + period, period);
+        let mut prev = None;
+        loop {
+            let w = sched.wait_with(wait);
+            if w.now_ns >= end {
+                break;
+            }
+            missed += w.missed;
+            late.record(w.now_ns.saturating_sub(w.deadline_ns));
+            if let Some(p) = prev {
+                per.record(w.now_ns - p);
+            }
+            prev = Some(w.now_ns);
+        }
+        (late, per, missed)
+    })
+    .join()
+    .map_err(|_| "bare loop thread panicked".to_string())
+}
+
+fn pct(h: &Histogram) -> Value {
+    let p = h.percentiles();
+    let u = |v: u64| v as f64 / 1e3;
+    json!({ "p50": u(p.p50), "p99": u(p.p99), "p999": u(p.p999), "max": u(p.max), "count": p.count })
+}
+
+/// Bare loop and full loop alternated `rounds` times.
+pub fn bench_loop(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy) -> Result<(String, Value), String> {
+    let s = scenario::load(scenario).map_err(|e| e.to_string())?;
+    let mut t = String::from("round | loop | lateness p50 / p99 / p99.9 / max [us] | period p99 / max [us] | missed\n");
+    let mut rows = Vec::new();
+    let (mut bare_all, mut full_p99) = (Histogram::new(), Vec::new());
+    for r in 0..rounds {
+        let (late, per, missed) = bare_loop(&s, seconds, wait)?;
+        let b = pct(&late);
+        let bp = pct(&per);
+        let _ = writeln!(
+            t,
+            "{r:5} | bare | {:7.1} / {:7.1} / {:7.1} / {:8.1} | {:7.1} / {:8.1} | {missed}",
+            f(&b["p50"]),
+            f(&b["p99"]),
+            f(&b["p999"]),
+            f(&b["max"]),
+            f(&bp["p99"]),
+            f(&bp["max"])
+        );
+        bare_all.merge(&late);
+        let sm = armctl_run(
+            scenario,
+            &format!("loop-{r}"),
+            &["--duration", &seconds.to_string(), "--wait", wait.name()],
+        )?;
+        let (l, p) = (&sm["timing"]["lateness_us"], &sm["timing"]["period_us"]);
+        let _ = writeln!(
+            t,
+            "{r:5} | full | {:7.1} / {:7.1} / {:7.1} / {:8.1} | {:7.1} / {:8.1} | {}",
+            f(&l["p50"]),
+            f(&l["p99"]),
+            f(&l["p999"]),
+            f(&l["max"]),
+            f(&p["p99"]),
+            f(&p["max"]),
+            sm["missed_ticks"]
+        );
+        full_p99.push(f(&l["p99"]));
+        rows.push(json!({
+            "round": r,
+            "bare": { "lateness_us": b, "period_us": bp, "missed": missed },
+            "full": { "lateness_us": us(l), "period_us": us(p), "missed": sm["missed_ticks"], "stalls": sm["stalls"] },
+            "ratio_p99": f(&l["p99"]) / f(&b["p99"]),
+        }));
+    }
+    full_p99.sort_by(f64::total_cmp);
+    let bare_p99 = bare_all.percentiles().p99 as f64 / 1e3;
+    let median_full = full_p99.get(full_p99.len() / 2).copied().unwrap_or(f64::NAN);
+    let _ = writeln!(
+        t,
+        "lateness p99: bare (all rounds) {bare_p99:.1} us, full (median round) {median_full:.1} us, ratio {:.2}",
+        median_full / bare_p99
+    );
+    let v = json!({
+        "bench": "loop", "scenario": scenario.display().to_string(), "seconds": seconds, "wait": wait.name(),
+        "rounds": rows, "bare_p99_us": bare_p99, "full_p99_us_median": median_full, "ratio_p99": median_full / bare_p99,
+    });
+    Ok((t, v))
+}
+
+/// Simulated seconds per wall second, `runs` times per strategy.
+pub fn lockstep(strategies: &[WaitStrategy], runs: u32, scenario: &Path) -> Result<(String, Value), String> {
+    let mut t = String::from("strategy | simulated s per wall s: min / median / max\n");
+    let mut rows = Vec::new();
+    for &w in strategies {
+        let mut speeds = Vec::new();
+        for k in 0..runs {
+            let sm = armctl_run(
+                scenario,
+                &format!("ls-{}-{k}", w.name()),
+                &["--lockstep", "--wait", w.name()],
+            )?;
+            speeds.push(f(&sm["speed_vs_realtime"]));
+        }
+        speeds.sort_by(f64::total_cmp);
+        let (lo, med, hi) = (speeds[0], speeds[speeds.len() / 2], speeds[speeds.len() - 1]);
+        let _ = writeln!(t, "{:<8} | {lo:7.1} / {med:7.1} / {hi:7.1}", w.name());
+        rows.push(json!({ "strategy": w.name(), "speeds": speeds, "median": med }));
+    }
+    Ok((
+        t,
+        json!({ "bench": "lockstep", "scenario": scenario.display().to_string(), "rows": rows }),
+    ))
+}
