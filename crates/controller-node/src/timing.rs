@@ -78,6 +78,7 @@ impl LoopStats {
             lateness: summary(self.lateness.percentiles()),
             compute: summary(self.compute.percentiles()),
             state_age: summary(self.state_age.percentiles()),
+            period: summary(self.period.percentiles()),
             lockstep: u32::from(lockstep),
             _reserved: 0,
         }

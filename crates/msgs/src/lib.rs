@@ -144,6 +144,8 @@ pub struct LoopTiming {
     pub compute: LatencySummary,
     /// Age of the joint state used (wake-up time minus its stamp).
     pub state_age: LatencySummary,
+    /// Time between consecutive ticks.
+    pub period: LatencySummary,
     /// 1 when the loop runs in lockstep (lateness and age are then not meaningful).
     pub lockstep: u32,
     pub _reserved: u32,
@@ -208,7 +210,7 @@ mod tests {
         assert_eq!(offset_of!(ControllerStatus, theta_hat), 40);
         assert_eq!(size_of::<LatencySummary>(), 64);
         assert_eq!(offset_of!(LoopTiming, lateness), 48);
-        assert_eq!(size_of::<LoopTiming>(), 48 + 3 * 64 + 8);
+        assert_eq!(size_of::<LoopTiming>(), 48 + 4 * 64 + 8);
         for a in [
             align_of::<JointState>(),
             align_of::<TorqueCommand>(),
