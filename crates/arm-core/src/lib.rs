@@ -7,6 +7,7 @@ pub mod integrator;
 pub mod law;
 pub mod model;
 pub mod rng;
+pub mod safety;
 pub mod sim;
 pub mod stats;
 pub mod trajectory;

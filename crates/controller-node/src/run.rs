@@ -1,5 +1,6 @@
 //! The controller loops (real time and lockstep), generic over the arm.
 
+use crate::guard::Guard;
 use crate::recorder::{Recorder, TraceRecord};
 use crate::summary::{Estimates, Summary, Timing};
 use crate::timing::LoopStats;
@@ -10,7 +11,8 @@ use arm_core::model::{ArmModel, VecN};
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
-    names, pack, status_flags, ControllerStatus, JointState, LoopTiming, PlantTiming, TorqueCommand, MAX_PARAMS,
+    names, pack, status_flags, ControllerStatus, JointState, LoopTiming, PlantInfo, PlantTiming, TorqueCommand,
+    MAX_PARAMS,
 };
 pub use scenario::ClockMode;
 use scenario::{ModelVisitor, Scenario};
@@ -36,6 +38,7 @@ struct Io {
     status: Pub<ControllerStatus>,
     timing: Pub<LoopTiming>,
     plant_timing: Sub<PlantTiming>,
+    plant_info: Sub<PlantInfo>,
 }
 
 impl ModelVisitor for Runner<'_> {
@@ -81,7 +84,16 @@ impl ModelVisitor for Runner<'_> {
             status: ep.publisher(names::CONTROLLER_STATUS)?,
             timing: ep.publisher(names::LOOP_TIMING)?,
             plant_timing: ep.subscriber(names::PLANT_TIMING)?,
+            plant_info: ep.subscriber(names::PLANT_INFO)?,
         };
+        handshake(
+            &io.plant_info,
+            s,
+            N,
+            args.lockstep,
+            Duration::from_secs_f64(args.peer_timeout),
+            self.stop,
+        )?;
         let rt_loop = RtLoop {
             clock: args.clock.unwrap_or(s.realtime.clock),
             wait: args.wait,
@@ -138,6 +150,9 @@ impl ModelVisitor for Runner<'_> {
             last: None,
             misses: MissLog::with_capacity(16_384),
             plant_timing: None,
+            guard: Guard::new(&s.safety)?,
+            t_last: 0.0,
+            clipped: false,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
@@ -155,9 +170,10 @@ impl ModelVisitor for Runner<'_> {
         } else {
             fixed_theta
         };
-        let duration_s = ctl.t_prev.unwrap_or(0.0);
+        let duration_s = ctl.t_last;
         let stats = std::mem::take(&mut ctl.stats);
         let (tracking, dropped) = ctl.recorder.finish()?;
+        let safety = ctl.guard.finish();
         let summary = Summary {
             scenario: s.name.clone(),
             scenario_file: s.file.display().to_string(),
@@ -200,6 +216,7 @@ impl ModelVisitor for Runner<'_> {
             .to_string(),
             wait: args.wait.name().to_string(),
             stalls,
+            safety,
             preflight,
             ended_by: ended_by.to_string(),
         };
@@ -232,11 +249,12 @@ struct Controller<const N: usize> {
     misses: MissLog,
     /// The plant's latest timing report.
     plant_timing: Option<PlantTiming>,
-}
-
-/// A sample is usable if it has our DOF and finite values.
-fn usable<const N: usize>(js: &JointState) -> bool {
-    js.dof as usize == N && js.q[..N].iter().chain(js.qd[..N].iter()).all(|x| x.is_finite())
+    /// Validation, safe state and output limits.
+    guard: Guard<N>,
+    /// Trajectory time of the last tick, s.
+    t_last: f64,
+    /// The last command was clipped by the output limits.
+    clipped: bool,
 }
 
 impl<const N: usize> Controller<N> {
@@ -251,15 +269,35 @@ impl<const N: usize> Controller<N> {
         lateness_ns: u64,
         state_age_ns: u64,
     ) -> Result<TorqueCommand> {
-        let dt = self.t_prev.map_or(0.0, |tp| (t - tp).max(0.0));
-        self.t_prev = Some(t);
+        // The law runs only outside the safe state; after it, the first tick has dt = 0 so the
+        // adaptation does not integrate over the time it was off.
+        let allowed = self.guard.law_allowed();
+        let dt = if allowed {
+            self.t_prev.map_or(0.0, |tp| (t - tp).max(0.0))
+        } else {
+            0.0
+        };
+        self.t_prev = allowed.then_some(t);
+        self.t_last = t;
         let input = LawInput {
             t,
             q: VecN::<N>::from_column_slice(&js.q[..N]),
             qd: VecN::<N>::from_column_slice(&js.qd[..N]),
             desired: self.traj.eval(t),
         };
-        let out = self.law.compute(&input, dt);
+        let law_out = allowed.then(|| self.law.compute(&input, dt));
+        let (tau, clipped) = self.guard.command(
+            law_out.as_ref(),
+            self.law.estimates(),
+            &input.qd,
+            self.period_ns as f64 * 1e-9,
+            wake_ns,
+        );
+        self.clipped = clipped;
+        let out = LawOutput {
+            tau,
+            s: law_out.map_or(input.qd_err(), |o| o.s),
+        };
         let stamp = if self.lockstep { js.stamp_ns } else { now_ns() };
         let cmd = TorqueCommand {
             seq: self.seq,
@@ -319,6 +357,13 @@ impl<const N: usize> Controller<N> {
         if finished {
             flags |= status_flags::FINISHED;
         }
+        let safe_reason = self.guard.supervisor.safe().map_or(0, |r| r as u32);
+        if safe_reason != 0 {
+            flags |= status_flags::SAFE_STATE;
+        }
+        if self.clipped {
+            flags |= status_flags::TORQUE_CLIPPED;
+        }
         let stamp = if self.lockstep { js.stamp_ns } else { now_ns() };
         let est = self.law.estimates();
         self.io.status.send(ControllerStatus {
@@ -329,6 +374,8 @@ impl<const N: usize> Controller<N> {
             dof: N as u32,
             n_estimates: est.len() as u32,
             flags,
+            safe_reason,
+            _reserved: 0,
             theta_hat: pack(est),
             q_err: pack(input.q_err().as_slice()),
             s: pack(out.s.as_slice()),
@@ -362,30 +409,16 @@ impl<const N: usize> Controller<N> {
                 continue;
             };
             idle = Duration::ZERO;
-            if !usable::<N>(&js) {
-                self.stats.rejected_states += 1;
-                if js.dof as usize != N {
-                    bail!(
-                        "the plant publishes {} joints, the scenario's arm {} has {N}",
-                        js.dof,
-                        s.arm.name()
-                    );
+            // A re-sent state we already answered: answer again, identically.
+            if last_seq == Some(js.seq) {
+                if let Some(c) = last_cmd {
+                    self.io.command.send_and_notify(c)?;
                 }
                 continue;
             }
-            match last_seq {
-                // A re-sent state we already answered: answer again, identically.
-                Some(l) if js.seq == l => {
-                    if let Some(c) = last_cmd {
-                        self.io.command.send_and_notify(c)?;
-                    }
-                    continue;
-                }
-                Some(l) if js.seq < l => {
-                    self.stats.rejected_states += 1;
-                    continue;
-                }
-                _ => {}
+            if !self.guard.validate(&js, now_ns()) {
+                self.stats.rejected_states += 1;
+                continue;
             }
             let wake = now_ns();
             last_cmd = Some(self.tick(&js, js.stamp_ns as f64 * 1e-9, wake, 0, 0)?);
@@ -402,20 +435,14 @@ impl<const N: usize> Controller<N> {
         }
     }
 
-    /// Take the newest usable state, counting rejected ones; a wrong DOF is fatal.
+    /// Take the newest state if it passes validation (rejections are counted, logged, and put
+    /// the controller in its safe state).
     #[inline]
-    fn newest_state(&mut self, s: &Scenario) -> Result<Option<JointState>> {
+    fn newest_state(&mut self, now: u64) -> Result<Option<JointState>> {
         match self.io.state.latest()? {
-            Some(js) if usable::<N>(&js) => Ok(Some(js)),
-            Some(js) => {
+            Some(js) if self.guard.validate(&js, now) => Ok(Some(js)),
+            Some(_) => {
                 self.stats.rejected_states += 1;
-                if js.dof as usize != N {
-                    bail!(
-                        "the plant publishes {} joints, the scenario's arm {} has {N}",
-                        js.dof,
-                        s.arm.name()
-                    );
-                }
                 Ok(None)
             }
             None => Ok(None),
@@ -429,11 +456,11 @@ impl<const N: usize> Controller<N> {
     fn realtime(&mut self, s: &Scenario, rt: &RtLoop, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
         let period = s.period_ns();
         let peer_ns = peer_timeout.as_nanos() as u64;
+        let wall_limit = (s.duration_s * 1e9) as u64 + peer_ns;
         let mut sched = Schedule::starting_at(now_ns() + period, period);
         let mut latest: Option<JointState> = None;
         let mut t0: Option<u64> = None;
         let started = now_ns();
-        let mut last_fresh = started;
         let mut prev_wake: Option<u64> = None;
         loop {
             // Wait for the next tick: a deadline of our own, or the plant's next sample.
@@ -445,7 +472,7 @@ impl<const N: usize> Controller<N> {
                         self.misses.record(from, wake.now_ns, wake.missed);
                     }
                     self.stats.missed += wake.missed;
-                    let fresh = self.newest_state(s)?;
+                    let fresh = self.newest_state(wake.now_ns)?;
                     (wake.now_ns, wake.now_ns.saturating_sub(wake.deadline_ns), fresh)
                 }
                 ClockMode::Plant => {
@@ -459,15 +486,20 @@ impl<const N: usize> Controller<N> {
                             // A late or missing sample: count it, never compute on old data.
                             self.stats.missed += 1;
                             self.misses.record(last_stamp + period, now, 1);
+                            self.guard.no_fresh_sample(now);
+                            if let Some(js) = latest {
+                                // While safe, keep commanding the safe action.
+                                if !self.guard.law_allowed() {
+                                    let t = js.stamp_ns.saturating_sub(t0.unwrap_or(js.stamp_ns)) as f64 * 1e-9;
+                                    self.tick(&js, t, now, 0, now.saturating_sub(js.stamp_ns))?;
+                                }
+                            }
                         }
                         if stop.is_set() {
                             return Ok("signal");
                         }
-                        if now - last_fresh > peer_ns {
-                            bail!(
-                                "joint states stopped arriving {:.1} s ago",
-                                (now - last_fresh) as f64 / 1e9
-                            );
+                        if now - started > wall_limit {
+                            return Ok("wall_duration");
                         }
                         // Keep waiting for the sample; the next deadline follows the last one.
                         if let Some(l) = latest.as_mut() {
@@ -475,7 +507,7 @@ impl<const N: usize> Controller<N> {
                         }
                         continue;
                     }
-                    let fresh = self.newest_state(s)?;
+                    let fresh = self.newest_state(now)?;
                     // Lateness in this mode: how long after its stamp the sample woke us.
                     (now, fresh.map_or(0, |f| now.saturating_sub(f.stamp_ns)), fresh)
                 }
@@ -486,9 +518,11 @@ impl<const N: usize> Controller<N> {
             match fresh {
                 Some(js) => {
                     latest = Some(js);
-                    last_fresh = now;
                 }
-                None if t0.is_some() => self.stats.stale += 1,
+                None if t0.is_some() => {
+                    self.stats.stale += 1;
+                    self.guard.no_fresh_sample(now);
+                }
                 None => {}
             }
             let Some(js) = latest else {
@@ -510,11 +544,10 @@ impl<const N: usize> Controller<N> {
                 }
                 sched.rephase(next);
             }
-            if now - last_fresh > peer_ns {
-                bail!(
-                    "joint states stopped arriving {:.1} s ago",
-                    (now - last_fresh) as f64 / 1e9
-                );
+            // A dead plant never ends a run (the controller stays safe and keeps running so a
+            // restarted plant can rejoin); the wall clock does.
+            if now - started > wall_limit {
+                return Ok("wall_duration");
             }
             if let Some(p) = prev_wake {
                 self.stats.period.record(now - p);
@@ -534,6 +567,68 @@ impl<const N: usize> Controller<N> {
             }
         }
     }
+}
+
+/// Wait for the plant's announcement and refuse to run against the wrong arm.
+fn handshake(
+    info: &Sub<PlantInfo>,
+    s: &Scenario,
+    dof: usize,
+    lockstep: bool,
+    timeout: Duration,
+    stop: &StopFlag,
+) -> Result<PlantInfo> {
+    let t0 = std::time::Instant::now();
+    let p = loop {
+        if let Some(p) = info.latest()? {
+            break p;
+        }
+        if stop.is_set() {
+            bail!("stopped while waiting for the plant");
+        }
+        if t0.elapsed() > timeout {
+            bail!(
+                "no plant announced itself within {:.1} s (is plant-sim-node or a bridge running on the same --instance?)",
+                timeout.as_secs_f64()
+            );
+        }
+        info.wait(Duration::from_millis(20))?;
+    };
+    let mut wrong = Vec::new();
+    if p.wire_version != msgs::WIRE_VERSION {
+        wrong.push(format!(
+            "wire version {} (this controller speaks {})",
+            p.wire_version,
+            msgs::WIRE_VERSION
+        ));
+    }
+    if p.dof as usize != dof {
+        wrong.push(format!("{} joints (the scenario's arm has {dof})", p.dof));
+    }
+    if p.model_name() != s.arm.name() {
+        wrong.push(format!(
+            "model {:?} (the scenario's arm is {:?})",
+            p.model_name(),
+            s.arm.name()
+        ));
+    }
+    if (p.rate_hz - s.rate_hz).abs() > 1e-9 * s.rate_hz {
+        wrong.push(format!("rate {} Hz (the scenario runs at {} Hz)", p.rate_hz, s.rate_hz));
+    }
+    if (p.lockstep != 0) != lockstep {
+        wrong.push(format!("lockstep {} (this controller: {lockstep})", p.lockstep != 0));
+    }
+    if !wrong.is_empty() {
+        bail!("refusing to control this plant: it announces {}", wrong.join(", "));
+    }
+    tracing::info!(
+        "plant: {} with {} joints at {} Hz, wire version {}",
+        p.model_name(),
+        p.dof,
+        p.rate_hz,
+        p.wire_version
+    );
+    Ok(p)
 }
 
 /// How the real-time loop is paced and waits.
@@ -603,6 +698,7 @@ mod alloc_tests {
                 status: ep.publisher(names::CONTROLLER_STATUS).unwrap(),
                 timing: ep.publisher(names::LOOP_TIMING).unwrap(),
                 plant_timing: ep.subscriber(names::PLANT_TIMING).unwrap(),
+                plant_info: ep.subscriber(names::PLANT_INFO).unwrap(),
             };
             let mut ctl = Controller::<N> {
                 law: self.s.build_law::<N, P, M>(model),
@@ -620,6 +716,9 @@ mod alloc_tests {
                 last: None,
                 misses: MissLog::with_capacity(16),
                 plant_timing: None,
+                guard: Guard::new(&self.s.safety).unwrap(),
+                t_last: 0.0,
+                clipped: false,
             };
             let mut js = JointState {
                 dof: N as u32,

@@ -1,5 +1,6 @@
 //! summary.json: what a run did, in numbers.
 
+use crate::guard::SafetyReport;
 use crate::recorder::Tracking;
 use crate::timing::MicrosSummary;
 use serde::Serialize;
@@ -63,6 +64,8 @@ pub struct Summary {
     pub wait: String,
     /// Missed periods split into machine stalls and own overruns (real time).
     pub stalls: Option<StallReport>,
+    /// Safe-state transitions, rejections, clipping.
+    pub safety: SafetyReport,
     /// Why the run ended: "duration", "end_of_run" (plant said so) or "signal".
     pub ended_by: String,
 }

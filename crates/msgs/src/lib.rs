@@ -43,6 +43,10 @@ pub mod status_flags {
     pub const LOCKSTEP: u32 = 1 << 1;
     /// The run is over; this is the last status.
     pub const FINISHED: u32 = 1 << 2;
+    /// The controller is in its safe state (see `safe_reason`); it commands the safe action.
+    pub const SAFE_STATE: u32 = 1 << 3;
+    /// The last command was clipped by the output limits.
+    pub const TORQUE_CLIPPED: u32 = 1 << 4;
 }
 
 /// Measured joint state, published by the plant (simulator or hardware bridge).
@@ -98,6 +102,9 @@ pub struct ControllerStatus {
     pub n_estimates: u32,
     /// [`status_flags`] bits.
     pub flags: u32,
+    /// Why the controller is in its safe state (0 = not safe; see `arm_core::safety::SafeReason`).
+    pub safe_reason: u32,
+    pub _reserved: u32,
     /// Parameter estimates theta^ (in the order of the model's parameter names).
     pub theta_hat: [f64; MAX_PARAMS],
     /// Tracking error q~ = q - q_d, rad.
@@ -151,6 +158,41 @@ pub struct LoopTiming {
     pub _reserved: u32,
 }
 
+/// What a plant (or bridge) is, re-announced with every `PlantTiming` so a controller that starts
+/// later can check it is talking to the arm its scenario describes (the handshake).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::PlantInfo")]
+pub struct PlantInfo {
+    pub wire_version: u32,
+    pub dof: u32,
+    /// Publishing rate, Hz.
+    pub rate_hz: f64,
+    /// Arm model identifier, NUL-padded ASCII (e.g. "lewis").
+    pub model: [u8; 32],
+    /// Command watchdog timeout, ns.
+    pub command_timeout_ns: u64,
+    /// 1 when the plant runs in lockstep.
+    pub lockstep: u32,
+    pub _reserved: u32,
+}
+
+impl PlantInfo {
+    /// The model identifier as text.
+    pub fn model_name(&self) -> &str {
+        let n = self.model.iter().position(|b| *b == 0).unwrap_or(self.model.len());
+        core::str::from_utf8(&self.model[..n]).unwrap_or("?")
+    }
+}
+
+/// A NUL-padded fixed-size name.
+pub fn name32(s: &str) -> [u8; 32] {
+    let mut out = [0u8; 32];
+    let n = s.len().min(31);
+    out[..n].copy_from_slice(&s.as_bytes()[..n]);
+    out
+}
+
 /// The plant's (or bridge's) view of the loop, published at a low rate.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -184,7 +226,14 @@ macro_rules! zeroed_default {
         }
     )*};
 }
-zeroed_default!(JointState, TorqueCommand, ControllerStatus, LoopTiming, PlantTiming);
+zeroed_default!(
+    JointState,
+    TorqueCommand,
+    ControllerStatus,
+    LoopTiming,
+    PlantTiming,
+    PlantInfo
+);
 
 /// Copy the first `dof` entries of `src` into a zero-padded wire array.
 pub fn pack<const M: usize>(src: &[f64]) -> [f64; M] {
@@ -207,7 +256,7 @@ mod tests {
         assert_eq!(offset_of!(JointState, tau_measured), 24 + 2 * 8 * MAX_DOF);
         assert_eq!(size_of::<TorqueCommand>(), 40 + 8 * MAX_DOF);
         assert_eq!(offset_of!(TorqueCommand, tau), 40);
-        assert_eq!(offset_of!(ControllerStatus, theta_hat), 40);
+        assert_eq!(offset_of!(ControllerStatus, theta_hat), 48);
         assert_eq!(size_of::<LatencySummary>(), 64);
         assert_eq!(offset_of!(LoopTiming, lateness), 48);
         assert_eq!(size_of::<LoopTiming>(), 48 + 4 * 64 + 8);

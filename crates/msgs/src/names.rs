@@ -9,6 +9,8 @@ pub const TORQUE_COMMAND: &str = "torque_command";
 pub const CONTROLLER_STATUS: &str = "controller_status";
 /// Controller -> monitors: `LoopTiming`.
 pub const LOOP_TIMING: &str = "loop_timing";
+/// Plant -> controller: `PlantInfo`, re-sent at the status rate (the handshake).
+pub const PLANT_INFO: &str = "plant_info";
 /// Plant -> controller, monitors: `PlantTiming`.
 pub const PLANT_TIMING: &str = "plant_timing";
 /// Suffix of the event service that signals new samples on a pub/sub service (lockstep wake-up).

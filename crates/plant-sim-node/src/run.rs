@@ -6,8 +6,8 @@ use arm_core::model::{ArmModel, VecN};
 use arm_core::sim::Plant;
 use arm_core::stats::Histogram;
 use core::time::Duration;
-use msgs::{names, pack, state_flags, JointState, PlantTiming, TorqueCommand, MAX_DOF};
-use scenario::{ModelVisitor, Scenario};
+use msgs::{names, pack, state_flags, JointState, PlantInfo, PlantTiming, TorqueCommand, MAX_DOF};
+use scenario::{ModelVisitor, Scenario, WatchdogAction};
 use std::fmt;
 use transport::clock::{now_ns, Schedule};
 use transport::ipc::{Endpoint, Pub, Sub, WaitStrategy};
@@ -23,14 +23,15 @@ pub struct PlantSummary {
     pub saturated_steps: u64,
     pub timeout_steps: u64,
     pub retransmits: u64,
+    pub watchdog_engaged: u64,
 }
 
 impl fmt::Display for PlantSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "plant done: {} steps, {} states published, {} commands ({} rejected), {} saturated steps, {} steps without a fresh command, {} retransmits",
-            self.steps, self.states_published, self.commands, self.rejected_commands, self.saturated_steps, self.timeout_steps, self.retransmits
+            "plant done: {} steps, {} states published, {} commands ({} rejected), {} saturated steps, {} steps without a fresh command, watchdog engaged {} times, {} retransmits",
+            self.steps, self.states_published, self.commands, self.rejected_commands, self.saturated_steps, self.timeout_steps, self.watchdog_engaged, self.retransmits
         )
     }
 }
@@ -66,6 +67,7 @@ impl ModelVisitor for Runner<'_> {
             state: ep.publisher::<JointState>(names::JOINT_STATE)?,
             command: ep.subscriber::<TorqueCommand>(names::TORQUE_COMMAND)?,
             timing: ep.publisher::<PlantTiming>(names::PLANT_TIMING)?,
+            info: ep.publisher::<PlantInfo>(names::PLANT_INFO)?,
         };
         let duration = self.args.duration.unwrap_or(s.duration_s);
         tracing::info!(
@@ -84,7 +86,22 @@ impl ModelVisitor for Runner<'_> {
             period_s: s.period_s(),
             stop: self.stop.clone(),
             wait: self.args.wait,
+            info: PlantInfo {
+                wire_version: msgs::WIRE_VERSION,
+                dof: N as u32,
+                rate_hz: s.rate_hz,
+                model: msgs::name32(s.arm.name()),
+                command_timeout_ns: (s.plant.command_timeout_s * 1e9) as u64,
+                lockstep: u32::from(self.args.lockstep),
+                _reserved: 0,
+            },
+            watchdog: s.plant.watchdog,
+            damping: VecN::<N>::from_column_slice(&s.plant.watchdog_damping),
+            max_command_age_ns: (s.plant.max_command_age_s * 1e9) as u64,
+            last_state: (0, 0),
+            logged_rejections: 0,
         };
+        sim.io.info.send_and_notify(sim.info)?;
         if self.args.lockstep {
             let ticks = (duration * s.rate_hz).round() as u64;
             sim.lockstep(ticks, s.period_ns(), Duration::from_secs_f64(self.args.peer_timeout))?;
@@ -100,6 +117,7 @@ struct Io {
     state: Pub<JointState>,
     command: Sub<TorqueCommand>,
     timing: Pub<PlantTiming>,
+    info: Pub<PlantInfo>,
 }
 
 /// The plant's loop statistics (allocation-free).
@@ -117,14 +135,80 @@ struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
     period_s: f64,
     stop: StopFlag,
     wait: WaitStrategy,
+    /// The handshake, re-announced with every timing report.
+    info: PlantInfo,
+    watchdog: WatchdogAction,
+    damping: VecN<N>,
+    max_command_age_ns: u64,
+    /// Seq and stamp of the last state published.
+    last_state: (u64, u64),
+    /// Rejections already logged, per reason (the first of each is logged, all are counted).
+    logged_rejections: u32,
 }
 
-/// A command is usable if it has our DOF and finite torques.
-fn valid<const N: usize>(c: &TorqueCommand) -> bool {
-    c.dof as usize == N && c.tau[..N].iter().all(|t| t.is_finite()) && c.tau[N..MAX_DOF].iter().all(|t| *t == 0.0)
+/// Why a command is not applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reject {
+    Dof = 1,
+    NonFinite = 2,
+    Future = 4,
+    TooOld = 8,
+}
+
+impl Reject {
+    fn text(self) -> &'static str {
+        match self {
+            Reject::Dof => "wrong DOF",
+            Reject::NonFinite => "non-finite torque",
+            Reject::Future => "answers a state not yet published",
+            Reject::TooOld => "answers a state older than plant.max_command_age_ms",
+        }
+    }
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
+    /// A command is applied only with our DOF, finite torques, and answering a state that was
+    /// published and is not too old.
+    fn check(&self, c: &TorqueCommand) -> Result<(), Reject> {
+        if c.dof as usize != N || c.tau[N..MAX_DOF].iter().any(|t| *t != 0.0) {
+            return Err(Reject::Dof);
+        }
+        if !c.tau[..N].iter().all(|t| t.is_finite()) {
+            return Err(Reject::NonFinite);
+        }
+        let (seq, stamp) = self.last_state;
+        if c.state_seq > seq || c.state_stamp_ns > stamp {
+            return Err(Reject::Future);
+        }
+        if stamp.saturating_sub(c.state_stamp_ns) > self.max_command_age_ns {
+            return Err(Reject::TooOld);
+        }
+        Ok(())
+    }
+
+    /// Count a rejection; log the first of each kind (not every tick).
+    fn rejected(&mut self, r: Reject, c: &TorqueCommand) {
+        self.summary.rejected_commands += 1;
+        if self.logged_rejections & r as u32 == 0 {
+            self.logged_rejections |= r as u32;
+            tracing::error!(
+                "rejected command seq {} (state {}): {}; further rejections of this kind are counted only",
+                c.seq,
+                c.state_seq,
+                r.text()
+            );
+        }
+    }
+
+    /// The torque the watchdog applies when commands stop.
+    fn watchdog_torque(&self, last: &VecN<N>) -> VecN<N> {
+        match self.watchdog {
+            WatchdogAction::Zero => VecN::zeros(),
+            WatchdogAction::HoldLast => *last,
+            WatchdogAction::Damping => -self.damping.component_mul(&self.plant.qd),
+        }
+    }
+
     /// The state as the sensors report it (with the scenario's measurement noise, if any).
     fn state(&mut self, seq: u64, stamp_ns: u64, flags: u32, applied: &VecN<N>) -> JointState {
         let (q, qd) = self.plant.measured();
@@ -174,23 +258,30 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 flags |= state_flags::END_OF_RUN;
             }
             let state = self.state(n, n * period_ns, flags, &applied);
+            self.last_state = (n, n * period_ns);
             let sent = now_ns();
             self.io.state.send_and_notify(state)?;
             self.summary.states_published += 1;
             let mut waited = Duration::ZERO;
             let tau = loop {
                 let mut answer = None;
-                let mut rejected = 0;
+                let mut bad = None;
                 self.io.command.drain(|c| {
                     if c.state_seq == n {
-                        if valid::<N>(c) {
-                            answer = Some(VecN::<N>::from_column_slice(&c.tau[..N]));
-                        } else {
-                            rejected += 1;
-                        }
+                        answer = Some(*c);
                     }
                 })?;
-                self.summary.rejected_commands += rejected;
+                let answer = match answer.map(|c| (self.check(&c), c)) {
+                    Some((Ok(()), c)) => Some(VecN::<N>::from_column_slice(&c.tau[..N])),
+                    Some((Err(r), c)) => {
+                        bad = Some((r, c));
+                        None
+                    }
+                    None => None,
+                };
+                if let Some((r, c)) = bad {
+                    self.rejected(r, &c);
+                }
                 if let Some(t) = answer {
                     self.summary.commands += 1;
                     if self.summary.retransmits == 0 || n > 0 {
@@ -207,7 +298,8 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 self.io.command.wait_with(self.wait, resend_every)?;
                 waited += resend_every;
                 if waited.as_millis().is_multiple_of(100) {
-                    // Nothing for a while: send the same state again.
+                    // Nothing for a while: send the same state (and the announcement) again.
+                    self.io.info.send_and_notify(self.info)?;
                     self.io.state.send_and_notify(state)?;
                     self.summary.retransmits += 1;
                 }
@@ -298,24 +390,32 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 sim_ns = target - period_ns;
             }
             // Commands in order of arrival (the queue holds at most a few).
-            let mut fresh = [None; 8];
-            let (mut n, mut rejected) = (0, 0);
+            let mut got = [None; 8];
+            let mut n = 0;
             self.io.command.drain(|c| {
-                if !valid::<N>(c) {
-                    rejected += 1;
-                } else if n < fresh.len() {
-                    fresh[n] = Some(*c);
+                if n < got.len() {
+                    got[n] = Some(*c);
                     n += 1;
                 }
             })?;
-            self.summary.rejected_commands += rejected;
+            let mut fresh = [None; 8];
+            let mut k = 0;
+            for c in got.iter().flatten() {
+                match self.check(c) {
+                    Ok(()) => {
+                        fresh[k] = Some(*c);
+                        k += 1;
+                    }
+                    Err(r) => self.rejected(r, c),
+                }
+            }
             let mut saturated = false;
             for c in fresh.iter().flatten() {
                 // Every command acts from the instant it was sent; until then the previous
                 // torque (zero after a timeout) acts, or the brakes hold the arm.
                 let at = c.stamp_ns.clamp(sim_ns, target);
                 if last_cmd_ns.is_some() {
-                    let before = if timed_out { VecN::<N>::zeros() } else { tau };
+                    let before = if timed_out { self.watchdog_torque(&tau) } else { tau };
                     let (a, s) = self.advance(sim_ns, at, &before, max_step)?;
                     (applied, saturated) = (a, saturated || s);
                 }
@@ -334,16 +434,25 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             if stale != timed_out {
                 // A transition, not a per-tick event: logging here is off the steady-state path.
                 if last_cmd_ns.is_some() && stale {
-                    tracing::warn!("no command for {:.1} ms: applying zero torque", timeout_ns as f64 / 1e6);
+                    tracing::warn!(
+                        "watchdog engaged at monotonic_ns={}: no command for {:.1} ms, applying {:?}",
+                        wake.now_ns,
+                        timeout_ns as f64 / 1e6,
+                        self.watchdog
+                    );
+                    self.summary.watchdog_engaged += 1;
                 } else if !stale {
-                    tracing::info!("commands flowing: applying the commanded torque");
+                    tracing::info!(
+                        "commands flowing at monotonic_ns={}: applying the commanded torque",
+                        wake.now_ns
+                    );
                 }
                 timed_out = stale;
             }
             if last_cmd_ns.is_none() {
                 sim_ns = target; // brakes: the arm holds q0
             } else {
-                let cmd = if stale { VecN::<N>::zeros() } else { tau };
+                let cmd = if stale { self.watchdog_torque(&tau) } else { tau };
                 let (a, s) = self.advance(sim_ns, target, &cmd, max_step)?;
                 (applied, saturated) = (a, saturated || s);
                 self.summary.timeout_steps += u64::from(stale);
@@ -358,11 +467,13 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 flags |= state_flags::TORQUE_SATURATED;
             }
             let state = self.state(seq, sim_ns, flags, &applied);
+            self.last_state = (seq, sim_ns);
             // Notified: a controller clocked by the plant blocks on this event.
             self.io.state.send_and_notify(state)?;
             seq += 1;
             self.summary.states_published += 1;
             if seq.is_multiple_of(timing_every) {
+                self.io.info.send(self.info)?;
                 self.io.timing.send(PlantTiming {
                     seq: seq / timing_every,
                     stamp_ns: now_ns(),

@@ -80,8 +80,37 @@ pub struct PlantSpec {
     pub substeps: u32,
     /// Symmetric torque limits, N m (infinite = none).
     pub torque_limit: Vec<f64>,
-    /// No fresh command for this long -> zero torque.
+    /// No fresh command for this long -> the watchdog action.
     pub command_timeout_s: f64,
+    pub watchdog: WatchdogAction,
+    /// Per joint, for `WatchdogAction::Damping`.
+    pub watchdog_damping: Vec<f64>,
+    /// Commands answering a state older than this are rejected, s.
+    pub max_command_age_s: f64,
+}
+
+/// What a plant does when commands stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WatchdogAction {
+    Zero,
+    HoldLast,
+    Damping,
+}
+
+/// The controller's protections (all limits infinite by default, the watchdog on).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafetySpec {
+    pub stale_periods: u32,
+    /// Per-joint damping of the safe action; `None` = zero torque.
+    pub damping: Option<Vec<f64>>,
+    /// `None` = never resume.
+    pub resume_after: Option<u32>,
+    pub q_min: Vec<f64>,
+    pub q_max: Vec<f64>,
+    pub qd_max: Vec<f64>,
+    pub tau_max: Vec<f64>,
+    pub tau_rate_max: Vec<f64>,
+    pub estimate_norm_max: f64,
 }
 
 /// Sizes of the neural-network basis that are compiled in.
@@ -239,6 +268,7 @@ pub struct Scenario {
     pub trajectory: TrajectorySpec,
     pub realtime: RealtimeSpec,
     pub conditions: ConditionsSpec,
+    pub safety: SafetySpec,
 }
 
 impl Scenario {
@@ -447,19 +477,50 @@ impl Validator<'_> {
             None => vec![f64::INFINITY; n],
             Some(g) => self.gain(g, "plant.torque_limit", n, "joint", false)?,
         };
+        let watchdog = match p.watchdog {
+            None => WatchdogAction::Zero,
+            Some(w) => match w.get_ref().as_str() {
+                "zero" => WatchdogAction::Zero,
+                "hold" => WatchdogAction::HoldLast,
+                "damping" => WatchdogAction::Damping,
+                other => {
+                    return self.err(
+                        Some(w.span()),
+                        "plant.watchdog",
+                        format!("expected \"zero\", \"hold\" or \"damping\", got {other:?}"),
+                    )
+                }
+            },
+        };
+        let watchdog_damping = match (p.watchdog_damping, watchdog) {
+            (Some(g), WatchdogAction::Damping) => self.gain(g, "plant.watchdog_damping", n, "joint", false)?,
+            (Some(g), _) => {
+                return self.err(
+                    Some(g.span()),
+                    "plant.watchdog_damping",
+                    "is only used with watchdog = \"damping\"",
+                )
+            }
+            (None, WatchdogAction::Damping) => vec![2.0; n],
+            (None, _) => vec![0.0; n],
+        };
         let plant = PlantSpec {
             q0: self.vector(p.q0, "plant.q0", n, 0.0)?,
             qd0: self.vector(p.qd0, "plant.qd0", n, 0.0)?,
             theta: plant_theta,
             substeps,
             torque_limit,
-            command_timeout_s: self.positive(p.command_timeout_ms, "plant.command_timeout_ms", 50.0)? / 1e3,
+            command_timeout_s: self.positive(p.command_timeout_ms, "plant.command_timeout_ms", 5.0)? / 1e3,
+            watchdog,
+            watchdog_damping,
+            max_command_age_s: self.positive(p.max_command_age_ms, "plant.max_command_age_ms", 100.0)? / 1e3,
         };
 
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
         let trajectory = self.trajectory(raw.trajectory, n)?;
         let realtime = self.realtime(raw.realtime)?;
         let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
+        let safety = self.safety(raw.safety, n)?;
         Ok(Scenario {
             name,
             description: raw.description.unwrap_or_default(),
@@ -473,6 +534,7 @@ impl Validator<'_> {
             trajectory,
             realtime,
             conditions,
+            safety,
         })
     }
 
@@ -1078,6 +1140,96 @@ impl Validator<'_> {
             noise_qd_std: non_neg(c.noise_qd_std, "conditions.noise_qd_std")?,
             disturbance,
             parameter_change: change,
+        })
+    }
+
+    fn safety(&self, r: raw::RawSafety, n: usize) -> R<SafetySpec> {
+        let count = |v: Option<Spanned<i64>>, key: &str, default: u32| -> R<u32> {
+            match v {
+                None => Ok(default),
+                Some(x) if (1..=1_000_000).contains(x.get_ref()) => Ok(*x.get_ref() as u32),
+                Some(x) => self.err(
+                    Some(x.span()),
+                    key,
+                    format!("must be an integer in 1..=1000000, got {}", x.get_ref()),
+                ),
+            }
+        };
+        let stale_periods = count(r.stale_periods, "safety.stale_periods", 5)?;
+        let damping = match r.safe_action.as_ref().map(|a| (a.get_ref().as_str(), a.span())) {
+            None | Some(("damping", _)) => match r.damping {
+                Some(g) => Some(self.gain(g, "safety.damping", n, "joint", false)?),
+                None => Some(vec![2.0; n]),
+            },
+            Some(("zero", _)) => {
+                if let Some(g) = r.damping {
+                    return self.err(
+                        Some(g.span()),
+                        "safety.damping",
+                        "is only used with safe_action = \"damping\"",
+                    );
+                }
+                None
+            }
+            Some((other, sp)) => {
+                return self.err(
+                    Some(sp),
+                    "safety.safe_action",
+                    format!("expected \"damping\" or \"zero\", got {other:?}"),
+                )
+            }
+        };
+        let resume_after = match r.resume.as_ref().map(|a| (a.get_ref().as_str(), a.span())) {
+            None | Some(("auto", _)) => Some(count(r.resume_after, "safety.resume_after", 10)?),
+            Some(("never", _)) => {
+                if let Some(x) = r.resume_after {
+                    return self.err(
+                        Some(x.span()),
+                        "safety.resume_after",
+                        "is only used with resume = \"auto\"",
+                    );
+                }
+                None
+            }
+            Some((other, sp)) => {
+                return self.err(
+                    Some(sp),
+                    "safety.resume",
+                    format!("expected \"auto\" or \"never\", got {other:?}"),
+                )
+            }
+        };
+        let (qmin_span, qmax_span) = (r.q_min.as_ref().map(|v| v.span()), r.q_max.as_ref().map(|v| v.span()));
+        let q_min = self.vector(r.q_min, "safety.q_min", n, f64::NEG_INFINITY)?;
+        let q_max = self.vector(r.q_max, "safety.q_max", n, f64::INFINITY)?;
+        if let Some(j) = (0..n).find(|&j| q_min[j] >= q_max[j]) {
+            return self.err(
+                qmin_span.or(qmax_span),
+                "safety.q_min",
+                format!(
+                    "joint {}: q_min = {} must be below q_max = {}",
+                    j + 1,
+                    q_min[j],
+                    q_max[j]
+                ),
+            );
+        }
+        let inf = |g: Option<Spanned<Gain>>, key: &str| -> R<Vec<f64>> {
+            match g {
+                None => Ok(vec![f64::INFINITY; n]),
+                Some(g) => self.gain(g, key, n, "joint", false),
+            }
+        };
+        Ok(SafetySpec {
+            stale_periods,
+            damping,
+            resume_after,
+            q_min,
+            q_max,
+            qd_max: inf(r.qd_max, "safety.qd_max")?,
+            tau_max: inf(r.tau_max, "safety.tau_max")?,
+            tau_rate_max: inf(r.tau_rate_max, "safety.tau_rate_max")?,
+            estimate_norm_max: self.positive(r.estimate_norm_max, "safety.estimate_norm_max", f64::INFINITY)?,
         })
     }
 

@@ -21,6 +21,31 @@ pub struct RawScenario {
     pub realtime: RawRealtime,
     #[serde(default)]
     pub conditions: RawConditions,
+    #[serde(default)]
+    pub safety: RawSafety,
+}
+
+/// The controller's protections.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSafety {
+    /// Periods without a fresh state before the safe state.
+    pub stale_periods: Option<Spanned<i64>>,
+    /// "damping" (tau = -K q') or "zero".
+    pub safe_action: Option<Spanned<String>>,
+    pub damping: Option<Spanned<Gain>>,
+    /// "auto" (after `resume_after` good samples) or "never".
+    pub resume: Option<Spanned<String>>,
+    pub resume_after: Option<Spanned<i64>>,
+    pub q_min: Option<Spanned<Vec<f64>>>,
+    pub q_max: Option<Spanned<Vec<f64>>>,
+    pub qd_max: Option<Spanned<Gain>>,
+    /// Controller-side torque limit, N m.
+    pub tau_max: Option<Spanned<Gain>>,
+    /// Torque rate limit, N m/s.
+    pub tau_rate_max: Option<Spanned<Gain>>,
+    /// Adaptive laws: the estimates' Euclidean norm must stay below this.
+    pub estimate_norm_max: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -53,6 +78,11 @@ pub struct RawPlant {
     pub substeps: Option<Spanned<i64>>,
     pub torque_limit: Option<Spanned<Gain>>,
     pub command_timeout_ms: Option<Spanned<f64>>,
+    /// What the plant does without fresh commands: "zero", "hold" (last torque) or "damping".
+    pub watchdog: Option<Spanned<String>>,
+    pub watchdog_damping: Option<Spanned<Gain>>,
+    /// Commands answering a state older than this are rejected, ms.
+    pub max_command_age_ms: Option<Spanned<f64>>,
 }
 
 /// A gain or limit: one number for every joint (or parameter), or one per joint.

@@ -1,0 +1,383 @@
+//! Safety logic of the controller, pure and allocation-free: validation of every measured
+//! state, the safe-state supervisor, output limits, and the guard on adaptive estimates.
+
+use crate::model::VecN;
+
+/// Why a state sample was rejected (the field, the joint and the value are kept for the log).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rejection {
+    WrongDof {
+        got: u32,
+    },
+    NonFinite {
+        field: Field,
+        joint: usize,
+        value: f64,
+    },
+    OutOfLimits {
+        field: Field,
+        joint: usize,
+        value: f64,
+        lo: f64,
+        hi: f64,
+    },
+    /// seq did not increase: replayed (equal) or going backwards.
+    Sequence {
+        got: u64,
+        last: u64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    Q,
+    Qd,
+    Tau,
+}
+
+impl Field {
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Q => "q",
+            Field::Qd => "qd",
+            Field::Tau => "tau",
+        }
+    }
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Rejection::WrongDof { got } => write!(f, "dof = {got} does not match the arm"),
+            Rejection::NonFinite { field, joint, value } => {
+                write!(f, "{}[{}] = {value} is not finite", field.name(), joint + 1)
+            }
+            Rejection::OutOfLimits {
+                field,
+                joint,
+                value,
+                lo,
+                hi,
+            } => {
+                write!(f, "{}[{}] = {value} is outside [{lo}, {hi}]", field.name(), joint + 1)
+            }
+            Rejection::Sequence { got, last } => write!(f, "seq {got} after {last} (replayed or going backwards)"),
+        }
+    }
+}
+
+/// Limits a measured state must respect.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateLimits<const N: usize> {
+    pub q_min: VecN<N>,
+    pub q_max: VecN<N>,
+    /// |q'_i| <= qd_max_i.
+    pub qd_max: VecN<N>,
+}
+
+impl<const N: usize> StateLimits<N> {
+    pub fn none() -> Self {
+        Self {
+            q_min: VecN::repeat(f64::NEG_INFINITY),
+            q_max: VecN::repeat(f64::INFINITY),
+            qd_max: VecN::repeat(f64::INFINITY),
+        }
+    }
+
+    /// Check dof, finiteness, limits and sequence; `last_seq` is the last accepted seq.
+    pub fn check(&self, dof: u32, seq: u64, last_seq: Option<u64>, q: &[f64], qd: &[f64]) -> Result<(), Rejection> {
+        if dof as usize != N || q.len() < N || qd.len() < N {
+            return Err(Rejection::WrongDof { got: dof });
+        }
+        for j in 0..N {
+            for (field, v) in [(Field::Q, q[j]), (Field::Qd, qd[j])] {
+                if !v.is_finite() {
+                    return Err(Rejection::NonFinite {
+                        field,
+                        joint: j,
+                        value: v,
+                    });
+                }
+            }
+            if q[j] < self.q_min[j] || q[j] > self.q_max[j] {
+                return Err(Rejection::OutOfLimits {
+                    field: Field::Q,
+                    joint: j,
+                    value: q[j],
+                    lo: self.q_min[j],
+                    hi: self.q_max[j],
+                });
+            }
+            if qd[j].abs() > self.qd_max[j] {
+                let m = self.qd_max[j];
+                return Err(Rejection::OutOfLimits {
+                    field: Field::Qd,
+                    joint: j,
+                    value: qd[j],
+                    lo: -m,
+                    hi: m,
+                });
+            }
+        }
+        if let Some(last) = last_seq {
+            if seq <= last {
+                return Err(Rejection::Sequence { got: seq, last });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why the controller is in its safe state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum SafeReason {
+    /// No fresh state for the configured number of periods.
+    Stale = 1,
+    /// A state was rejected (see the rejection).
+    BadState = 2,
+    /// The adaptive estimates left their bounds or diverged.
+    Estimates = 3,
+    /// The law produced a non-finite torque.
+    NonFiniteTorque = 4,
+}
+
+impl SafeReason {
+    pub fn name(self) -> &'static str {
+        match self {
+            SafeReason::Stale => "stale state",
+            SafeReason::BadState => "rejected state",
+            SafeReason::Estimates => "estimates out of bounds",
+            SafeReason::NonFiniteTorque => "non-finite torque",
+        }
+    }
+}
+
+/// How the controller leaves its safe state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Resume {
+    /// After this many consecutive good samples.
+    AfterGood(u32),
+    /// Never: the run stays safe until restarted.
+    Never,
+}
+
+/// A transition of the supervisor (logged by the caller, off the hot path).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transition {
+    EnteredSafe(SafeReason),
+    Resumed,
+}
+
+/// The safe-state machine: Normal -> Safe(reason) on a fault; back to Normal only through the
+/// configured resume rule. Estimate and torque faults never resume (the law's state is suspect).
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    pub resume: Resume,
+    safe: Option<SafeReason>,
+    good: u32,
+    pub entered: u64,
+}
+
+impl Supervisor {
+    pub fn new(resume: Resume) -> Self {
+        Self {
+            resume,
+            safe: None,
+            good: 0,
+            entered: 0,
+        }
+    }
+    pub fn safe(&self) -> Option<SafeReason> {
+        self.safe
+    }
+    /// Report a fault; returns the transition if this one entered the safe state.
+    pub fn fault(&mut self, reason: SafeReason) -> Option<Transition> {
+        self.good = 0;
+        match self.safe {
+            Some(r) if r == reason || matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque) => None,
+            _ => {
+                self.safe = Some(reason);
+                self.entered += 1;
+                Some(Transition::EnteredSafe(reason))
+            }
+        }
+    }
+    /// Report a good sample; returns `Resumed` when the resume rule is met.
+    pub fn good_sample(&mut self) -> Option<Transition> {
+        let r = self.safe?;
+        if matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque) {
+            return None;
+        }
+        match self.resume {
+            Resume::Never => None,
+            Resume::AfterGood(n) => {
+                self.good += 1;
+                if self.good >= n {
+                    self.safe = None;
+                    self.good = 0;
+                    Some(Transition::Resumed)
+                } else {
+                    None
+                }
+            }
+        }
+    }
+}
+
+/// What the controller commands while safe.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SafeAction<const N: usize> {
+    Zero,
+    /// tau = -K_damp q'.
+    Damping(VecN<N>),
+}
+
+impl<const N: usize> SafeAction<N> {
+    pub fn torque(&self, qd: &VecN<N>) -> VecN<N> {
+        match self {
+            SafeAction::Zero => VecN::zeros(),
+            SafeAction::Damping(k) => -k.component_mul(qd),
+        }
+    }
+}
+
+/// Torque and torque-rate limits; every clipped tick is counted (never a silent change).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputLimits<const N: usize> {
+    pub tau_max: VecN<N>,
+    /// |tau_k - tau_(k-1)| / dt <= rate_max.
+    pub rate_max: VecN<N>,
+    pub clipped_ticks: u64,
+    pub rate_clipped_ticks: u64,
+    last: Option<VecN<N>>,
+}
+
+impl<const N: usize> OutputLimits<N> {
+    pub fn new(tau_max: VecN<N>, rate_max: VecN<N>) -> Self {
+        Self {
+            tau_max,
+            rate_max,
+            clipped_ticks: 0,
+            rate_clipped_ticks: 0,
+            last: None,
+        }
+    }
+    /// Limit `tau` (rate first, then magnitude) over `dt`; returns the command and whether any
+    /// joint was clipped.
+    pub fn apply(&mut self, tau: &VecN<N>, dt: f64) -> (VecN<N>, bool) {
+        let mut out = *tau;
+        let mut rate_clip = false;
+        if let (Some(last), true) = (self.last, dt > 0.0) {
+            for j in 0..N {
+                let step = self.rate_max[j] * dt;
+                let d = out[j] - last[j];
+                if d.abs() > step {
+                    out[j] = last[j] + step.copysign(d);
+                    rate_clip = true;
+                }
+            }
+        }
+        let mut mag_clip = false;
+        for j in 0..N {
+            if out[j].abs() > self.tau_max[j] {
+                out[j] = self.tau_max[j].copysign(out[j]);
+                mag_clip = true;
+            }
+        }
+        self.clipped_ticks += u64::from(mag_clip);
+        self.rate_clipped_ticks += u64::from(rate_clip);
+        self.last = Some(out);
+        (out, mag_clip || rate_clip)
+    }
+}
+
+/// The adaptive estimates must stay finite, inside their box and below a norm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateGuard {
+    pub norm_max: f64,
+}
+
+impl EstimateGuard {
+    pub fn check(&self, est: &[f64]) -> bool {
+        let n2: f64 = est.iter().map(|x| x * x).sum();
+        est.iter().all(|x| x.is_finite()) && n2.sqrt() <= self.norm_max
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation_names_field_joint_and_value() {
+        let l = StateLimits::<2> {
+            q_min: VecN::repeat(-1.0),
+            q_max: VecN::repeat(1.0),
+            qd_max: VecN::repeat(5.0),
+        };
+        assert_eq!(l.check(2, 1, Some(0), &[0.0, 0.5], &[0.0, 0.0]), Ok(()));
+        assert_eq!(
+            l.check(3, 1, None, &[0.0; 3], &[0.0; 3]),
+            Err(Rejection::WrongDof { got: 3 })
+        );
+        let e = l.check(2, 1, None, &[0.0, f64::NAN], &[0.0, 0.0]).unwrap_err();
+        assert!(e.to_string().starts_with("q[2] = NaN"), "{e}");
+        let e = l.check(2, 1, None, &[0.0, 0.0], &[-7.0, 0.0]).unwrap_err();
+        assert_eq!(e.to_string(), "qd[1] = -7 is outside [-5, 5]");
+        assert_eq!(
+            l.check(2, 4, Some(4), &[0.0; 2], &[0.0; 2]),
+            Err(Rejection::Sequence { got: 4, last: 4 })
+        );
+        assert!(l.check(2, 3, Some(4), &[0.0; 2], &[0.0; 2]).is_err());
+    }
+
+    #[test]
+    fn supervisor_enters_and_resumes_only_by_its_rule() {
+        let mut s = Supervisor::new(Resume::AfterGood(3));
+        assert_eq!(s.good_sample(), None);
+        assert_eq!(
+            s.fault(SafeReason::Stale),
+            Some(Transition::EnteredSafe(SafeReason::Stale))
+        );
+        assert_eq!(s.fault(SafeReason::Stale), None, "no repeated transition");
+        assert_eq!((s.good_sample(), s.good_sample()), (None, None));
+        assert_eq!(s.good_sample(), Some(Transition::Resumed));
+        assert_eq!(s.safe(), None);
+        let mut never = Supervisor::new(Resume::Never);
+        never.fault(SafeReason::BadState);
+        for _ in 0..100 {
+            assert_eq!(never.good_sample(), None);
+        }
+        let mut est = Supervisor::new(Resume::AfterGood(1));
+        est.fault(SafeReason::Estimates);
+        assert_eq!(est.good_sample(), None, "estimate faults latch");
+        assert_eq!(est.fault(SafeReason::Stale), None, "and keep their reason");
+    }
+
+    #[test]
+    fn output_limits_clip_and_count() {
+        let mut l = OutputLimits::<1>::new(VecN::<1>::new(10.0), VecN::<1>::new(1000.0));
+        assert_eq!(l.apply(&VecN::<1>::new(5.0), 0.001), (VecN::<1>::new(5.0), false));
+        // Rate: at most 1 N m per ms.
+        assert_eq!(l.apply(&VecN::<1>::new(9.0), 0.001), (VecN::<1>::new(6.0), true));
+        let mut m = OutputLimits::<1>::new(VecN::<1>::new(10.0), VecN::<1>::repeat(f64::INFINITY));
+        assert_eq!(m.apply(&VecN::<1>::new(-50.0), 0.001), (VecN::<1>::new(-10.0), true));
+        assert_eq!((l.rate_clipped_ticks, m.clipped_ticks), (1, 1));
+    }
+
+    #[test]
+    fn safe_actions_and_estimate_guard() {
+        assert_eq!(
+            SafeAction::Damping(VecN::<2>::new(2.0, 3.0)).torque(&VecN::<2>::new(1.0, -1.0)),
+            VecN::<2>::new(-2.0, 3.0)
+        );
+        assert_eq!(
+            SafeAction::<2>::Zero.torque(&VecN::<2>::new(1.0, 1.0)),
+            VecN::<2>::zeros()
+        );
+        let g = EstimateGuard { norm_max: 10.0 };
+        assert!(g.check(&[3.0, 4.0]));
+        assert!(!g.check(&[f64::INFINITY]) && !g.check(&[8.0, 8.0]));
+    }
+}
