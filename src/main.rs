@@ -6,6 +6,7 @@ mod bench;
 mod compare;
 mod launch;
 mod report;
+mod soak;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -30,6 +31,9 @@ enum Cmd {
     /// Benchmarks against same-run baselines: compute, ipc, loop, lockstep.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
+    /// A long real-time run that checks every tick was recorded exactly once and reports memory
+    /// growth; exits non-zero on a loss.
+    Soak(soak::SoakArgs),
     /// List the control laws and the `[controller]` keys each one takes.
     Laws,
     /// Validate scenario files without running them.
@@ -65,6 +69,7 @@ fn main() -> ExitCode {
         Cmd::Run(args) => launch::run(args),
         Cmd::Compare(args) => compare::run(args),
         Cmd::Bench(cmd) => bench::run(cmd),
+        Cmd::Soak(args) => soak::run(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS

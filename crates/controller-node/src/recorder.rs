@@ -19,6 +19,8 @@ const RING_CAPACITY: usize = 1 << 14;
 #[derive(Debug, Clone, Copy)]
 pub struct TraceRecord {
     pub t: f64,
+    /// Tick number (= the seq of the command sent): consecutive, so a lost record shows.
+    pub seq: u64,
     pub state_seq: u64,
     pub q: [f64; MAX_DOF],
     pub qd: [f64; MAX_DOF],
@@ -124,7 +126,7 @@ impl Recorder {
 }
 
 fn write_header(w: &mut impl Write, dof: usize, theta_names: &[String]) -> std::io::Result<()> {
-    write!(w, "t,state_seq")?;
+    write!(w, "t,seq,state_seq")?;
     for prefix in ["q", "qd", "q_des", "qd_des", "tau"] {
         for j in 1..=dof {
             write!(w, ",{prefix}{j}")?;
@@ -143,7 +145,7 @@ fn write_row(
     dof: usize,
     n_theta: usize,
 ) -> std::io::Result<()> {
-    write!(w, "{},{}", r.t, r.state_seq)?;
+    write!(w, "{},{},{}", r.t, r.seq, r.state_seq)?;
     for v in [&r.q, &r.qd, &r.q_des, &r.qd_des, &r.tau] {
         for x in &v[..dof] {
             write!(w, ",{x}")?;
@@ -307,6 +309,7 @@ mod tests {
         q[0] = e;
         TraceRecord {
             t,
+            seq: 0,
             state_seq: 0,
             q,
             qd: [0.0; MAX_DOF],
@@ -339,7 +342,7 @@ mod tests {
         assert_eq!(tr.max_abs_rad, vec![1.0]);
         let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
         assert_eq!(text.lines().count(), n + 1);
-        assert!(text.starts_with("t,state_seq,q1,qd1,q_des1,qd_des1,tau1,theta_m\n"));
+        assert!(text.starts_with("t,seq,state_seq,q1,qd1,q_des1,qd_des1,tau1,theta_m\n"));
         assert_eq!(
             std::fs::read_to_string(dir.join("timing.csv")).unwrap().lines().count(),
             n + 1

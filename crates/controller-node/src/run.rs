@@ -327,6 +327,7 @@ impl<const N: usize> Controller<N> {
         self.stats.compute.record(compute_ns);
         self.recorder.push(TraceRecord {
             t,
+            seq: cmd.seq,
             state_seq: js.seq,
             q: js.q,
             qd: js.qd,
@@ -755,6 +756,7 @@ mod alloc_tests {
                     ctl.stats.compute.record(k);
                     ctl.recorder.push(TraceRecord {
                         t: 0.0,
+                        seq: k,
                         state_seq: k,
                         q: [0.0; msgs::MAX_DOF],
                         qd: [0.0; msgs::MAX_DOF],

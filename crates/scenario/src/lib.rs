@@ -19,6 +19,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
+/// Largest magnitude of a model parameter (beyond it the dynamics overflow).
+pub const MAX_PARAM: f64 = 1e9;
+/// Longest link accepted, m.
+pub const MAX_LENGTH_M: f64 = 1000.0;
+
 /// Highest loop rate accepted (a 10 us period).
 pub const MAX_RATE_HZ: f64 = 100_000.0;
 
@@ -317,6 +322,17 @@ impl Validator<'_> {
         Err(self.src.error(span, key, reason))
     }
 
+    fn at_most(&self, v: f64, max: f64, key: &str, given: &Option<Spanned<f64>>) -> R<f64> {
+        if v > max {
+            return self.err(
+                given.as_ref().map(|g| g.span()),
+                key,
+                format!("{v} is above the supported {max}"),
+            );
+        }
+        Ok(v)
+    }
+
     fn positive(&self, v: Option<Spanned<f64>>, key: &str, default: f64) -> R<f64> {
         match v {
             None => Ok(default),
@@ -365,12 +381,15 @@ impl Validator<'_> {
             .find(|x| !x.is_finite() || **x < 0.0 || (!allow_zero && **x == 0.0))
         {
             let bound = if allow_zero { ">= 0" } else { "> 0" };
+            let why = if key.starts_with("controller.") && !allow_zero {
+                " (the gain matrix must be positive definite)"
+            } else {
+                ""
+            };
             return self.err(
                 Some(span),
                 key,
-                format!(
-                    "every entry must be finite and {bound} (the gain matrix must be positive definite), got {bad}"
-                ),
+                format!("every entry must be finite and {bound}{why}, got {bad}"),
             );
         }
         Ok(v)
@@ -409,6 +428,13 @@ impl Validator<'_> {
 
     /// Physical parameters: the inertia matrix must be positive definite at every q.
     fn physical(&self, theta: &[f64], arm: &ArmSpec, key: &str, span: Option<std::ops::Range<usize>>) -> R<()> {
+        if let Some(x) = theta.iter().find(|x| !x.is_finite() || x.abs() > MAX_PARAM) {
+            return self.err(
+                span,
+                key,
+                format!("parameters {theta:?}: {x} is not a finite value of at most {MAX_PARAM:e} in magnitude"),
+            );
+        }
         if let Some(q) = build::first_non_pd_configuration(arm, theta) {
             return self.err(span, key, format!("parameters {theta:?} give an inertia matrix that is not positive definite (at q = {q:?}); masses and inertias must be positive"));
         }
@@ -443,10 +469,11 @@ impl Validator<'_> {
             );
         }
         let duration_s = self.positive(raw.run.duration_s, "run.duration_s", 10.0)?;
+        let status_span = raw.run.status_rate_hz.as_ref().map(|r| r.span());
         let status_rate_hz = self.positive(raw.run.status_rate_hz, "run.status_rate_hz", 50.0)?;
         if status_rate_hz > rate_hz {
             return self.err(
-                None,
+                status_span,
                 "run.status_rate_hz",
                 format!("{status_rate_hz} Hz exceeds run.rate_hz {rate_hz} Hz"),
             );
@@ -545,11 +572,21 @@ impl Validator<'_> {
             "slotine_li" => ArmSpec::SlotineLi,
             "experimental_2dof" => ArmSpec::Experimental2Dof,
             "lewis" => ArmSpec::Lewis {
-                a1: self.positive(a.a1.clone(), "arm.a1", 1.0)?,
-                a2: self.positive(a.a2.clone(), "arm.a2", 1.0)?,
+                a1: self.at_most(
+                    self.positive(a.a1.clone(), "arm.a1", 1.0)?,
+                    MAX_LENGTH_M,
+                    "arm.a1",
+                    &a.a1,
+                )?,
+                a2: self.at_most(
+                    self.positive(a.a2.clone(), "arm.a2", 1.0)?,
+                    MAX_LENGTH_M,
+                    "arm.a2",
+                    &a.a2,
+                )?,
                 gravity: match a.gravity.clone() {
                     None => 9.8,
-                    Some(g) if g.get_ref().is_finite() && *g.get_ref() >= 0.0 => *g.get_ref(),
+                    Some(g) if g.get_ref().is_finite() && (0.0..=1000.0).contains(g.get_ref()) => *g.get_ref(),
                     Some(g) => {
                         return self.err(
                             Some(g.span()),

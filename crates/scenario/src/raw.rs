@@ -87,7 +87,10 @@ pub struct RawPlant {
 
 /// A gain or limit: one number for every joint (or parameter), or one per joint.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "a number, or an array of numbers (one per joint or parameter)"
+)]
 pub enum Gain {
     Scalar(f64),
     PerAxis(Vec<f64>),
