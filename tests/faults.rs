@@ -376,3 +376,35 @@ fn controller_refuses_a_plant_that_is_not_its_arm() {
     );
     assert_no_leftovers(&inst);
 }
+
+#[test]
+fn two_runs_cannot_share_a_run_directory() {
+    let out = out_dir("shared-out");
+    let cfg = scenario("lewis_slotine_li.toml");
+    let (a, b) = (instance("shared-out-a"), instance("shared-out-b"));
+    let args = |inst: &str| {
+        vec![
+            "--config".to_string(),
+            cfg.display().to_string(),
+            "--instance".into(),
+            inst.into(),
+            "--out".into(),
+            out.display().to_string(),
+        ]
+    };
+    let mut first = Command::new(CONTROLLER)
+        .args(args(&a))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_alive(&a, "controller");
+    let o = Command::new(CONTROLLER).args(args(&b)).output().unwrap();
+    kill9(&mut first);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("is in use by another run"),
+        "{}",
+        text(&o)
+    );
+}

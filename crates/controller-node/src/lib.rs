@@ -51,6 +51,20 @@ pub struct Args {
     pub peer_timeout: f64,
 }
 
+/// Create `dir` and take an exclusive lock on `dir/.lock` (released when the file closes, also
+/// when the process dies).
+fn lock_dir(dir: &std::path::Path) -> Result<std::fs::File, String> {
+    use std::os::fd::AsRawFd;
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
+    let path = dir.join(".lock");
+    let f = std::fs::File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    // SAFETY: flock on a file descriptor we own.
+    if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+        return Err(format!("output directory {} is in use by another run", dir.display()));
+    }
+    Ok(f)
+}
+
 pub fn main() -> ExitCode {
     main_with(std::env::args_os())
 }
@@ -70,12 +84,17 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
     if let Some(d) = args.duration {
         scenario.duration_s = d;
     }
-    if let Some(out) = &args.out {
-        if let Err(e) = std::fs::create_dir_all(out) {
-            eprintln!("controller-node: cannot create output directory {}: {e}", out.display());
-            return ExitCode::from(EXIT_CONFIG);
-        }
-    }
+    // Held for the whole run: two runs writing one directory would interleave their traces.
+    let _out_lock = match &args.out {
+        Some(out) => match lock_dir(out) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                eprintln!("controller-node: {e}");
+                return ExitCode::from(EXIT_CONFIG);
+            }
+        },
+        None => None,
+    };
     let stop = match transport::process::stop_flag_or_exit("controller-node") {
         Ok(s) => s,
         Err(code) => return code,

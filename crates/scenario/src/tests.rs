@@ -250,3 +250,58 @@ fn pid_integral_gain_must_satisfy_the_stability_bound() {
     assert!(e.reason.contains("K_p K_d"), "{e}");
     parse_str(&pid.replace("ki = 5000", "ki = 200")).unwrap();
 }
+
+#[test]
+fn safety_and_watchdog_keys_are_validated() {
+    let s = parse_str(&format!("{GOOD}\n[safety]\nstale_periods = 3\nsafe_action = \"zero\"\nresume = \"never\"\nq_min = [-3, -3]\nq_max = [3, 3]\ntau_max = 50\n")).unwrap();
+    assert_eq!(
+        (s.safety.stale_periods, s.safety.damping.clone(), s.safety.resume_after),
+        (3, None, None)
+    );
+    assert_eq!(s.safety.tau_max, vec![50.0, 50.0]);
+    let d = parse_str(GOOD).unwrap();
+    assert_eq!(
+        (d.safety.stale_periods, d.safety.resume_after, d.plant.command_timeout_s),
+        (5, Some(10), 0.005)
+    );
+    let cases = [
+        (
+            "[safety]\nq_min = [1, 0]\nq_max = [0, 1]\n",
+            "safety.q_min",
+            "below q_max",
+        ),
+        ("[safety]\nsafe_action = \"brake\"\n", "safety.safe_action", "expected"),
+        (
+            "[safety]\nresume = \"never\"\nresume_after = 3\n",
+            "safety.resume_after",
+            "only used",
+        ),
+        (
+            "[safety]\nsafe_action = \"zero\"\ndamping = 3\n",
+            "safety.damping",
+            "only used",
+        ),
+        ("[safety]\nstale_periods = 0\n", "safety.stale_periods", "1..=1000000"),
+        ("[safety]\ntau_rate_max = -1\n", "safety.tau_rate_max", "> 0"),
+    ];
+    for (extra, key, why) in cases {
+        let e = err_of(&format!("{GOOD}\n{extra}"));
+        assert_eq!(e.key, key, "{extra}: {e}");
+        assert!(e.reason.contains(why), "{extra}: {e}");
+        assert!(e.line > 0, "{extra}: {e}");
+    }
+    let w = |x: &str| {
+        GOOD.replace(
+            "theta = { m1 = 0.8, m2 = 2.3 }",
+            &format!("theta = {{ m1 = 0.8, m2 = 2.3 }}\n{x}"),
+        )
+    };
+    assert_eq!(
+        parse_str(&w("watchdog = \"hold\"")).unwrap().plant.watchdog,
+        WatchdogAction::HoldLast
+    );
+    let e = err_of(&w("watchdog = \"coast\""));
+    assert_eq!(e.key, "plant.watchdog", "{e}");
+    let e = err_of(&w("watchdog_damping = 2.0"));
+    assert_eq!(e.key, "plant.watchdog_damping", "{e}");
+}
