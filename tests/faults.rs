@@ -326,7 +326,17 @@ fn a_second_controller_on_the_same_instance_fails_at_start() {
     let cfg = cfg.to_str().unwrap();
     let mut plant = spawn(PLANT, &["--config", cfg, "--instance", &inst]);
     let mut first = spawn(CONTROLLER, &["--config", cfg, "--instance", &inst, "--duration", "30"]);
-    wait_alive(&inst, "controller");
+    // Its node exists before its publishers: wait until the last one it creates is there.
+    let t0 = Instant::now();
+    while !transport::ipc::leftovers(&inst)
+        .unwrap()
+        .services
+        .iter()
+        .any(|s| s.ends_with("/loop_timing"))
+    {
+        assert!(t0.elapsed() < Duration::from_secs(20), "first controller did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let o = Command::new(CONTROLLER)
         .args(["--config", cfg, "--instance", &inst, "--duration", "5"])
         .output()
