@@ -66,7 +66,25 @@ impl Recorder {
         blocking: bool,
         planned_s: f64,
     ) -> Result<Self> {
-        let (producer, consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
+        let (mut producer, mut consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
+        // Touch every slot now: the loop then never page-faults on a fresh slot during the first
+        // seconds of a run (the ring is ~16 MB), and the resident size is flat from the start.
+        let blank = TraceRecord {
+            t: 0.0,
+            seq: 0,
+            state_seq: 0,
+            q: [0.0; MAX_DOF],
+            qd: [0.0; MAX_DOF],
+            q_des: [0.0; MAX_DOF],
+            qd_des: [0.0; MAX_DOF],
+            tau: [0.0; MAX_DOF],
+            theta: [0.0; MAX_PARAMS],
+            lateness_ns: 0,
+            compute_ns: 0,
+            state_age_ns: 0,
+        };
+        while producer.push(blank).is_ok() {}
+        while consumer.pop().is_ok() {}
         let create = |dir: &Path, name: &str| -> Result<BufWriter<File>> {
             let path = dir.join(name);
             let f = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
