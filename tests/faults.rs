@@ -222,10 +222,17 @@ fn bad_states_are_rejected_named_counted_and_make_the_controller_safe() {
         send(&|_| {}, &mut seq);
     }
     let last_good = seq - 1;
+    // The controller takes the newest sample each tick: give each bad one the time to be seen
+    // before the next arrives (a loaded machine can delay a tick by several periods).
+    let pause = || std::thread::sleep(Duration::from_millis(40));
     send(&|js| js.q[1] = f64::NAN, &mut seq);
+    pause();
     send(&|js| js.qd[0] = 99.0, &mut seq);
+    pause();
     send(&|js| js.dof = 3, &mut seq);
+    pause();
     send(&|js| js.seq = last_good, &mut seq);
+    pause();
     while Instant::now() < t_end {
         send(&|_| {}, &mut seq);
         if ctl_done(&out) {
