@@ -19,6 +19,7 @@ pub const MAX_DOF: usize = 7;
 /// parameters per link plus one viscous friction per joint (77).
 pub const MAX_PARAMS: usize = 80;
 
+pub mod layout;
 pub mod names;
 
 /// `JointState::flags` bits.

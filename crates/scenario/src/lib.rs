@@ -26,6 +26,8 @@ pub const MAX_LENGTH_M: f64 = 1000.0;
 
 /// Highest loop rate accepted (a 10 us period).
 pub const MAX_RATE_HZ: f64 = 100_000.0;
+/// Longest watchdog time accepted, ms (a watchdog slower than this protects nothing).
+pub const MAX_TIMEOUT_MS: f64 = 60_000.0;
 
 /// Which arm, with its fixed geometry.
 #[derive(Debug, Clone, PartialEq)]
@@ -345,6 +347,22 @@ impl Validator<'_> {
         }
     }
 
+    /// A watchdog time given in ms, returned in s. It must span at least one period (a shorter one
+    /// trips between every two commands) and at most `MAX_TIMEOUT_MS` (the wire carries it in u64 ns).
+    fn timeout_ms(&self, v: Option<Spanned<f64>>, key: &str, default: f64, rate_hz: f64) -> R<f64> {
+        let ms = self.positive(v.clone(), key, default)?;
+        let period_ms = 1e3 / rate_hz;
+        if ms < period_ms || ms > MAX_TIMEOUT_MS {
+            let span = v.map(|s| s.span());
+            return self.err(
+                span,
+                key,
+                format!("{ms} ms is outside [{period_ms} ms (one period at run.rate_hz), {MAX_TIMEOUT_MS} ms]"),
+            );
+        }
+        Ok(ms / 1e3)
+    }
+
     fn vector(&self, v: Option<Spanned<Vec<f64>>>, key: &str, n: usize, default: f64) -> R<Vec<f64>> {
         let Some(v) = v else {
             return Ok(vec![default; n]);
@@ -537,10 +555,10 @@ impl Validator<'_> {
             theta: plant_theta,
             substeps,
             torque_limit,
-            command_timeout_s: self.positive(p.command_timeout_ms, "plant.command_timeout_ms", 5.0)? / 1e3,
+            command_timeout_s: self.timeout_ms(p.command_timeout_ms, "plant.command_timeout_ms", 5.0, rate_hz)?,
             watchdog,
             watchdog_damping,
-            max_command_age_s: self.positive(p.max_command_age_ms, "plant.max_command_age_ms", 100.0)? / 1e3,
+            max_command_age_s: self.timeout_ms(p.max_command_age_ms, "plant.max_command_age_ms", 100.0, rate_hz)?,
         };
 
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
@@ -666,6 +684,13 @@ impl Validator<'_> {
                 }
                 (None, Some(s), _) if s.get_ref().is_finite() => {
                     let th: Vec<f64> = truth.iter().map(|x| x * s.get_ref()).collect();
+                    if let Some(x) = th.iter().find(|x| !x.is_finite()) {
+                        return self.err(
+                            Some(s.span()),
+                            "controller.theta_scale",
+                            format!("{} times the plant's parameters overflows to {x}", s.get_ref()),
+                        );
+                    }
                     if use_ == laws::ModelUse::Physical {
                         self.physical(&th, arm, "controller.theta_scale", Some(s.span()))?;
                     }

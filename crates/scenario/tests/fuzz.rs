@@ -34,16 +34,24 @@ static SHIPPED: LazyLock<Vec<(PathBuf, String)>> = LazyLock::new(|| {
     out
 });
 
-/// `n` cases, or `PROPTEST_CASES` from the environment for a longer hunt.
+/// `n` cases from a fixed seed, so CI is reproducible; `PROPTEST_CASES` and `PROPTEST_RNG_SEED`
+/// from the environment for a longer or a different hunt (a failure prints its minimal input, to
+/// be kept as a regression in malformed.rs).
 fn cases(n: u32) -> ProptestConfig {
     let n = std::env::var("PROPTEST_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(n);
+    let default = ProptestConfig::default();
+    let rng_seed = match std::env::var_os("PROPTEST_RNG_SEED") {
+        Some(_) => default.rng_seed,
+        None => proptest::test_runner::RngSeed::Fixed(0x0a_c7_1c),
+    };
     ProptestConfig {
         cases: n,
         failure_persistence: None,
-        ..ProptestConfig::default()
+        rng_seed,
+        ..default
     }
 }
 

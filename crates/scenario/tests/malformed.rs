@@ -190,6 +190,9 @@ const CASES: &[Case] = &[
     case("torque_limit negative on a joint", PID, "torque_limit = [1000.0, 500.0]", "torque_limit = [1000.0, -500.0]", "plant.torque_limit", Line("torque_limit"), "got -500"),
     case("q0 too long", ADAPTIVE, "q0 = [0.0, 0.0]", "q0 = [0.0, 0.0, 0.0]", "plant.q0", Line("q0 ="), "needs 2 entries"),
     case("command timeout zero", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 0", "plant.command_timeout_ms", Line("command_timeout_ms"), "> 0"),
+    case("command timeout subnormal (0 ns on the wire)", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 5e-324", "plant.command_timeout_ms", Line("command_timeout_ms"), "one period"),
+    case("command timeout shorter than a period", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 0.5", "plant.command_timeout_ms", Line("command_timeout_ms"), "outside [1 ms"),
+    case("command age limit beyond a minute", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 50\nmax_command_age_ms = 1e300", "plant.max_command_age_ms", Line("max_command_age_ms"), "60000 ms]"),
     // --- [controller] ---
     case("unknown law", ADAPTIVE, "law = \"slotine_li\"", "law = \"magic\"", "controller.law", Line("magic"), "unknown law \"magic\""),
     case("unknown arm", ADAPTIVE, "model = \"lewis\"", "model = \"scara\"", "arm.model", Line("scara"), "unknown arm \"scara\""),
@@ -327,8 +330,8 @@ fn malformed_scenarios_give_the_expected_error() {
     );
 }
 
-// Known gaps of the parser, found by tests/fuzz.rs: each is the input and the error it should
-// give. Ignored until the parser is fixed; run with `cargo test -p scenario --test malformed -- --ignored`.
+// Gaps of the parser found by tests/fuzz.rs, kept as regressions: each is the input and the error
+// it must give.
 
 #[test]
 fn theta_scale_overflow_is_rejected() {

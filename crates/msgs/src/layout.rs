@@ -1,0 +1,182 @@
+//! The byte layout of every wire type, as the compiler laid it out (`offset_of!`, `size_of`).
+//! Bindings in other languages (include/armctl_wire.h, bindings/python/armctl_wire.py) and the
+//! tables of docs/WIRE.md are tested against this table, so none of them can drift from Rust.
+
+use crate::*;
+use core::mem::{align_of, offset_of, size_of};
+use iceoryx2::prelude::ZeroCopySend;
+
+/// One field: its name (as in Rust, C and Python), byte offset, size and element type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Field {
+    pub name: &'static str,
+    pub offset: usize,
+    pub size: usize,
+    /// Element type: `u8`, `u32`, `u64`, `f64`, or the name of a nested wire type.
+    pub elem: &'static str,
+    /// Array length (1 for a scalar).
+    pub len: usize,
+}
+
+/// One wire type.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TypeLayout {
+    /// Rust (and C, Python) struct name.
+    pub name: &'static str,
+    /// The iceoryx2 type name every language must announce.
+    pub type_name: &'static str,
+    pub size: usize,
+    pub align: usize,
+    pub fields: Vec<Field>,
+}
+
+fn size_of_field<T, F>(_: impl FnOnce(&T) -> &F) -> usize {
+    size_of::<F>()
+}
+
+macro_rules! layout {
+    (@len) => { 1 };
+    (@len $len:expr) => { $len };
+    ($t:ident { $($f:ident : $elem:literal $(* $len:expr)?),* $(,)? }) => {
+        TypeLayout {
+            name: stringify!($t),
+            // SAFETY: `type_name` only returns the string given in `#[type_name(...)]`.
+            type_name: unsafe { <$t as ZeroCopySend>::type_name() },
+            size: size_of::<$t>(),
+            align: align_of::<$t>(),
+            fields: vec![$(Field {
+                name: stringify!($f),
+                offset: offset_of!($t, $f),
+                size: size_of_field(|x: &$t| &x.$f),
+                elem: $elem,
+                len: layout!(@len $($len)?),
+            }),*],
+        }
+    };
+}
+
+/// Every wire type, in the order of docs/WIRE.md.
+pub fn all() -> Vec<TypeLayout> {
+    vec![
+        layout!(JointState {
+            seq: "u64",
+            stamp_ns: "u64",
+            dof: "u32",
+            flags: "u32",
+            q: "f64" * MAX_DOF,
+            qd: "f64" * MAX_DOF,
+            tau_measured: "f64" * MAX_DOF,
+        }),
+        layout!(TorqueCommand {
+            seq: "u64",
+            stamp_ns: "u64",
+            state_seq: "u64",
+            state_stamp_ns: "u64",
+            dof: "u32",
+            flags: "u32",
+            tau: "f64" * MAX_DOF,
+        }),
+        layout!(PlantInfo {
+            wire_version: "u32",
+            dof: "u32",
+            rate_hz: "f64",
+            model: "u8" * 32,
+            command_timeout_ns: "u64",
+            lockstep: "u32",
+            _reserved: "u32",
+        }),
+        layout!(LatencySummary {
+            count: "u64",
+            p50_ns: "u64",
+            p90_ns: "u64",
+            p99_ns: "u64",
+            p999_ns: "u64",
+            p9999_ns: "u64",
+            max_ns: "u64",
+            mean_ns: "f64",
+        }),
+        layout!(PlantTiming {
+            seq: "u64",
+            stamp_ns: "u64",
+            states: "u64",
+            commands: "u64",
+            rejected_commands: "u64",
+            timeout_periods: "u64",
+            sensor_to_command: "LatencySummary",
+            sensor_to_actuation: "LatencySummary",
+            lateness: "LatencySummary",
+        }),
+        layout!(ControllerStatus {
+            seq: "u64",
+            stamp_ns: "u64",
+            t: "f64",
+            law_id: "u32",
+            dof: "u32",
+            n_estimates: "u32",
+            flags: "u32",
+            safe_reason: "u32",
+            _reserved: "u32",
+            theta_hat: "f64" * MAX_PARAMS,
+            q_err: "f64" * MAX_DOF,
+            s: "f64" * MAX_DOF,
+            tau: "f64" * MAX_DOF,
+        }),
+        layout!(LoopTiming {
+            seq: "u64",
+            stamp_ns: "u64",
+            period_ns: "u64",
+            ticks: "u64",
+            missed_ticks: "u64",
+            stale_ticks: "u64",
+            lateness: "LatencySummary",
+            compute: "LatencySummary",
+            state_age: "LatencySummary",
+            period: "LatencySummary",
+            lockstep: "u32",
+            _reserved: "u32",
+        }),
+    ]
+}
+
+/// Size in bytes of an element type of the table.
+pub fn elem_size(elem: &str) -> Option<usize> {
+    Some(match elem {
+        "u8" => 1,
+        "u32" => 4,
+        "u64" | "f64" => 8,
+        "LatencySummary" => size_of::<LatencySummary>(),
+        _ => return None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table is complete and consistent: fields tile the struct in order with no gaps
+    /// (explicit `_reserved` padding), each field's size is its element size times its length.
+    #[test]
+    fn fields_tile_each_type_without_gaps() {
+        for t in all() {
+            let mut at = 0;
+            for f in &t.fields {
+                assert_eq!(f.offset, at, "{}.{} starts at {} after a gap", t.name, f.name, f.offset);
+                let es = elem_size(f.elem).unwrap_or_else(|| panic!("{}.{}: unknown type {}", t.name, f.name, f.elem));
+                assert_eq!(
+                    f.size,
+                    es * f.len,
+                    "{}.{}: size {} != {} x {}",
+                    t.name,
+                    f.name,
+                    f.size,
+                    f.len,
+                    es
+                );
+                at += f.size;
+            }
+            assert_eq!(at, t.size, "{}: fields end at {at}, struct is {} bytes", t.name, t.size);
+            assert_eq!(t.align, 8, "{}", t.name);
+            assert_eq!(t.type_name, format!("armctl::{}", t.name));
+        }
+    }
+}
