@@ -41,6 +41,9 @@ enum Cmd {
         /// Scenario files (TOML).
         files: Vec<PathBuf>,
     },
+    /// Check a running plant or hardware bridge against the wire contract (docs/WIRE.md); exits
+    /// non-zero if any check fails. Run it with no controller on the instance.
+    Conformance(conformance::Args),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -70,6 +73,7 @@ fn main() -> ExitCode {
         Cmd::Compare(args) => compare::run(args),
         Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Soak(args) => soak::run(args),
+        Cmd::Conformance(args) => conformance::run(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS

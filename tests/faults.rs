@@ -6,49 +6,10 @@
 mod common;
 use common::*;
 use msgs::{names, pack, JointState, PlantInfo, TorqueCommand};
-use std::io::Read;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use transport::clock::now_ns;
 use transport::ipc::Endpoint;
-
-fn spawn(bin: &str, args: &[&str]) -> Child {
-    Command::new(bin)
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
-
-fn kill9(c: &mut Child) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGKILL) };
-    let _ = c.wait();
-}
-
-fn term(c: &mut Child) -> String {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
-    let _ = c.wait();
-    let mut s = String::new();
-    c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
-    s
-}
-
-/// Wait until a node `<inst>/<role>` is alive.
-fn wait_alive(inst: &str, role: &str) {
-    let t0 = Instant::now();
-    while !transport::ipc::leftovers(inst)
-        .unwrap()
-        .nodes
-        .iter()
-        .any(|n| n == &format!("{inst}/{role} (alive)"))
-    {
-        assert!(t0.elapsed() < Duration::from_secs(20), "{role} did not start");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
 
 fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
     s["safety"]["events"]

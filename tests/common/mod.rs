@@ -3,8 +3,10 @@
 #![allow(dead_code)]
 
 use serde_json::Value;
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 pub const ARMCTL: &str = env!("CARGO_BIN_EXE_armctl");
 pub const CONTROLLER: &str = env!("CARGO_BIN_EXE_controller-node");
@@ -77,4 +79,42 @@ pub fn nums(v: &Value) -> Vec<f64> {
 pub fn assert_no_leftovers(instance: &str) {
     let l = transport::ipc::leftovers(instance).expect("list iceoryx2 services");
     assert!(l.is_clean(), "instance {instance} left shared memory behind: {l:?}");
+}
+
+pub fn spawn(bin: &str, args: &[&str]) -> Child {
+    Command::new(bin)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+pub fn kill9(c: &mut Child) {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGKILL) };
+    let _ = c.wait();
+}
+
+pub fn term(c: &mut Child) -> String {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+    let _ = c.wait();
+    let mut s = String::new();
+    c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
+    s
+}
+
+/// Wait until a node `<inst>/<role>` is alive.
+pub fn wait_alive(inst: &str, role: &str) {
+    let t0 = Instant::now();
+    while !transport::ipc::leftovers(inst)
+        .unwrap()
+        .nodes
+        .iter()
+        .any(|n| n == &format!("{inst}/{role} (alive)"))
+    {
+        assert!(t0.elapsed() < Duration::from_secs(20), "{role} did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }

@@ -28,6 +28,9 @@ pub const MAX_LENGTH_M: f64 = 1000.0;
 pub const MAX_RATE_HZ: f64 = 100_000.0;
 /// Longest watchdog time accepted, ms (a watchdog slower than this protects nothing).
 pub const MAX_TIMEOUT_MS: f64 = 60_000.0;
+/// Oldest state a command may answer, ms: the wire contract's bound (docs/WIRE.md), which
+/// `armctl conformance` checks.
+pub const MAX_COMMAND_AGE_MS: f64 = 1000.0;
 
 /// Which arm, with its fixed geometry.
 #[derive(Debug, Clone, PartialEq)]
@@ -348,16 +351,16 @@ impl Validator<'_> {
     }
 
     /// A watchdog time given in ms, returned in s. It must span at least one period (a shorter one
-    /// trips between every two commands) and at most `MAX_TIMEOUT_MS` (the wire carries it in u64 ns).
-    fn timeout_ms(&self, v: Option<Spanned<f64>>, key: &str, default: f64, rate_hz: f64) -> R<f64> {
+    /// trips between every two commands) and at most `max_ms`.
+    fn timeout_ms(&self, v: Option<Spanned<f64>>, key: &str, default: f64, rate_hz: f64, max_ms: f64) -> R<f64> {
         let ms = self.positive(v.clone(), key, default)?;
         let period_ms = 1e3 / rate_hz;
-        if ms < period_ms || ms > MAX_TIMEOUT_MS {
+        if ms < period_ms || ms > max_ms {
             let span = v.map(|s| s.span());
             return self.err(
                 span,
                 key,
-                format!("{ms} ms is outside [{period_ms} ms (one period at run.rate_hz), {MAX_TIMEOUT_MS} ms]"),
+                format!("{ms} ms is outside [{period_ms} ms (one period at run.rate_hz), {max_ms} ms]"),
             );
         }
         Ok(ms / 1e3)
@@ -555,10 +558,22 @@ impl Validator<'_> {
             theta: plant_theta,
             substeps,
             torque_limit,
-            command_timeout_s: self.timeout_ms(p.command_timeout_ms, "plant.command_timeout_ms", 5.0, rate_hz)?,
+            command_timeout_s: self.timeout_ms(
+                p.command_timeout_ms,
+                "plant.command_timeout_ms",
+                5.0,
+                rate_hz,
+                MAX_TIMEOUT_MS,
+            )?,
             watchdog,
             watchdog_damping,
-            max_command_age_s: self.timeout_ms(p.max_command_age_ms, "plant.max_command_age_ms", 100.0, rate_hz)?,
+            max_command_age_s: self.timeout_ms(
+                p.max_command_age_ms,
+                "plant.max_command_age_ms",
+                100.0,
+                rate_hz,
+                MAX_COMMAND_AGE_MS,
+            )?,
         };
 
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;

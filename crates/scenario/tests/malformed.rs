@@ -192,7 +192,7 @@ const CASES: &[Case] = &[
     case("command timeout zero", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 0", "plant.command_timeout_ms", Line("command_timeout_ms"), "> 0"),
     case("command timeout subnormal (0 ns on the wire)", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 5e-324", "plant.command_timeout_ms", Line("command_timeout_ms"), "one period"),
     case("command timeout shorter than a period", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 0.5", "plant.command_timeout_ms", Line("command_timeout_ms"), "outside [1 ms"),
-    case("command age limit beyond a minute", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 50\nmax_command_age_ms = 1e300", "plant.max_command_age_ms", Line("max_command_age_ms"), "60000 ms]"),
+    case("command age limit beyond a minute", ADAPTIVE, "command_timeout_ms = 50", "command_timeout_ms = 50\nmax_command_age_ms = 1e300", "plant.max_command_age_ms", Line("max_command_age_ms"), "1000 ms]"),
     // --- [controller] ---
     case("unknown law", ADAPTIVE, "law = \"slotine_li\"", "law = \"magic\"", "controller.law", Line("magic"), "unknown law \"magic\""),
     case("unknown arm", ADAPTIVE, "model = \"lewis\"", "model = \"scara\"", "arm.model", Line("scara"), "unknown arm \"scara\""),

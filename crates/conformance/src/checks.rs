@@ -1,0 +1,570 @@
+//! The verdicts: pure functions of a [`Record`], so every rule is unit-tested on synthetic
+//! traces (a conforming one passes, each kind of broken one fails the check it breaks).
+
+use crate::record::{Malformed, Phase, Record, Send, StateObs};
+use crate::MAX_COMMAND_AGE_NS;
+use crate::WATCHDOG_SLACK_NS;
+use msgs::{state_flags, PlantInfo, MAX_DOF, WIRE_VERSION};
+use serde::Serialize;
+
+/// One line of the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    pub name: String,
+    pub pass: bool,
+    pub detail: String,
+}
+
+fn check(name: impl Into<String>, pass: bool, detail: impl Into<String>) -> Check {
+    Check {
+        name: name.into(),
+        pass,
+        detail: detail.into(),
+    }
+}
+
+fn timed_out(s: &StateObs) -> bool {
+    s.flags & state_flags::COMMAND_TIMEOUT != 0
+}
+
+fn median(v: &mut [u64]) -> Option<u64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_unstable();
+    Some(v[v.len() / 2])
+}
+
+fn ms(ns: u64) -> f64 {
+    ns as f64 / 1e6
+}
+
+/// Every check, in report order. `info` is the first announcement (the declared contract).
+pub fn all(r: &Record, info: &PlantInfo) -> Vec<Check> {
+    let mut out = vec![handshake(info), reannounced(r, info)];
+    let period_ns = (1e9 / info.rate_hz) as u64;
+    out.push(rate(r, period_ns));
+    out.push(sequence(r));
+    out.push(stamps(r));
+    out.push(content(r, info.dof));
+    out.push(plant_timing(r));
+    let timeout = info.command_timeout_ns;
+    let engage_by = timeout + 3 * period_ns + WATCHDOG_SLACK_NS;
+    if let Some(p) = r.phases.first().filter(|p| p.send == Send::Nothing) {
+        out.push(idle_flagged(r, p, engage_by));
+    }
+    if let Some(p) = r.phases.iter().find(|p| p.send == Send::Valid) {
+        out.push(accepts_valid(r, p, period_ns));
+    }
+    for (i, p) in r.phases.iter().enumerate() {
+        if let Send::Bad(m) = p.send {
+            out.push(rejects(r, m, p, r.phases.get(i + 1), info, engage_by));
+        }
+    }
+    out.push(watchdog(r, timeout, engage_by));
+    out
+}
+
+/// PlantInfo announces a plant this contract can talk to.
+pub fn handshake(p: &PlantInfo) -> Check {
+    let mut wrong = Vec::new();
+    if p.wire_version != WIRE_VERSION {
+        wrong.push(format!("wire_version {} (expected {WIRE_VERSION})", p.wire_version));
+    }
+    if p.dof == 0 || p.dof as usize > MAX_DOF {
+        wrong.push(format!("dof {} (expected 1..={MAX_DOF})", p.dof));
+    }
+    if !(p.rate_hz.is_finite() && p.rate_hz > 0.0 && p.rate_hz <= 100_000.0) {
+        wrong.push(format!("rate_hz {} (expected 0 < rate <= 100000)", p.rate_hz));
+    }
+    let n = p.model.iter().position(|b| *b == 0).unwrap_or(p.model.len());
+    if n == 0 || n == p.model.len() || !p.model[..n].iter().all(|b| b.is_ascii_graphic()) {
+        wrong.push("model must be 1..=31 printable ASCII bytes, NUL-terminated".into());
+    } else if p.model[n..].iter().any(|b| *b != 0) {
+        wrong.push("model must be NUL-padded (bytes after the first NUL must be 0)".into());
+    }
+    let period = 1e9 / p.rate_hz;
+    if !(p.command_timeout_ns as f64 >= period && p.command_timeout_ns <= 60_000_000_000) {
+        wrong.push(format!(
+            "command_timeout_ns {} (expected one period to 60 s)",
+            p.command_timeout_ns
+        ));
+    }
+    if p.lockstep != 0 {
+        wrong.push("lockstep 1: conformance checks real-time plants; start it without --lockstep".into());
+    }
+    if p._reserved != 0 {
+        wrong.push(format!("_reserved {} (must be 0)", p._reserved));
+    }
+    let detail = if wrong.is_empty() {
+        format!(
+            "wire v{}, {} \"{}\" joints at {} Hz, watchdog {:.3} ms",
+            p.wire_version,
+            p.dof,
+            p.model_name(),
+            p.rate_hz,
+            ms(p.command_timeout_ns)
+        )
+    } else {
+        wrong.join("; ")
+    };
+    check("handshake (PlantInfo)", wrong.is_empty(), detail)
+}
+
+/// PlantInfo is re-sent at least once a second and never changes.
+pub fn reannounced(r: &Record, first: &PlantInfo) -> Check {
+    let name = "handshake re-announced";
+    let (Some((t0, _)), Some((t1, _))) = (r.info.first(), r.info.last()) else {
+        return check(name, false, "no PlantInfo received");
+    };
+    let changed = r.info.iter().filter(|(_, p)| p != first).count();
+    let span = t1.saturating_sub(*t0);
+    let gaps = r.info.windows(2).map(|w| w[1].0 - w[0].0).max().unwrap_or(0);
+    let end = r.states.last().map_or(*t1, |s| s.recv_ns);
+    let silent_at_end = end.saturating_sub(*t1);
+    let pass = changed == 0 && r.info.len() >= 2 && gaps <= 1_000_000_000 && silent_at_end <= 1_000_000_000;
+    check(
+        name,
+        pass,
+        format!(
+            "{} announcements over {:.2} s, longest gap {:.1} ms, {} differing from the first",
+            r.info.len(),
+            span as f64 / 1e9,
+            ms(gaps.max(silent_at_end)),
+            changed
+        ),
+    )
+}
+
+/// JointState arrives at the declared rate: the median stamp interval is one period (2 %), and at
+/// least 90 % of the periods of the observation produced a state.
+pub fn rate(r: &Record, period_ns: u64) -> Check {
+    let name = "publishes at the declared rate";
+    if r.states.len() < 10 {
+        return check(name, false, format!("only {} states received", r.states.len()));
+    }
+    let mut dt: Vec<u64> = r
+        .states
+        .windows(2)
+        .map(|w| w[1].stamp_ns.wrapping_sub(w[0].stamp_ns))
+        .collect();
+    let med = median(&mut dt).unwrap_or(0);
+    let span = r.states.last().unwrap().recv_ns - r.states[0].recv_ns;
+    let expected = span as f64 / period_ns as f64 + 1.0;
+    let got = r.states.len() as f64 / expected;
+    let err = (med as f64 - period_ns as f64).abs() / period_ns as f64;
+    check(
+        name,
+        err <= 0.02 && got >= 0.9,
+        format!(
+            "median stamp interval {:.4} ms (period {:.4} ms), {} states in {:.2} s = {:.1} % of the periods",
+            ms(med),
+            ms(period_ns),
+            r.states.len(),
+            span as f64 / 1e9,
+            100.0 * got
+        ),
+    )
+}
+
+/// seq increases by one per state: never backwards or repeated (gaps are samples the probe's
+/// queue dropped, counted).
+pub fn sequence(r: &Record) -> Check {
+    let mut back = 0;
+    let mut gaps = 0u64;
+    for w in r.states.windows(2) {
+        if w[1].seq <= w[0].seq {
+            back += 1;
+        } else {
+            gaps += w[1].seq - w[0].seq - 1;
+        }
+    }
+    check(
+        "sequence numbers",
+        back == 0 && !r.states.is_empty(),
+        format!(
+            "{back} repeated or backwards, {gaps} skipped over {} states",
+            r.states.len()
+        ),
+    )
+}
+
+/// stamp_ns increases strictly and is CLOCK_MONOTONIC: never ahead of the probe's clock at
+/// receipt, and normally within a few periods behind it.
+pub fn stamps(r: &Record) -> Check {
+    let back = r.states.windows(2).filter(|w| w[1].stamp_ns <= w[0].stamp_ns).count();
+    let ahead = r.states.iter().filter(|s| s.stamp_ns > s.recv_ns + 1_000_000).count();
+    let mut age: Vec<u64> = r.states.iter().map(|s| s.recv_ns.saturating_sub(s.stamp_ns)).collect();
+    let med = median(&mut age).unwrap_or(u64::MAX);
+    check(
+        "stamps (CLOCK_MONOTONIC, increasing)",
+        back == 0 && ahead == 0 && med <= 50_000_000,
+        format!(
+            "{back} not increasing, {ahead} more than 1 ms in the future, median age at receipt {:.3} ms",
+            ms(med)
+        ),
+    )
+}
+
+/// Every state has the declared dof, finite values and zero padding.
+pub fn content(r: &Record, dof: u32) -> Check {
+    let wrong_dof = r.states.iter().filter(|s| s.dof != dof).count();
+    let non_finite = r.states.iter().filter(|s| !s.finite || !s.tau_finite).count();
+    let padding = r.states.iter().filter(|s| !s.padding_zero).count();
+    check(
+        "state content (dof, finite, zero padding)",
+        wrong_dof + non_finite + padding == 0 && !r.states.is_empty(),
+        format!("{wrong_dof} with dof != {dof}, {non_finite} non-finite, {padding} with non-zero padding"),
+    )
+}
+
+/// PlantTiming arrives at least once a second with counters that never decrease and count the
+/// states published.
+pub fn plant_timing(r: &Record) -> Check {
+    let name = "plant timing (PlantTiming counters)";
+    if r.timing.len() < 2 {
+        return check(name, false, format!("{} PlantTiming received", r.timing.len()));
+    }
+    let decreasing = r
+        .timing
+        .windows(2)
+        .filter(|w| {
+            let (a, b) = (&w[0].1, &w[1].1);
+            b.states < a.states
+                || b.commands < a.commands
+                || b.rejected_commands < a.rejected_commands
+                || b.timeout_periods < a.timeout_periods
+        })
+        .count();
+    let gap = r.timing.windows(2).map(|w| w[1].0 - w[0].0).max().unwrap_or(0);
+    let (t0, first) = r.timing[0];
+    let (t1, last) = *r.timing.last().unwrap();
+    let seen = r.states_between(t0, t1).count() as u64;
+    let counted = last.states - first.states;
+    check(
+        name,
+        decreasing == 0 && gap <= 1_000_000_000 && counted * 10 >= seen * 9,
+        format!(
+            "{} reports, longest gap {:.1} ms, {decreasing} with a decreasing counter, states counter +{counted} while {seen} states arrived",
+            r.timing.len(),
+            ms(gap)
+        ),
+    )
+}
+
+/// Without commands the plant flags COMMAND_TIMEOUT (brakes before the first command, watchdog
+/// after the last).
+pub fn idle_flagged(r: &Record, p: &Phase, engage_by: u64) -> Check {
+    let from = p.start_ns + engage_by;
+    let (mut n, mut flagged) = (0, 0);
+    for s in r.states_between(from, p.end_ns) {
+        n += 1;
+        flagged += usize::from(timed_out(s));
+    }
+    check(
+        "no commands -> COMMAND_TIMEOUT",
+        n > 0 && flagged == n,
+        format!("{flagged} of {n} states without commands flagged"),
+    )
+}
+
+/// Valid commands are applied: COMMAND_TIMEOUT clears soon after the first and the plant counts
+/// them, rejecting none.
+pub fn accepts_valid(r: &Record, p: &Phase, period_ns: u64) -> Check {
+    let name = "accepts valid commands";
+    let cleared = r.states_between(p.start_ns, p.end_ns).find(|s| !timed_out(s));
+    let (before, after) = (r.timing_before(p.start_ns), r.timing_before(p.end_ns + 1));
+    let (Some(b), Some(a)) = (before, after) else {
+        return check(name, false, "no PlantTiming around the phase");
+    };
+    let applied = a.commands - b.commands;
+    let rejected = a.rejected_commands - b.rejected_commands;
+    let clear_after = cleared.map(|s| s.recv_ns - p.start_ns);
+    // Loose: the watchdog check judges timing; this one judges that commands are applied.
+    let pass = clear_after.is_some_and(|t| t <= 100 * period_ns.max(1_000_000)) && applied > 0 && rejected == 0;
+    check(
+        name,
+        pass,
+        format!(
+            "COMMAND_TIMEOUT cleared {} after the first command; plant counted {applied} applied, {rejected} rejected of {} sent",
+            clear_after.map_or("never".into(), |t| format!("{:.2} ms", ms(t))),
+            p.sent
+        ),
+    )
+}
+
+/// A malformed command is rejected: counted as rejected, never applied (so the watchdog engages
+/// while only malformed commands arrive, and no non-finite torque shows up), and valid commands
+/// afterwards are applied again.
+pub fn rejects(r: &Record, m: Malformed, p: &Phase, next: Option<&Phase>, info: &PlantInfo, engage_by: u64) -> Check {
+    let name = format!("rejects: {}", m.name());
+    if m == Malformed::NonzeroPadding && info.dof as usize == msgs::MAX_DOF {
+        return check(name, true, "not applicable: the plant uses every joint slot");
+    }
+    let Some(next) = next.filter(|n| n.send == Send::Valid) else {
+        return check(name, false, "probe script error: no recovery phase");
+    };
+    let (Some(b), Some(a)) = (r.timing_before(p.start_ns), r.timing_before(next.end_ns + 1)) else {
+        return check(name, false, "no PlantTiming around the phase");
+    };
+    let rejected = a.rejected_commands - b.rejected_commands;
+    let (mut n, mut flagged) = (0, 0);
+    for s in r.states_between(p.start_ns + engage_by, p.end_ns) {
+        n += 1;
+        flagged += usize::from(timed_out(s));
+    }
+    let nan_applied = r.states_between(p.start_ns, next.end_ns).any(|s| !s.tau_finite);
+    let recovered = r.states_between(next.start_ns, next.end_ns).any(|s| !timed_out(s));
+    let pass = rejected > 0 && n > 0 && flagged == n && !nan_applied && recovered;
+    let age_rule = if m == Malformed::StaleState && !pass {
+        format!(
+            " (commands answering states older than {:.0} ms must be rejected)",
+            ms(MAX_COMMAND_AGE_NS)
+        )
+    } else {
+        String::new()
+    };
+    check(
+        name,
+        pass,
+        format!(
+            "{rejected} counted rejected of {} sent; watchdog engaged on {flagged} of {n} states{}; {}{age_rule}",
+            p.sent,
+            if nan_applied {
+                "; NON-FINITE measured torque"
+            } else {
+                ""
+            },
+            if recovered {
+                "valid commands applied again"
+            } else {
+                "did NOT resume on valid commands"
+            }
+        ),
+    )
+}
+
+/// When commands stop, the watchdog flags COMMAND_TIMEOUT within its declared time (median over
+/// the trials, to the first flagged state's stamp) and every trial engages within 1 s.
+pub fn watchdog(r: &Record, timeout: u64, engage_by: u64) -> Check {
+    let name = "watchdog engages within its declared time";
+    let mut lat = Vec::new();
+    let mut never = 0;
+    for (i, p) in r.phases.iter().enumerate() {
+        let prev_valid = i > 0 && r.phases[i - 1].send == Send::Valid;
+        if p.send != Send::Nothing || !prev_valid {
+            continue;
+        }
+        let Some(last) = r.phases[i - 1].last_sent_ns else {
+            continue;
+        };
+        match r
+            .states_between(last, p.end_ns)
+            .find(|s| timed_out(s) && s.stamp_ns >= last)
+        {
+            Some(s) if s.stamp_ns - last <= 1_000_000_000 => lat.push(s.stamp_ns - last),
+            _ => never += 1,
+        }
+    }
+    let trials = lat.len() + never;
+    let list: Vec<String> = lat.iter().map(|l| format!("{:.2}", ms(*l))).collect();
+    let mut sorted = lat.clone();
+    let med = median(&mut sorted);
+    check(
+        name,
+        trials > 0 && never == 0 && med.is_some_and(|m| m <= engage_by),
+        format!(
+            "{trials} trials: engaged after [{}] ms (median {}), declared {:.3} ms, allowed {:.3} ms{}",
+            list.join(", "),
+            med.map_or("-".into(), |m| format!("{:.2} ms", ms(m))),
+            ms(timeout),
+            ms(engage_by),
+            if never > 0 {
+                format!("; {never} trials never engaged within 1 s")
+            } else {
+                String::new()
+            }
+        ),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msgs::{name32, PlantTiming};
+
+    const P: u64 = 1_000_000;
+
+    fn info() -> PlantInfo {
+        PlantInfo {
+            wire_version: WIRE_VERSION,
+            dof: 2,
+            rate_hz: 1000.0,
+            model: name32("lewis"),
+            command_timeout_ns: 5 * P,
+            lockstep: 0,
+            _reserved: 0,
+        }
+    }
+
+    /// What a conforming plant shows the probe's script: states every period, COMMAND_TIMEOUT
+    /// 5 periods after the last valid command, every malformed command counted as rejected.
+    fn conforming() -> Record {
+        let script = [
+            (Send::Nothing, 500),
+            (Send::Valid, 200),
+            (Send::Bad(Malformed::NanTorque), 60),
+            (Send::Valid, 100),
+            (Send::Nothing, 100),
+            (Send::Valid, 100),
+        ];
+        let mut r = Record::default();
+        let (mut t, mut seq) = (10_000 * P, 0);
+        let (mut applied, mut rejected) = (0, 0);
+        let mut last_valid: Option<u64> = None;
+        for (send, len) in script {
+            let mut phase = Phase {
+                send,
+                start_ns: t,
+                end_ns: t,
+                sent: 0,
+                last_sent_ns: None,
+            };
+            for _ in 0..len {
+                let flagged = last_valid.is_none_or(|l| t - l > 5 * P);
+                r.states.push(StateObs {
+                    recv_ns: t + P / 10,
+                    seq,
+                    stamp_ns: t,
+                    dof: 2,
+                    flags: if flagged { state_flags::COMMAND_TIMEOUT } else { 0 },
+                    finite: true,
+                    padding_zero: true,
+                    tau_finite: true,
+                });
+                match send {
+                    Send::Valid => {
+                        applied += 1;
+                        last_valid = Some(t + P / 5);
+                    }
+                    Send::Bad(_) => rejected += 1,
+                    Send::Nothing => {}
+                }
+                if send != Send::Nothing {
+                    phase.sent += 1;
+                    phase.last_sent_ns = Some(t + P / 5);
+                }
+                if seq % 20 == 0 {
+                    r.info.push((t, info()));
+                    let timing = PlantTiming {
+                        states: seq,
+                        commands: applied,
+                        rejected_commands: rejected,
+                        ..Default::default()
+                    };
+                    r.timing.push((t + P / 10, timing));
+                }
+                seq += 1;
+                t += P;
+            }
+            phase.end_ns = t;
+            r.phases.push(phase);
+        }
+        r
+    }
+
+    fn failed(r: &Record, i: &PlantInfo) -> Vec<String> {
+        all(r, i)
+            .into_iter()
+            .filter(|c| !c.pass)
+            .map(|c| format!("{}: {}", c.name, c.detail))
+            .collect()
+    }
+
+    #[test]
+    fn a_conforming_trace_passes_every_check() {
+        let f = failed(&conforming(), &info());
+        assert!(f.is_empty(), "{f:#?}");
+    }
+
+    #[test]
+    fn each_defect_fails_its_check() {
+        let i = info();
+        let fails = |r: &Record, name: &str| failed(r, &i).iter().any(|f| f.starts_with(name));
+        // seq repeated once
+        let mut r = conforming();
+        r.states[100].seq = r.states[99].seq;
+        assert!(fails(&r, "sequence numbers"));
+        // a stamp from another clock (the future)
+        let mut r = conforming();
+        r.states[50].stamp_ns += 10 * P;
+        assert!(fails(&r, "stamps"));
+        // every other state missing
+        let mut r = conforming();
+        r.states = r.states.iter().step_by(2).copied().collect();
+        assert!(fails(&r, "publishes at the declared rate"));
+        // a NaN applied during the malformed phase
+        let mut r = conforming();
+        let bad = r.phases[2];
+        r.states
+            .iter_mut()
+            .filter(|s| s.recv_ns > bad.start_ns && s.recv_ns < bad.end_ns)
+            .for_each(|s| s.tau_finite = false);
+        assert!(fails(&r, "rejects: NaN torque"));
+        // no watchdog: nothing is ever flagged after the first command
+        let mut r = conforming();
+        let first_cmd = r.phases[1].start_ns;
+        r.states
+            .iter_mut()
+            .filter(|s| s.stamp_ns > first_cmd)
+            .for_each(|s| s.flags = 0);
+        assert!(fails(&r, "watchdog engages"));
+        assert!(fails(&r, "rejects: NaN torque"));
+        // rejections not counted
+        let mut r = conforming();
+        r.timing.iter_mut().for_each(|(_, t)| t.rejected_commands = 0);
+        assert!(fails(&r, "rejects: NaN torque"));
+        // a counter going backwards
+        let mut r = conforming();
+        r.timing[5].1.states = 0;
+        assert!(fails(&r, "plant timing"));
+        // the announcement changes midway
+        let mut r = conforming();
+        r.info[10].1.rate_hz = 500.0;
+        assert!(fails(&r, "handshake re-announced"));
+    }
+
+    #[test]
+    fn a_slow_watchdog_fails_and_the_bound_is_the_declared_time() {
+        // Declared 5 ms; the trace engages after 5 periods: with a declared 1 ms it is too slow.
+        let mut i = info();
+        i.command_timeout_ns = P;
+        assert!(!watchdog(&conforming(), i.command_timeout_ns, P + 3 * P).pass);
+        assert!(watchdog(&conforming(), 5 * P, 5 * P + 3 * P + WATCHDOG_SLACK_NS).pass);
+    }
+
+    #[test]
+    fn handshake_rejects_bad_announcements() {
+        let ok = info();
+        assert!(handshake(&ok).pass);
+        let bad: [fn(&mut PlantInfo); 7] = [
+            |p| p.wire_version += 1,
+            |p| p.dof = 0,
+            |p| p.dof = MAX_DOF as u32 + 1,
+            |p| p.rate_hz = f64::NAN,
+            |p| p.model = [0; 32],
+            |p| p.command_timeout_ns = 0,
+            |p| p.lockstep = 1,
+        ];
+        for (k, f) in bad.iter().enumerate() {
+            let mut p = ok;
+            f(&mut p);
+            assert!(!handshake(&p).pass, "mutation {k} accepted: {p:?}");
+        }
+    }
+
+    #[test]
+    fn the_age_bound_is_the_scenario_parsers() {
+        assert_eq!(MAX_COMMAND_AGE_NS as f64, scenario::MAX_COMMAND_AGE_MS * 1e6);
+    }
+}

@@ -1,0 +1,99 @@
+//! What the probe saw and did, with the probe's receive times: the input of every check.
+
+use msgs::{PlantInfo, PlantTiming};
+
+/// One received `JointState`, reduced to what the checks need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateObs {
+    /// Probe's CLOCK_MONOTONIC at receipt, ns.
+    pub recv_ns: u64,
+    pub seq: u64,
+    pub stamp_ns: u64,
+    pub dof: u32,
+    pub flags: u32,
+    /// q and q' finite in the first `dof` entries.
+    pub finite: bool,
+    /// Every entry beyond `dof` is zero (q, q', tau_measured).
+    pub padding_zero: bool,
+    /// tau_measured finite (a plant that applied a NaN command shows it here).
+    pub tau_finite: bool,
+}
+
+/// What the probe commands during a phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Send {
+    /// No commands (the watchdog must engage).
+    Nothing,
+    /// A valid damping command answering each new state.
+    Valid,
+    /// A malformed command answering each new state; it must be rejected.
+    Bad(Malformed),
+}
+
+/// The malformed commands a plant must reject.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Malformed {
+    NanTorque,
+    InfTorque,
+    WrongDof,
+    /// A non-zero torque beyond `dof`.
+    NonzeroPadding,
+    /// Answers a state the plant has not published yet.
+    FutureState,
+    /// Answers a state older than [`crate::MAX_COMMAND_AGE_NS`].
+    StaleState,
+}
+
+impl Malformed {
+    pub const ALL: [Malformed; 6] = [
+        Malformed::NanTorque,
+        Malformed::InfTorque,
+        Malformed::WrongDof,
+        Malformed::NonzeroPadding,
+        Malformed::FutureState,
+        Malformed::StaleState,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Malformed::NanTorque => "NaN torque",
+            Malformed::InfTorque => "infinite torque",
+            Malformed::WrongDof => "wrong dof",
+            Malformed::NonzeroPadding => "torque beyond dof",
+            Malformed::FutureState => "answers a future state",
+            Malformed::StaleState => "answers a state 2 s old",
+        }
+    }
+}
+
+/// One phase of the probe's script.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    pub send: Send,
+    pub start_ns: u64,
+    pub end_ns: u64,
+    /// Commands sent in the phase.
+    pub sent: u64,
+    /// Send time of the last command of the phase.
+    pub last_sent_ns: Option<u64>,
+}
+
+/// Everything the probe observed.
+#[derive(Debug, Clone, Default)]
+pub struct Record {
+    pub info: Vec<(u64, PlantInfo)>,
+    pub timing: Vec<(u64, PlantTiming)>,
+    pub states: Vec<StateObs>,
+    pub phases: Vec<Phase>,
+}
+
+impl Record {
+    /// States received in `[from, to)` (probe time).
+    pub fn states_between(&self, from: u64, to: u64) -> impl Iterator<Item = &StateObs> {
+        self.states.iter().filter(move |s| s.recv_ns >= from && s.recv_ns < to)
+    }
+
+    /// The newest `PlantTiming` received before `t`.
+    pub fn timing_before(&self, t: u64) -> Option<&PlantTiming> {
+        self.timing.iter().rev().find(|(r, _)| *r < t).map(|(_, p)| p)
+    }
+}
