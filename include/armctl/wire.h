@@ -1,0 +1,262 @@
+/*
+ * armctl wire contract for C11 and C++17: the fixed-layout messages exchanged over iceoryx2 0.10
+ * zero-copy publish/subscribe by the controller, the plant (simulator or hardware bridge) and the
+ * monitor. The Rust definition in crates/msgs/src/lib.rs is authoritative; tests/wire_c_header.rs
+ * compiles this header and compares every size, alignment, offset, field type and constant with
+ * the Rust compiler's layout (msgs::layout::all()). Behaviour and rates: docs/WIRE.md.
+ *
+ * Naming: each Rust type `X` is `armctl_X` here (`typedef struct armctl_X {...} armctl_X;`), with
+ * the Rust field names unchanged; constants are `ARMCTL_` macros so they work in array bounds and
+ * preprocessor conditions in both languages.
+ *
+ * Conventions (see docs/WIRE.md): joint vectors hold ARMCTL_MAX_DOF entries, only the first `dof`
+ * are meaningful and the rest must be zero; units rad, rad/s, N m, joint order of the arm model;
+ * `stamp_ns` is CLOCK_MONOTONIC ns in real time, simulated ns since the start in lockstep; `seq`
+ * starts at 0 and grows by 1 per message of a publisher. All integers are native-endian (the
+ * peers share one machine's memory).
+ */
+#ifndef ARMCTL_WIRE_H
+#define ARMCTL_WIRE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+#define ARMCTL_STATIC_ASSERT(cond, msg) static_assert(cond, msg)
+#define ARMCTL_ALIGNOF(t) alignof(t)
+extern "C" {
+#else
+#define ARMCTL_STATIC_ASSERT(cond, msg) _Static_assert(cond, msg)
+#define ARMCTL_ALIGNOF(t) _Alignof(t)
+#endif
+
+/* Version of the contract; a peer announcing another one is refused (PlantInfo handshake). */
+#define ARMCTL_WIRE_VERSION 1u
+/* Largest number of joints any message carries. */
+#define ARMCTL_MAX_DOF 7
+/* Largest number of parameter estimates ControllerStatus carries (7 links x 10 inertial + 7). */
+#define ARMCTL_MAX_PARAMS 80
+/* Bytes of PlantInfo.model (NUL-padded ASCII; at most 31 characters are sent). */
+#define ARMCTL_MODEL_NAME_LEN 32
+
+/* Service names: ARMCTL_SERVICE_PREFIX "<instance>/" <service>, e.g. "armctl/lab1/joint_state". */
+#define ARMCTL_SERVICE_PREFIX "armctl/"
+#define ARMCTL_SERVICE_JOINT_STATE "joint_state"             /* plant -> controller: JointState */
+#define ARMCTL_SERVICE_TORQUE_COMMAND "torque_command"       /* controller -> plant: TorqueCommand */
+#define ARMCTL_SERVICE_CONTROLLER_STATUS "controller_status" /* controller -> monitors */
+#define ARMCTL_SERVICE_LOOP_TIMING "loop_timing"             /* controller -> monitors */
+#define ARMCTL_SERVICE_PLANT_INFO "plant_info"               /* plant -> controller: handshake */
+#define ARMCTL_SERVICE_PLANT_TIMING "plant_timing"           /* plant -> controller, monitors */
+/* Appended to a pub/sub service name: its iceoryx2 event service (wake-ups after a publish). */
+#define ARMCTL_EVENT_SUFFIX "/event"
+/* Instance names: 1..64 of [A-Za-z0-9._-], not starting with '.'. */
+#define ARMCTL_MAX_INSTANCE_LEN 64
+
+/* iceoryx2 type names: a C/C++ publisher or subscriber must announce exactly these (with the size
+ * and alignment asserted below), or iceoryx2 refuses to connect it to the Rust peers. */
+#define ARMCTL_JOINT_STATE_TYPE_NAME "armctl::JointState"
+#define ARMCTL_TORQUE_COMMAND_TYPE_NAME "armctl::TorqueCommand"
+#define ARMCTL_PLANT_INFO_TYPE_NAME "armctl::PlantInfo"
+#define ARMCTL_LATENCY_SUMMARY_TYPE_NAME "armctl::LatencySummary"
+#define ARMCTL_PLANT_TIMING_TYPE_NAME "armctl::PlantTiming"
+#define ARMCTL_CONTROLLER_STATUS_TYPE_NAME "armctl::ControllerStatus"
+#define ARMCTL_LOOP_TIMING_TYPE_NAME "armctl::LoopTiming"
+
+/* JointState.flags bits (unlisted bits are reserved and sent as zero). */
+#define ARMCTL_STATE_HAS_MEASURED_TORQUE (1u << 0) /* tau_measured holds a measurement, else 0 */
+#define ARMCTL_STATE_COMMAND_TIMEOUT (1u << 1)     /* no fresh command: watchdog (or brakes) act */
+#define ARMCTL_STATE_TORQUE_SATURATED (1u << 2)    /* applied torque clipped at the plant limits */
+#define ARMCTL_STATE_LOCKSTEP (1u << 3)            /* the plant waits for the answer to this state */
+#define ARMCTL_STATE_END_OF_RUN (1u << 4)          /* last state of a finite run */
+
+/* ControllerStatus.flags bits (unlisted bits are reserved and sent as zero). */
+#define ARMCTL_STATUS_STALE_STATE (1u << 0)    /* no fresh state this tick; previous one used */
+#define ARMCTL_STATUS_LOCKSTEP (1u << 1)       /* the controller runs in lockstep */
+#define ARMCTL_STATUS_FINISHED (1u << 2)       /* the run is over: last status */
+#define ARMCTL_STATUS_SAFE_STATE (1u << 3)     /* safe state, reason in safe_reason */
+#define ARMCTL_STATUS_TORQUE_CLIPPED (1u << 4) /* last command clipped by the output limits */
+
+/* Measured joint state; published by the plant on "joint_state". 192 bytes. */
+typedef struct armctl_JointState {
+    uint64_t seq;                          /* 0, 1, 2, ...; a lockstep retransmit repeats it */
+    uint64_t stamp_ns;                     /* when q, qd were sampled, ns (clock: see above) */
+    uint32_t dof;                          /* number of valid joints, <= ARMCTL_MAX_DOF */
+    uint32_t flags;                        /* ARMCTL_STATE_* bits */
+    double q[ARMCTL_MAX_DOF];              /* joint positions, rad */
+    double qd[ARMCTL_MAX_DOF];             /* joint velocities, rad/s */
+    double tau_measured[ARMCTL_MAX_DOF];   /* measured (simulator: applied) torques, N m */
+} armctl_JointState;
+
+/* Joint torque command answering one JointState; published by the controller on
+ * "torque_command". 96 bytes. */
+typedef struct armctl_TorqueCommand {
+    uint64_t seq;            /* 0, 1, 2, ... per command sent */
+    uint64_t stamp_ns;       /* when computed, ns (lockstep: the answered state's stamp) */
+    uint64_t state_seq;      /* seq of the JointState answered */
+    uint64_t state_stamp_ns; /* stamp_ns of that state, echoed (latency measurement, age check) */
+    uint32_t dof;            /* must equal the plant's dof */
+    uint32_t flags;          /* no bits defined: send 0 */
+    double tau[ARMCTL_MAX_DOF]; /* joint torques, N m; entries >= dof must be 0 */
+} armctl_TorqueCommand;
+
+/* What the plant is (the handshake); published by the plant on "plant_info" at start-up and
+ * every 20 states. 64 bytes. */
+typedef struct armctl_PlantInfo {
+    uint32_t wire_version;                /* ARMCTL_WIRE_VERSION */
+    uint32_t dof;                         /* joints of the arm */
+    double rate_hz;                       /* JointState publishing rate, Hz */
+    uint8_t model[ARMCTL_MODEL_NAME_LEN]; /* arm model id, NUL-padded ASCII, e.g. "lewis" */
+    uint64_t command_timeout_ns;          /* command watchdog timeout, ns */
+    uint32_t lockstep;                    /* 1 in lockstep, 0 in real time */
+    uint32_t _reserved;                   /* 0 */
+} armctl_PlantInfo;
+
+/* Distribution of one quantity since the start of the run, ns. 64 bytes. */
+typedef struct armctl_LatencySummary {
+    uint64_t count;     /* samples recorded */
+    uint64_t p50_ns;    /* median, ns */
+    uint64_t p90_ns;    /* 90th percentile, ns */
+    uint64_t p99_ns;    /* 99th percentile, ns */
+    uint64_t p999_ns;   /* 99.9th percentile, ns */
+    uint64_t p9999_ns;  /* 99.99th percentile, ns */
+    uint64_t max_ns;    /* maximum, ns */
+    double mean_ns;     /* mean, ns */
+} armctl_LatencySummary;
+
+/* The plant's view of the loop; published by the plant on "plant_timing" every 20 states.
+ * 240 bytes. */
+typedef struct armctl_PlantTiming {
+    uint64_t seq;                              /* report counter (see docs/WIRE.md) */
+    uint64_t stamp_ns;                         /* when sent, CLOCK_MONOTONIC ns (both modes) */
+    uint64_t states;                           /* JointStates published so far */
+    uint64_t commands;                         /* commands applied so far */
+    uint64_t rejected_commands;                /* commands rejected so far */
+    uint64_t timeout_periods;                  /* periods integrated under the watchdog */
+    armctl_LatencySummary sensor_to_command;   /* state stamp -> command stamp */
+    armctl_LatencySummary sensor_to_actuation; /* state stamp -> command picked up by the plant */
+    armctl_LatencySummary lateness;            /* the plant's wake-up lateness */
+} armctl_PlantTiming;
+
+/* Controller state at the status rate; published by the controller on "controller_status".
+ * 856 bytes. */
+typedef struct armctl_ControllerStatus {
+    uint64_t seq;                     /* 0, 1, 2, ... per status */
+    uint64_t stamp_ns;                /* when sent, ns (lockstep: the last state's stamp) */
+    double t;                         /* trajectory time, s */
+    uint32_t law_id;                  /* control law id (arm_core::law::LawId) */
+    uint32_t dof;                     /* joints */
+    uint32_t n_estimates;             /* valid entries of theta_hat */
+    uint32_t flags;                   /* ARMCTL_STATUS_* bits */
+    uint32_t safe_reason;             /* 0 = not safe, else arm_core::safety::SafeReason */
+    uint32_t _reserved;               /* 0 */
+    double theta_hat[ARMCTL_MAX_PARAMS]; /* parameter estimates, model's parameter order */
+    double q_err[ARMCTL_MAX_DOF];     /* tracking error q - q_d, rad */
+    double s[ARMCTL_MAX_DOF];         /* composite error qd_err + Lambda q_err, rad/s */
+    double tau[ARMCTL_MAX_DOF];       /* last commanded torque, N m */
+} armctl_ControllerStatus;
+
+/* The controller's loop timing since the start; published on "loop_timing" with each status.
+ * 312 bytes. */
+typedef struct armctl_LoopTiming {
+    uint64_t seq;                    /* same as the ControllerStatus sent with it */
+    uint64_t stamp_ns;               /* same as the ControllerStatus sent with it */
+    uint64_t period_ns;              /* nominal period, ns */
+    uint64_t ticks;                  /* ticks executed */
+    uint64_t missed_ticks;           /* periods skipped after waking more than a period late */
+    uint64_t stale_ticks;            /* ticks that found no new state */
+    armctl_LatencySummary lateness;  /* wake-up minus deadline */
+    armctl_LatencySummary compute;   /* wake-up to torque published */
+    armctl_LatencySummary state_age; /* wake-up minus the stamp of the state used */
+    armctl_LatencySummary period;    /* time between consecutive ticks */
+    uint32_t lockstep;               /* 1 in lockstep (lateness, state_age then empty) */
+    uint32_t _reserved;              /* 0 */
+} armctl_LoopTiming;
+
+/* The layout as the Rust compiler lays it out: a drifted copy of this header fails to compile. */
+#define ARMCTL_ASSERT_LAYOUT(t, size) \
+    ARMCTL_STATIC_ASSERT(sizeof(t) == (size), #t " size"); \
+    ARMCTL_STATIC_ASSERT(ARMCTL_ALIGNOF(t) == 8, #t " alignment")
+#define ARMCTL_ASSERT_OFFSET(t, f, off) ARMCTL_STATIC_ASSERT(offsetof(t, f) == (off), #t "." #f " offset")
+
+ARMCTL_ASSERT_LAYOUT(armctl_JointState, 192);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, seq, 0);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, stamp_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, dof, 16);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, flags, 20);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, q, 24);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, qd, 80);
+ARMCTL_ASSERT_OFFSET(armctl_JointState, tau_measured, 136);
+
+ARMCTL_ASSERT_LAYOUT(armctl_TorqueCommand, 96);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, seq, 0);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, stamp_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, state_seq, 16);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, state_stamp_ns, 24);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, dof, 32);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, flags, 36);
+ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, tau, 40);
+
+ARMCTL_ASSERT_LAYOUT(armctl_PlantInfo, 64);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, wire_version, 0);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, dof, 4);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, rate_hz, 8);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, model, 16);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, command_timeout_ns, 48);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, lockstep, 56);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, _reserved, 60);
+
+ARMCTL_ASSERT_LAYOUT(armctl_LatencySummary, 64);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, count, 0);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, p50_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, p90_ns, 16);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, p99_ns, 24);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, p999_ns, 32);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, p9999_ns, 40);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, max_ns, 48);
+ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, mean_ns, 56);
+
+ARMCTL_ASSERT_LAYOUT(armctl_PlantTiming, 240);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, seq, 0);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, stamp_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, states, 16);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, commands, 24);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, rejected_commands, 32);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, timeout_periods, 40);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, sensor_to_command, 48);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, sensor_to_actuation, 112);
+ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, lateness, 176);
+
+ARMCTL_ASSERT_LAYOUT(armctl_ControllerStatus, 856);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, seq, 0);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, stamp_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, t, 16);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, law_id, 24);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, dof, 28);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, n_estimates, 32);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, flags, 36);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, safe_reason, 40);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, _reserved, 44);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, theta_hat, 48);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, q_err, 688);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, s, 744);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, tau, 800);
+
+ARMCTL_ASSERT_LAYOUT(armctl_LoopTiming, 312);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, seq, 0);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, stamp_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, period_ns, 16);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, ticks, 24);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, missed_ticks, 32);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, stale_ticks, 40);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, lateness, 48);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, compute, 112);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, state_age, 176);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, period, 240);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, lockstep, 304);
+ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, _reserved, 308);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* ARMCTL_WIRE_H */
