@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use msgs::{names, pack, JointState, PlantInfo, TorqueCommand};
+use msgs::{names, pack, status_flags, ControllerStatus, JointState, PlantInfo, TorqueCommand};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use transport::clock::now_ns;
@@ -49,10 +49,21 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
         .spawn()
         .unwrap();
     wait_alive(&inst, "controller");
+    let probe = Endpoint::new(&inst, "probe").unwrap();
+    let status = probe.subscriber::<ControllerStatus>(names::CONTROLLER_STATUS).unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     let t_kill = now_ns();
     kill9(&mut plant);
     std::thread::sleep(Duration::from_millis(800));
+    // The newest statuses (the queue keeps the last few) are from ticks without a plant.
+    let mut flags = Vec::new();
+    status.drain(|st| flags.push(st.flags)).unwrap();
+    let want = status_flags::STALE_STATE | status_flags::SAFE_STATE;
+    assert!(
+        !flags.is_empty() && flags.iter().all(|f| f & want == want),
+        "status flags {flags:?}"
+    );
+    drop((status, probe));
     let mut plant2 = spawn(PLANT, &["--config", cfg, "--instance", &inst]);
     let o = ctl.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));

@@ -153,6 +153,7 @@ impl ModelVisitor for Runner<'_> {
             guard: Guard::new(&s.safety)?,
             t_last: 0.0,
             clipped: false,
+            stale: false,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
@@ -255,6 +256,8 @@ struct Controller<const N: usize> {
     t_last: f64,
     /// The last command was clipped by the output limits.
     clipped: bool,
+    /// The last tick found no new joint state (it reused the previous one).
+    stale: bool,
 }
 
 impl<const N: usize> Controller<N> {
@@ -364,6 +367,9 @@ impl<const N: usize> Controller<N> {
         }
         if self.clipped {
             flags |= status_flags::TORQUE_CLIPPED;
+        }
+        if self.stale {
+            flags |= status_flags::STALE_STATE;
         }
         let stamp = if self.lockstep { js.stamp_ns } else { now_ns() };
         let est = self.law.estimates();
@@ -516,6 +522,7 @@ impl<const N: usize> Controller<N> {
             if stop.is_set() {
                 return Ok("signal");
             }
+            self.stale = fresh.is_none() && t0.is_some();
             match fresh {
                 Some(js) => {
                     latest = Some(js);
@@ -720,6 +727,7 @@ mod alloc_tests {
                 guard: Guard::new(&self.s.safety).unwrap(),
                 t_last: 0.0,
                 clipped: false,
+                stale: false,
             };
             let mut js = JointState {
                 dof: N as u32,

@@ -1,5 +1,5 @@
 //! The byte layout of every wire type, as the compiler laid it out (`offset_of!`, `size_of`).
-//! Bindings in other languages (include/armctl_wire.h, bindings/python/armctl_wire.py) and the
+//! Bindings in other languages (include/armctl/wire.h, bindings/python/armctl_wire.py) and the
 //! tables of docs/WIRE.md are tested against this table, so none of them can drift from Rust.
 
 use crate::*;

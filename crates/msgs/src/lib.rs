@@ -26,7 +26,8 @@ pub mod names;
 pub mod state_flags {
     /// `tau_measured` holds a measurement (otherwise it is zero).
     pub const HAS_MEASURED_TORQUE: u32 = 1 << 0;
-    /// The plant has had no fresh command for its timeout and applies zero torque.
+    /// No valid command for the plant's timeout (or none yet: brakes on): the plant applies its
+    /// watchdog action (zero torque, hold or damping).
     pub const COMMAND_TIMEOUT: u32 = 1 << 1;
     /// The applied torque was clipped at the plant's limits during the last period.
     pub const TORQUE_SATURATED: u32 = 1 << 2;
@@ -159,8 +160,9 @@ pub struct LoopTiming {
     pub _reserved: u32,
 }
 
-/// What a plant (or bridge) is, re-announced with every `PlantTiming` so a controller that starts
-/// later can check it is talking to the arm its scenario describes (the handshake).
+/// What a plant (or bridge) is, re-announced at least once a second (plant-sim-node: every 20
+/// states) so a controller that starts later can check it is talking to the arm its scenario
+/// describes (the handshake).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("armctl::PlantInfo")]
@@ -205,9 +207,10 @@ pub struct PlantTiming {
     pub states: u64,
     /// Commands applied.
     pub commands: u64,
-    /// Commands rejected (wrong DOF, non-finite).
+    /// Commands rejected (wrong DOF or non-zero padding, non-finite, answering a future or a
+    /// too old state).
     pub rejected_commands: u64,
-    /// Periods integrated without a fresh command (zero torque applied).
+    /// Periods under the watchdog action (the brake phase before the first command excluded).
     pub timeout_periods: u64,
     /// State stamp -> the command answering it was sent (its `stamp_ns`).
     pub sensor_to_command: LatencySummary,

@@ -9,7 +9,7 @@ pub const TORQUE_COMMAND: &str = "torque_command";
 pub const CONTROLLER_STATUS: &str = "controller_status";
 /// Controller -> monitors: `LoopTiming`.
 pub const LOOP_TIMING: &str = "loop_timing";
-/// Plant -> controller: `PlantInfo`, re-sent at the status rate (the handshake).
+/// Plant -> controller: `PlantInfo`, re-sent at least once a second (the handshake).
 pub const PLANT_INFO: &str = "plant_info";
 /// Plant -> controller, monitors: `PlantTiming`.
 pub const PLANT_TIMING: &str = "plant_timing";
