@@ -1,15 +1,13 @@
-//! `armctl conformance` against real plants: plant-sim-node passes; a bridge written here, with
-//! one deliberate defect at a time, fails exactly the checks its defect breaks (and passes with
-//! none, so the failures are the defects', not the harness's).
+//! `armctl conformance` against real plants: plant-sim-node passes; a bridge written in the test
+//! (tests/common/fake_bridge.rs), with one deliberate defect at a time, fails exactly the checks
+//! its defect breaks (and passes with none, so the failures are the defects', not the harness's).
 
 mod common;
+use common::fake_bridge::{link1_info, Defect};
 use common::*;
-use msgs::{name32, names, pack, state_flags, JointState, PlantInfo, PlantTiming, TorqueCommand};
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use transport::clock::{now_ns, sleep_until};
-use transport::ipc::Endpoint;
 
 /// `armctl conformance` on `inst`; returns (passed, stdout, the JSON report).
 fn conformance(inst: &str, tag: &str) -> (bool, String, serde_json::Value) {
@@ -72,113 +70,12 @@ fn plant_sim_node_conforms() {
     assert_no_leftovers(&inst);
 }
 
-/// What the hand-written bridge gets wrong.
-#[derive(Clone, Copy, PartialEq, Debug)]
-enum Defect {
-    None,
-    /// Never engages a watchdog: keeps applying the last command and never flags it.
-    NoWatchdog,
-    /// Applies whatever arrives: NaN, wrong DOF, future and stale states.
-    AcceptsEverything,
-    /// Publishes every second period while declaring the full rate.
-    HalfRate,
-    /// Re-sends every 10th sequence number.
-    RepeatsSeq,
-}
-
-/// A 1-DOF bridge speaking the contract from this test process, with `defect`.
-fn bridge(inst: String, defect: Defect, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
-    std::thread::spawn(move || {
-        let ep = Endpoint::new(&inst, "plant").unwrap();
-        let state = ep.publisher::<JointState>(names::JOINT_STATE).unwrap();
-        let info_pub = ep.publisher::<PlantInfo>(names::PLANT_INFO).unwrap();
-        let timing = ep.publisher::<PlantTiming>(names::PLANT_TIMING).unwrap();
-        let commands = ep.subscriber::<TorqueCommand>(names::TORQUE_COMMAND).unwrap();
-        let period = 1_000_000u64;
-        let timeout = 5 * period;
-        let info = PlantInfo {
-            wire_version: msgs::WIRE_VERSION,
-            dof: 1,
-            rate_hz: 1000.0,
-            model: name32("link1"),
-            command_timeout_ns: timeout,
-            lockstep: 0,
-            _reserved: 0,
-        };
-        let (mut q, mut qd, mut tau) = (0.0f64, 0.0f64, 0.0f64);
-        let (mut seq, mut n, mut applied, mut rejected, mut timeouts) = (0u64, 0u64, 0u64, 0u64, 0u64);
-        let mut last_valid: Option<u64> = None;
-        let mut last = (0u64, 0u64);
-        let mut t = now_ns() + period;
-        while !stop.load(Ordering::Relaxed) {
-            sleep_until(t);
-            let now = now_ns();
-            commands
-                .drain(|c| {
-                    let ok = c.dof == 1
-                        && c.tau[1..].iter().all(|x| *x == 0.0)
-                        && c.tau[0].is_finite()
-                        && c.state_seq <= last.0
-                        && c.state_stamp_ns <= last.1
-                        && last.1 - c.state_stamp_ns <= 100_000_000;
-                    if ok || defect == Defect::AcceptsEverything {
-                        tau = c.tau[0];
-                        last_valid = Some(now);
-                        applied += 1;
-                    } else {
-                        rejected += 1;
-                    }
-                })
-                .unwrap();
-            let timed_out = defect != Defect::NoWatchdog && last_valid.is_none_or(|l| now - l > timeout);
-            let u = if timed_out { 0.0 } else { tau };
-            timeouts += u64::from(timed_out);
-            // A damped unit mass: q'' = u - q'.
-            qd += (u - qd) * 1e-3;
-            q += qd * 1e-3;
-            n += 1;
-            if defect != Defect::HalfRate || n % 2 == 0 {
-                let flags = state_flags::HAS_MEASURED_TORQUE | if timed_out { state_flags::COMMAND_TIMEOUT } else { 0 };
-                let s = JointState {
-                    seq,
-                    stamp_ns: t,
-                    dof: 1,
-                    flags,
-                    q: pack(&[q]),
-                    qd: pack(&[if qd.is_finite() { qd } else { 0.0 }]),
-                    tau_measured: pack(&[u]),
-                };
-                last = (seq, t);
-                state.send_and_notify(s).unwrap();
-                if !(defect == Defect::RepeatsSeq && n % 10 == 0) {
-                    seq += 1;
-                }
-            }
-            if n % 20 == 0 {
-                info_pub.send(info).unwrap();
-                timing
-                    .send(PlantTiming {
-                        seq: n / 20,
-                        stamp_ns: now_ns(),
-                        states: seq,
-                        commands: applied,
-                        rejected_commands: rejected,
-                        timeout_periods: timeouts,
-                        ..Default::default()
-                    })
-                    .unwrap();
-            }
-            t += period;
-        }
-    })
-}
-
 /// Run the conformance check on the bridge with `defect`; returns the names of failed checks.
 fn check_bridge(defect: Defect) -> (Vec<String>, String) {
     let tag = format!("conf-{defect:?}").to_lowercase();
     let inst = instance(&tag);
     let stop = Arc::new(AtomicBool::new(false));
-    let h = bridge(inst.clone(), defect, stop.clone());
+    let h = common::fake_bridge::spawn(inst.clone(), defect, |_| link1_info(), stop.clone());
     let (_, out, v) = conformance(&inst, &tag);
     stop.store(true, Ordering::Relaxed);
     h.join().unwrap();

@@ -397,3 +397,56 @@ fn two_runs_cannot_share_a_run_directory() {
         text(&o)
     );
 }
+
+#[test]
+fn controller_goes_safe_while_the_plant_announces_another_arm() {
+    use common::fake_bridge::{link1_info, Defect};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let inst = instance("plant-changed");
+    let out = out_dir("plant-changed");
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    // The right arm, except from 1.5 s to 2.0 s when it announces another model.
+    let announce = |t: f64| {
+        let mut i = link1_info();
+        if (1.5..2.0).contains(&t) {
+            i.model = msgs::name32("lewis");
+        }
+        i
+    };
+    let bridge = common::fake_bridge::spawn(inst.clone(), Defect::None, announce, stop.clone());
+    let o = Command::new(CONTROLLER)
+        .args([
+            "--config",
+            scenario("pendulum_slotine_li.toml").to_str().unwrap(),
+            "--instance",
+            &inst,
+        ])
+        .args(["--duration", "3.5", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    stop.store(true, Ordering::Relaxed);
+    bridge.join().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s = read_summary(&out);
+    let ev = events(&s);
+    let kinds: Vec<&str> = ev.iter().map(|e| e.1.as_str()).collect();
+    let at = |k: &str| {
+        kinds
+            .iter()
+            .position(|x| *x == k)
+            .unwrap_or_else(|| panic!("no {k} event: {ev:?}"))
+    };
+    let (changed, restored) = (at("plant_changed"), at("plant_restored"));
+    assert!(changed < restored, "{ev:?}");
+    assert!(
+        ev[changed..restored]
+            .iter()
+            .any(|e| e.1 == "safe" && e.2 == "plant changed its announcement"),
+        "{ev:?}"
+    );
+    assert!(ev[restored..].iter().any(|e| e.1 == "resumed"), "{ev:?}");
+    let held_ms = (ev[restored].0 - ev[changed].0) as f64 / 1e6;
+    assert!((300.0..2000.0).contains(&held_ms), "safe for {held_ms} ms: {ev:?}");
+    assert_eq!(s["safety"]["plant_changes"], 1);
+    assert_no_leftovers(&inst);
+}

@@ -2,6 +2,8 @@
 
 #![allow(dead_code)]
 
+pub mod fake_bridge;
+
 use serde_json::Value;
 use std::io::Read;
 use std::path::{Path, PathBuf};

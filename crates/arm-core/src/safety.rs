@@ -140,6 +140,9 @@ pub enum SafeReason {
     Estimates = 3,
     /// The law produced a non-finite torque.
     NonFiniteTorque = 4,
+    /// The plant's announcement (PlantInfo) changed from the one accepted at start: it is no
+    /// longer the arm of the scenario. Latched until the accepted announcement returns.
+    PlantChanged = 5,
 }
 
 impl SafeReason {
@@ -149,6 +152,7 @@ impl SafeReason {
             SafeReason::BadState => "rejected state",
             SafeReason::Estimates => "estimates out of bounds",
             SafeReason::NonFiniteTorque => "non-finite torque",
+            SafeReason::PlantChanged => "plant changed its announcement",
         }
     }
 }

@@ -23,6 +23,8 @@ pub enum Event {
     Resumed { at_ns: u64 },
     Rejected { at_ns: u64, seq: u64, why: Rejection },
     PlantRestarted { at_ns: u64, seq: u64 },
+    PlantChanged { at_ns: u64 },
+    PlantRestored { at_ns: u64 },
 }
 
 /// An event as kept in summary.json.
@@ -44,6 +46,8 @@ pub struct SafetyReport {
     pub torque_clipped_ticks: u64,
     pub torque_rate_clipped_ticks: u64,
     pub plant_restarts: u64,
+    /// Times the plant's announcement changed from the accepted one.
+    pub plant_changes: u64,
     pub events_dropped: u64,
     /// "normal" or the reason of the safe state at the end.
     pub final_state: String,
@@ -61,6 +65,8 @@ pub struct Guard<const N: usize> {
     stale_run: u32,
     last_seq: Option<u64>,
     last_stamp: u64,
+    /// The plant's current announcement differs from the accepted one.
+    plant_changed: bool,
     pub report: SafetyReport,
     tx: rtrb::Producer<Event>,
     logger: Option<JoinHandle<Vec<LoggedEvent>>>,
@@ -83,6 +89,14 @@ fn log(e: &Event) -> LoggedEvent {
         Event::PlantRestarted { at_ns, seq } => {
             tracing::warn!("the plant restarted (its seq went back to {seq} with a newer stamp): accepting it");
             (at_ns, "plant_restarted", format!("seq {seq}"))
+        }
+        Event::PlantChanged { at_ns } => {
+            tracing::error!("the plant's announcement changed (PlantInfo differs from the one accepted at start): safe until it is restored");
+            (at_ns, "plant_changed", String::new())
+        }
+        Event::PlantRestored { at_ns } => {
+            tracing::warn!("the plant announces the accepted PlantInfo again");
+            (at_ns, "plant_restored", String::new())
         }
     };
     LoggedEvent { at_ns, kind, detail }
@@ -131,6 +145,7 @@ impl<const N: usize> Guard<N> {
             stale_run: 0,
             last_seq: None,
             last_stamp: 0,
+            plant_changed: false,
             report: SafetyReport::default(),
             tx,
             logger: Some(logger),
@@ -175,8 +190,11 @@ impl<const N: usize> Guard<N> {
                 self.last_seq = Some(js.seq);
                 self.last_stamp = js.stamp_ns;
                 self.stale_run = 0;
-                let t = self.supervisor.good_sample();
-                self.transition(t, now);
+                // A changed plant keeps the controller safe whatever its samples look like.
+                if !self.plant_changed {
+                    let t = self.supervisor.good_sample();
+                    self.transition(t, now);
+                }
                 true
             }
             Err(why) => {
@@ -201,6 +219,24 @@ impl<const N: usize> Guard<N> {
             self.report.stale_faults += 1;
             let t = self.supervisor.fault(SafeReason::Stale);
             self.transition(t, now);
+        }
+    }
+
+    /// The plant's latest announcement matches the accepted one (`true`) or not: a change makes
+    /// the controller safe until the accepted announcement returns (then the normal resume rule).
+    #[inline]
+    pub fn plant_announced(&mut self, matches: bool, now: u64) {
+        if matches == !self.plant_changed {
+            return;
+        }
+        self.plant_changed = !matches;
+        if self.plant_changed {
+            self.report.plant_changes += 1;
+            self.event(Event::PlantChanged { at_ns: now });
+            let t = self.supervisor.fault(SafeReason::PlantChanged);
+            self.transition(t, now);
+        } else {
+            self.event(Event::PlantRestored { at_ns: now });
         }
     }
 

@@ -86,7 +86,7 @@ impl ModelVisitor for Runner<'_> {
             plant_timing: ep.subscriber(names::PLANT_TIMING)?,
             plant_info: ep.subscriber(names::PLANT_INFO)?,
         };
-        handshake(
+        let plant_info = handshake(
             &io.plant_info,
             s,
             N,
@@ -154,6 +154,7 @@ impl ModelVisitor for Runner<'_> {
             t_last: 0.0,
             clipped: false,
             stale: false,
+            plant_info,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
@@ -258,6 +259,8 @@ struct Controller<const N: usize> {
     clipped: bool,
     /// The last tick found no new joint state (it reused the previous one).
     stale: bool,
+    /// The announcement accepted by the handshake.
+    plant_info: PlantInfo,
 }
 
 impl<const N: usize> Controller<N> {
@@ -432,6 +435,9 @@ impl<const N: usize> Controller<N> {
             if let Some(pt) = self.io.plant_timing.latest()? {
                 self.plant_timing = Some(pt);
             }
+            if let Some(pi) = self.io.plant_info.latest()? {
+                self.guard.plant_announced(pi == self.plant_info, wake);
+            }
             last_seq = Some(js.seq);
             if js.flags & msgs::state_flags::END_OF_RUN != 0 {
                 return Ok("end_of_run");
@@ -569,6 +575,9 @@ impl<const N: usize> Controller<N> {
             self.tick(&js, t, now, lateness, age)?;
             if let Some(pt) = self.io.plant_timing.latest()? {
                 self.plant_timing = Some(pt);
+            }
+            if let Some(pi) = self.io.plant_info.latest()? {
+                self.guard.plant_announced(pi == self.plant_info, now);
             }
             if t >= s.duration_s {
                 return Ok("duration");
@@ -728,6 +737,7 @@ mod alloc_tests {
                 t_last: 0.0,
                 clipped: false,
                 stale: false,
+                plant_info: PlantInfo::default(),
             };
             let mut js = JointState {
                 dof: N as u32,
