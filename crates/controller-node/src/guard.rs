@@ -226,7 +226,7 @@ impl<const N: usize> Guard<N> {
     /// the controller safe until the accepted announcement returns (then the normal resume rule).
     #[inline]
     pub fn plant_announced(&mut self, matches: bool, now: u64) {
-        if matches == !self.plant_changed {
+        if matches != self.plant_changed {
             return;
         }
         self.plant_changed = !matches;
