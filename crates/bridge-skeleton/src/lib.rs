@@ -1,0 +1,148 @@
+//! A minimal bridge to start a new arm from. It speaks the plant side of the wire contract
+//! (docs/WIRE.md) through `bridge-kit` and drives any [`Hardware`]: replace
+//! [`hardware::SimulatedLink`] with your SDK, set [`ARM`] to your arm, and run `armctl
+//! conformance` against it (docs/BRIDGE.md).
+//!
+//! Per period, on absolute CLOCK_MONOTONIC deadlines: read the arm, take the newest valid
+//! command, let the watchdog decide the torque (brakes before the first command; the safe action
+//! after `command_timeout`), clip it at the arm's limits, write it, and publish the state.
+
+pub mod hardware;
+
+use anyhow::Result;
+use bridge_kit::{CommandCheck, PlantPorts, PlantSide, Transition, Watchdog};
+use clap::Parser;
+pub use hardware::{Hardware, Sample, SimulatedLink};
+use msgs::{pack, state_flags, JointState, PlantInfo, MAX_DOF};
+use scenario::WatchdogAction;
+use std::process::ExitCode;
+use transport::clock::{now_ns, Schedule, WaitStrategy};
+use transport::process::StopFlag;
+
+/// What the bridge announces and how it protects the arm: edit for your arm.
+pub struct ArmSpec {
+    /// The `arm.model` of the controller's scenario (the handshake compares it).
+    pub model: &'static str,
+    pub rate_hz: f64,
+    /// No valid command for this long: the watchdog action.
+    pub command_timeout_ns: u64,
+    /// Commands answering older states are rejected (at most 1 s by the contract).
+    pub max_command_age_ns: u64,
+    pub watchdog: WatchdogAction,
+    /// Per joint, for `WatchdogAction::Damping`: tau = -d q', N m s/rad.
+    pub damping: &'static [f64],
+}
+
+/// The arm of this skeleton: the simulated 1-DOF link.
+pub const ARM: ArmSpec = ArmSpec {
+    model: "link1",
+    rate_hz: 1000.0,
+    command_timeout_ns: 5_000_000,
+    max_command_age_ns: 100_000_000,
+    watchdog: WatchdogAction::Damping,
+    damping: &[2.0],
+};
+
+#[derive(Debug, Parser)]
+#[command(name = "bridge-skeleton", about = "Minimal armctl bridge (simulated 1-DOF link)")]
+pub struct Args {
+    /// Instance name: services live under armctl/<instance>/.
+    #[arg(long, default_value = "default")]
+    pub instance: String,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long, value_parser = transport::process::positive_seconds)]
+    pub duration: Option<f64>,
+}
+
+pub fn main() -> ExitCode {
+    main_with(std::env::args_os())
+}
+
+pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    let args = Args::parse_from(argv);
+    transport::process::init_logging("bridge-skeleton");
+    let stop = match transport::process::stop_flag_or_exit("bridge-skeleton") {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let result = run(&args, &ARM, SimulatedLink::new(ARM.rate_hz), &stop);
+    transport::process::finish("bridge-skeleton", result.map(|n| format!("bridge done: {n} states published")))
+}
+
+/// The bridge loop, until `stop` or the duration.
+pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H, stop: &StopFlag) -> Result<u64> {
+    let period = (1e9 / arm.rate_hz) as u64;
+    let info = PlantInfo {
+        wire_version: msgs::WIRE_VERSION,
+        dof: N as u32,
+        rate_hz: arm.rate_hz,
+        model: msgs::name32(arm.model),
+        command_timeout_ns: arm.command_timeout_ns,
+        lockstep: 0,
+        _reserved: 0,
+    };
+    let mut side = PlantSide::new(
+        PlantPorts::open(&args.instance, "plant")?,
+        info,
+        CommandCheck::new(N, arm.max_command_age_ns),
+        Watchdog::new(N, arm.command_timeout_ns, arm.watchdog, arm.damping),
+    );
+    hw.brakes(true)?;
+    side.announce()?;
+    tracing::info!(instance = %args.instance, "bridge up: {} with {N} joints at {} Hz; brakes on until the first command", arm.model, arm.rate_hz);
+    let limit = hw.torque_limit();
+    let start = now_ns();
+    let end = args.duration.map(|d| start + (d * 1e9) as u64);
+    let mut sched = Schedule::starting_at(start + period, period);
+    while !stop.is_set() {
+        let wake = sched.wait_with(WaitStrategy::Block);
+        if end.is_some_and(|e| wake.now_ns >= e) {
+            break;
+        }
+        side.stats.lateness.record(wake.now_ns.saturating_sub(wake.deadline_ns));
+        let sample = hw.read()?;
+        // The contract's clock: CLOCK_MONOTONIC when q was sampled. An SDK with its own clock
+        // is converted here, never in the controller.
+        let stamp = now_ns();
+        if let Some(c) = side.poll_commands()?.last() {
+            side.take(c, stamp);
+        }
+        match side.update_watchdog(stamp) {
+            Some(Transition::BrakesReleased) => hw.brakes(false)?,
+            Some(Transition::Engaged) | Some(Transition::Released) | None => {}
+        }
+        let mut tau = [0.0; N];
+        let mut saturated = false;
+        if !side.watchdog.braked() {
+            let out = side.watchdog.output(&sample.qd);
+            for j in 0..N {
+                tau[j] = out[j].clamp(-limit[j], limit[j]);
+                saturated |= tau[j] != out[j];
+            }
+        }
+        hw.write(&tau)?;
+        let mut flags = side.watchdog.state_flags();
+        if saturated {
+            flags |= state_flags::TORQUE_SATURATED;
+        }
+        let measured = sample.tau.map(|t| {
+            flags |= state_flags::HAS_MEASURED_TORQUE;
+            pack::<MAX_DOF>(&t)
+        });
+        side.publish(JointState {
+            seq: 0, // set by publish
+            stamp_ns: stamp,
+            dof: N as u32,
+            flags,
+            q: pack(&sample.q),
+            qd: pack(&sample.qd),
+            tau_measured: measured.unwrap_or([0.0; MAX_DOF]),
+        })?;
+    }
+    // Leave the arm safe: no torque, brakes on.
+    hw.write(&[0.0; N])?;
+    hw.brakes(true)?;
+    side.finish();
+    tracing::info!("{}", side.stats.line());
+    Ok(side.stats.states)
+}
