@@ -17,6 +17,14 @@ use std::time::{Duration, Instant};
 
 const SCENARIO: &str = "pendulum_slotine_li.toml";
 
+/// The two runs of this file take turns: a lockstep run keeps both cores busy, which would
+/// starve a real-time run beside it on a 2-core machine.
+static ONE_RUN_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_run_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_RUN_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
@@ -187,6 +195,7 @@ fn trace(dir: &Path) -> Vec<Vec<f64>> {
 #[test]
 fn lockstep_python_bridge_tracks_like_plant_sim_node() {
     let python = venv_python();
+    let _turn = one_run_at_a_time();
     let secs = "10";
     let cfg = scenario(SCENARIO);
     let common = ["--config", cfg.to_str().unwrap(), "--lockstep", "--duration", secs];
@@ -275,6 +284,7 @@ fn lockstep_python_bridge_tracks_like_plant_sim_node() {
 #[test]
 fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     let python = venv_python();
+    let _turn = one_run_at_a_time();
     let cfg = scenario(SCENARIO);
     let out = out_dir("pyb-rt");
     let inst = instance("pyb-rt");
@@ -325,7 +335,8 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     let (tp, max_err) = (tail(&s), nums(&s["tracking"]["max_abs_rad"])[0]);
     assert!(
         tp < 0.5 * max_err && tp < 0.05,
-        "tail max |q~| {tp} rad, max {max_err} rad"
+        "tail max |q~| {tp} rad, max {max_err} rad; stale {stale}/{ticks}, stalls {}, bridge {b}",
+        s["stalls"]
     );
     assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
     eprintln!(

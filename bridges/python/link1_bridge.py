@@ -53,9 +53,20 @@ except ImportError as e:  # pragma: no cover - depends on the environment
 PROG = "link1_bridge"
 DOF = 1
 MODEL = "link1"
+# The Rust side pins iceoryx2 = "=0.10.0"; another version fails with VersionMismatch.
+IOX2_VERSION = "0.10.0"
 TIMING_EVERY = 20  # states between PlantInfo / PlantTiming (50 Hz at 1 kHz)
 # Course values of source 001 (arm_core::model::Link1::course), used when plant.theta is absent.
 COURSE_THETA = (0.3, 0.1, 2.943)
+
+
+def iox2_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("iceoryx2")
+    except Exception:
+        return "?"
 
 
 def log(msg: str) -> None:
@@ -77,6 +88,15 @@ class _Timespec(ctypes.Structure):
 _libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
 _libc.clock_nanosleep.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.POINTER(_Timespec), ctypes.c_void_p]
 _libc.clock_nanosleep.restype = ctypes.c_int
+
+
+PR_SET_TIMERSLACK = 29
+
+
+def set_timer_slack_ns(ns: int) -> bool:
+    """The kernel delays timer wake-ups by the thread's slack (50 us by default) to batch them;
+    the Rust nodes set it to 1 ns, and so does the bridge in real time."""
+    return _libc.prctl(PR_SET_TIMERSLACK, ctypes.c_ulong(ns), 0, 0, 0) == 0
 
 
 def now_ns() -> int:
@@ -221,7 +241,9 @@ def load_config(path: Path) -> PlantConfig:
     if any(k in cond for k in ("disturbance", "parameter_change")) or any(
         float(cond.get(k, 0.0)) > 0.0 for k in ("noise_q_std", "noise_qd_std")
     ):
-        raise ValueError(f"{path}: [conditions] (noise, disturbances, parameter changes) are not modelled by this bridge")
+        raise ValueError(
+            f"{path}: [conditions] (noise, disturbances, parameter changes) are not modelled by this bridge"
+        )
     run = raw.get("run", {})
     rate_hz = float(run.get("rate_hz", 1000.0))
     if not (math.isfinite(rate_hz) and rate_hz > 0):
@@ -659,12 +681,12 @@ class Plant:
 
 def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
-    ap.add_argument("--config", required=True, type=Path, help="scenario file (TOML), e.g. config/pendulum_slotine_li.toml")
+    ap.add_argument("--config", required=True, type=Path, help="scenario file (TOML), the controller's")
     ap.add_argument("--instance", default="default", help="services live under armctl/<instance>/")
     ap.add_argument("--lockstep", action="store_true", help="wait for the answer to each state (deterministic)")
     ap.add_argument("--duration", type=float, help="run length, s (lockstep: simulated; real time: wall)")
-    ap.add_argument("--peer-timeout", type=float, default=30.0, help="lockstep: give up after this long without an answer, s")
-    ap.add_argument("--fifo-priority", type=int, help="real time: run under SCHED_FIFO with this priority (needs privileges)")
+    ap.add_argument("--peer-timeout", type=float, default=30.0, help="lockstep: give up after this long unanswered, s")
+    ap.add_argument("--fifo-priority", type=int, help="real time: SCHED_FIFO with this priority (needs privileges)")
     ap.add_argument("--json-summary", type=Path, help="write the final counters and latencies (ns) to this file")
     a = ap.parse_args(argv)
     try:
@@ -686,6 +708,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
 
+    if not a.lockstep and not set_timer_slack_ns(1):
+        log("could not set the timer slack to 1 ns; wake-ups may be up to 50 us late")
     if a.fifo_priority is not None and not a.lockstep:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(a.fifo_priority))
@@ -693,6 +717,13 @@ def main(argv: Optional[list[str]] = None) -> int:
         except OSError as e:
             log(f"SCHED_FIFO {a.fifo_priority} refused ({e}); running with normal scheduling")
 
+    if iox2_version() != IOX2_VERSION:
+        print(
+            f"{PROG}: iceoryx2 {iox2_version()} is installed; every process must use exactly {IOX2_VERSION} "
+            "(pip install -r bridges/python/requirements.txt)",
+            file=sys.stderr,
+        )
+        return 2
     io = Io(a.instance)
     code = 0
     plant = Plant(cfg, io, a.lockstep, lambda: stopping)
@@ -700,7 +731,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         mode = "lockstep" if a.lockstep else "realtime"
         log(
             f"plant up on instance {a.instance} ({mode}): {MODEL}, {cfg.rate_hz} Hz, {cfg.substeps} RK4 substeps, "
-            f"theta = (I {cfg.inertia}, F {cfg.friction}, mgd {cfg.mgd}), iceoryx2 {getattr(iox2, '__version__', '0.10')}"
+            f"theta = (I {cfg.inertia}, F {cfg.friction}, mgd {cfg.mgd}), iceoryx2 {iox2_version()}"
         )
         # No cyclic-GC pauses inside the loop: its objects are freed by reference counting.
         gc.collect()
