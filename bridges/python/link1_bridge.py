@@ -588,9 +588,6 @@ class Plant:
         instant it was sent (its stamp), and publish the state of t_k stamped t_k."""
         period_ns = self.c.period_ns
         max_step = period_ns // max(self.c.substeps, 1)
-        start = now_ns()
-        next_deadline = start + period_ns
-        sim_ns = next_deadline
         tau = 0.0
         applied = 0.0
         last_cmd_ns: Optional[int] = None
@@ -599,6 +596,9 @@ class Plant:
         end_ns = None if end_s is None else int(end_s * 1e9)
         self.io.send(self.io.info_pub, self.io.info_ev, self.info)
         log("brakes on: holding q0 until the first command arrives")
+        start = now_ns()
+        next_deadline = start + period_ns
+        sim_ns = next_deadline
         while not self.stop():
             # The schedule (transport::clock::Schedule): a wake-up more than a period late skips
             # the deadlines in between and counts them as missed.
