@@ -5,45 +5,8 @@
 mod common;
 use common::fake_bridge::{link1_info, Defect};
 use common::*;
-use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-
-/// `armctl conformance` on `inst`; returns (passed, stdout, the JSON report).
-fn conformance(inst: &str, tag: &str) -> (bool, String, serde_json::Value) {
-    let json = out_dir(tag).join("conformance.json");
-    let o = Command::new(ARMCTL)
-        .args([
-            "conformance",
-            "--instance",
-            inst,
-            "--idle",
-            "0.5",
-            "--json",
-            json.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let report = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("no report ({e})\n{}", text(&o)));
-    let v: serde_json::Value = serde_json::from_str(&report).unwrap();
-    assert_eq!(
-        v["pass"].as_bool(),
-        Some(o.status.success()),
-        "exit code and report disagree\n{}",
-        text(&o)
-    );
-    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), v)
-}
-
-fn failed_checks(v: &serde_json::Value) -> Vec<String> {
-    v["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|c| c["pass"] == false)
-        .map(|c| c["name"].as_str().unwrap().to_string())
-        .collect()
-}
 
 #[test]
 fn plant_sim_node_conforms() {
@@ -67,6 +30,23 @@ fn plant_sim_node_conforms() {
         "plant-sim-node fails the conformance check:\n{out}\nplant log:\n{log}"
     );
     assert!(v["checks"].as_array().unwrap().len() >= 16, "{out}");
+    assert_no_leftovers(&inst);
+}
+
+#[test]
+fn the_bridge_skeleton_conforms() {
+    let inst = instance("conf-skeleton");
+    let mut bridge = spawn(SKELETON, &["--instance", &inst, "--duration", "30"]);
+    wait_alive(&inst, "plant");
+    let (pass, out, _) = conformance(&inst, "conf-skeleton");
+    let log = term(&mut bridge);
+    assert!(
+        pass,
+        "bridge-skeleton fails the conformance check:
+{out}
+bridge log:
+{log}"
+    );
     assert_no_leftovers(&inst);
 }
 

@@ -348,6 +348,32 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     );
 }
 
+/// The Python bridge passes `armctl conformance` (rejections, watchdog, rate, handshake).
+#[test]
+fn python_bridge_conforms() {
+    let python = venv_python();
+    let _turn = one_run_at_a_time();
+    let cfg = scenario(SCENARIO);
+    let out = out_dir("pyb-conf");
+    let inst = instance("pyb-conf");
+    let bridge = spawn_plant(
+        &python,
+        &[&bridge_script()],
+        &["--config", cfg.to_str().unwrap(), "--instance", &inst],
+        &out,
+        "bridge",
+    );
+    let (pass, report, _) = conformance(&inst, "pyb-conf");
+    bridge.signal(libc::SIGTERM);
+    let (st, log) = bridge.wait(Duration::from_secs(10));
+    assert!(
+        pass,
+        "the Python bridge fails the conformance check:\n{report}\nbridge log:\n{log}"
+    );
+    assert!(st.success(), "{st}\n{log}");
+    assert_no_leftovers(&inst);
+}
+
 /// The bridge refuses a scenario whose arm it does not simulate, before touching iceoryx2.
 #[test]
 fn bridge_refuses_other_arms() {

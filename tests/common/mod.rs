@@ -14,6 +14,7 @@ pub const ARMCTL: &str = env!("CARGO_BIN_EXE_armctl");
 pub const CONTROLLER: &str = env!("CARGO_BIN_EXE_controller-node");
 pub const PLANT: &str = env!("CARGO_BIN_EXE_plant-sim-node");
 pub const MONITOR: &str = env!("CARGO_BIN_EXE_monitor");
+pub const SKELETON: &str = env!("CARGO_BIN_EXE_bridge-skeleton");
 
 /// A unique instance name per test and process, so parallel tests never see each other.
 pub fn instance(tag: &str) -> String {
@@ -119,4 +120,40 @@ pub fn wait_alive(inst: &str, role: &str) {
         assert!(t0.elapsed() < Duration::from_secs(20), "{role} did not start");
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// `armctl conformance` on `inst`; returns (passed, stdout, the JSON report).
+pub fn conformance(inst: &str, tag: &str) -> (bool, String, serde_json::Value) {
+    let json = out_dir(tag).join("conformance.json");
+    let o = Command::new(ARMCTL)
+        .args([
+            "conformance",
+            "--instance",
+            inst,
+            "--idle",
+            "0.5",
+            "--json",
+            json.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let report = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("no report ({e})\n{}", text(&o)));
+    let v: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(
+        v["pass"].as_bool(),
+        Some(o.status.success()),
+        "exit code and report disagree\n{}",
+        text(&o)
+    );
+    (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned(), v)
+}
+
+pub fn failed_checks(v: &serde_json::Value) -> Vec<String> {
+    v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["pass"] == false)
+        .map(|c| c["name"].as_str().unwrap().to_string())
+        .collect()
 }

@@ -66,7 +66,10 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         Err(code) => return code,
     };
     let result = run(&args, &ARM, SimulatedLink::new(ARM.rate_hz), &stop);
-    transport::process::finish("bridge-skeleton", result.map(|n| format!("bridge done: {n} states published")))
+    transport::process::finish(
+        "bridge-skeleton",
+        result.map(|n| format!("bridge done: {n} states published")),
+    )
 }
 
 /// The bridge loop, until `stop` or the duration.
