@@ -60,6 +60,7 @@ fn main() -> ExitCode {
             launch::PLANT => Some(plant_sim_node::main_with),
             launch::CONTROLLER => Some(controller_node::main_with),
             launch::MONITOR => Some(monitor::main_with),
+            "bridge-skeleton" => Some(bridge_skeleton::main_with),
             _ => None,
         };
         if let Some(run) = run {

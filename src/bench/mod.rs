@@ -7,7 +7,10 @@
 //! - `loop`: a bare reference loop (same clock, settings and wait, no work) alternated with the
 //!   full controller loop against the plant; lateness and period of both and their ratio.
 //! - `lockstep`: simulated seconds per wall second, per wait strategy.
+//! - `bridges`: the controller against each plant chain (plant-sim-node, bridge-skeleton, the
+//!   Python bridge, the UDP chain), alternated: what each bridge adds to the loop.
 
+mod bridges;
 pub mod compute;
 pub mod ipc_raw;
 mod runs;
@@ -52,6 +55,26 @@ pub enum BenchCmd {
         #[arg(long, default_value = "block")]
         wait: WaitStrategy,
         #[arg(long, default_value = "out/bench/loop.json")]
+        out: PathBuf,
+    },
+    /// The controller against each plant chain, alternated: sensor-to-actuation and state age.
+    Bridges {
+        /// A link1 scenario runs every chain; other arms run plant-sim-node and the UDP chain.
+        #[arg(long, default_value = "config/pendulum_slotine_li.toml")]
+        scenario: PathBuf,
+        /// Seconds per chain and round.
+        #[arg(long, default_value_t = 10.0, value_parser = transport::process::positive_seconds)]
+        seconds: f64,
+        #[arg(long, default_value_t = 2)]
+        rounds: u32,
+        /// Chains: sim, skeleton, python, udp.
+        #[arg(long, default_value = "sim,skeleton,python,udp")]
+        chains: String,
+        /// A python with iceoryx2==0.10.0 for the Python bridge [default: the test venv,
+        /// target/tmp/python-bridge-venv/bin/python, if it exists].
+        #[arg(long)]
+        python: Option<PathBuf>,
+        #[arg(long, default_value = "out/bench/bridges.json")]
         out: PathBuf,
     },
     /// Simulated seconds per wall second in lockstep, per wait strategy.
@@ -140,6 +163,19 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
             print!("{text}");
             write_json(&out, &v).map(|_| out)
         }),
+        BenchCmd::Bridges {
+            scenario,
+            seconds,
+            rounds,
+            chains,
+            python,
+            out,
+        } => bridge_chains(&scenario, &chains, python).and_then(|(chains, python)| {
+            bridges::run(&scenario, &chains, seconds, rounds, python.as_deref()).and_then(|(text, v)| {
+                print!("{text}");
+                write_json(&out, &v).map(|_| out)
+            })
+        }),
         BenchCmd::Lockstep {
             scenario,
             runs: n,
@@ -167,4 +203,49 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
 /// Percentiles of a summary.json timing entry, in us.
 fn us(v: &Value) -> Value {
     json!({ "p50": v["p50"], "p99": v["p99"], "p999": v["p999"], "max": v["max"], "count": v["count"] })
+}
+
+/// The chains to run: those that can drive the scenario's arm (the skeleton and the Python
+/// bridge simulate link1 only), the Python one only with a python that has iceoryx2.
+fn bridge_chains(
+    scenario: &std::path::Path,
+    list: &str,
+    python: Option<PathBuf>,
+) -> Result<(Vec<bridges::Chain>, Option<PathBuf>), String> {
+    use bridges::Chain;
+    let s = scenario::load(scenario).map_err(|e| e.to_string())?;
+    let link1 = s.arm.name() == "link1" && s.rate_hz == 1000.0;
+    let python = python.or_else(|| {
+        let venv = PathBuf::from("target/tmp/python-bridge-venv/bin/python");
+        venv.exists().then_some(venv)
+    });
+    let mut out = Vec::new();
+    for name in list.split(',').map(str::trim) {
+        let c = match name {
+            "sim" => Chain::Sim,
+            "skeleton" => Chain::Skeleton,
+            "python" => Chain::Python,
+            "udp" => Chain::Udp,
+            other => {
+                return Err(format!(
+                    "--chains: unknown chain {other:?}; expected sim, skeleton, python or udp"
+                ))
+            }
+        };
+        if matches!(c, Chain::Skeleton | Chain::Python) && !link1 {
+            eprintln!(
+                "armctl bench bridges: skipping {}: it simulates link1 at 1 kHz, the scenario is {} at {} Hz",
+                c.name(),
+                s.arm.name(),
+                s.rate_hz
+            );
+            continue;
+        }
+        if c == Chain::Python && python.is_none() {
+            eprintln!("armctl bench bridges: skipping the python bridge: give --python (a python with iceoryx2==0.10.0, see bridges/python/README.md)");
+            continue;
+        }
+        out.push(c);
+    }
+    Ok((out, python))
 }

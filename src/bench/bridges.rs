@@ -1,0 +1,238 @@
+//! `armctl bench bridges`: the same controller against each plant chain, alternated in one run,
+//! so what a bridge adds is read against plant-sim-node measured minutes apart on the same
+//! machine. Chains: plant-sim-node, bridge-skeleton, the Python bridge (needs a python with
+//! iceoryx2), and udp-sim-device + udp-bridge over loopback.
+
+use super::us;
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+/// One plant chain: the processes that stand in for the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Chain {
+    Sim,
+    Skeleton,
+    Python,
+    Udp,
+}
+
+impl Chain {
+    pub fn name(self) -> &'static str {
+        match self {
+            Chain::Sim => "plant-sim-node",
+            Chain::Skeleton => "bridge-skeleton",
+            Chain::Python => "python bridge",
+            Chain::Udp => "udp-bridge + udp-sim-device",
+        }
+    }
+}
+
+struct Running {
+    children: Vec<Child>,
+    udp_report: Option<PathBuf>,
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        for c in &mut self.children {
+            // SAFETY: kill(2) on our own child; SIGTERM lets it release its shared memory.
+            unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+        }
+        for c in &mut self.children {
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Two free loopback ports (bound and released: the OS will not hand them out again at once).
+fn free_ports() -> Result<(u16, u16), String> {
+    let a = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+    let b = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+    let port = |s: &UdpSocket| s.local_addr().map(|a| a.port()).map_err(|e| e.to_string());
+    Ok((port(&a)?, port(&b)?))
+}
+
+fn start(chain: Chain, scenario: &Path, inst: &str, python: Option<&Path>, dir: &Path) -> Result<Running, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
+    let cfg = scenario.to_str().ok_or("scenario path is not UTF-8")?;
+    let spawn = |program: &Path, args: &[&str], log: &str| -> Result<Child, String> {
+        let f = std::fs::File::create(dir.join(log)).map_err(|e| e.to_string())?;
+        Command::new(program)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(f)
+            .spawn()
+            .map_err(|e| format!("cannot start {}: {e}", program.display()))
+    };
+    let mut udp_report = None;
+    let children = match chain {
+        Chain::Sim => vec![spawn(
+            &exe,
+            &["plant-sim-node", "--config", cfg, "--instance", inst],
+            "plant.log",
+        )?],
+        Chain::Skeleton => vec![spawn(&exe, &["bridge-skeleton", "--instance", inst], "plant.log")?],
+        Chain::Python => {
+            let py = python.ok_or("no --python given")?;
+            let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/python/link1_bridge.py");
+            let script = script.to_str().ok_or("path is not UTF-8")?;
+            vec![spawn(py, &[script, "--config", cfg, "--instance", inst], "plant.log")?]
+        }
+        Chain::Udp => {
+            let (dev, br) = free_ports()?;
+            let (dev, br) = (format!("127.0.0.1:{dev}"), format!("127.0.0.1:{br}"));
+            let report = dir.join("device.json");
+            let rep = report.to_str().ok_or("path is not UTF-8")?.to_string();
+            let device = spawn(
+                &exe,
+                &[
+                    "udp-sim-device",
+                    "--config",
+                    cfg,
+                    "--listen",
+                    &dev,
+                    "--bridge",
+                    &br,
+                    "--report",
+                    &rep,
+                ],
+                "device.log",
+            )?;
+            let bridge = spawn(
+                &exe,
+                &[
+                    "udp-bridge",
+                    "--config",
+                    cfg,
+                    "--instance",
+                    inst,
+                    "--device",
+                    &dev,
+                    "--listen",
+                    &br,
+                ],
+                "bridge.log",
+            )?;
+            udp_report = Some(report);
+            vec![device, bridge]
+        }
+    };
+    Ok(Running { children, udp_report })
+}
+
+fn read_json(p: &Path) -> Result<Value, String> {
+    let t = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+    serde_json::from_str(&t).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// The controller for `seconds` against `chain`; the row of the table.
+fn measure(chain: Chain, scenario: &Path, seconds: f64, python: Option<&Path>, round: u32) -> Result<Value, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
+    let tag = format!(
+        "{}-{}-{round}",
+        std::process::id(),
+        chain.name().split(' ').next().unwrap_or("x")
+    );
+    let inst = format!("bench-bridges-{tag}");
+    let dir = std::env::temp_dir().join(format!("armctl-bench-bridges-{tag}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let running = start(chain, scenario, &inst, python, &dir)?;
+    let out = dir.join("ctl");
+    let o = Command::new(&exe)
+        .arg("controller-node")
+        .args(["--config", scenario.to_str().unwrap_or_default(), "--instance", &inst])
+        .args(["--duration", &seconds.to_string(), "--peer-timeout", "20", "--out"])
+        .arg(&out)
+        .output()
+        .map_err(|e| format!("cannot start controller-node: {e}"))?;
+    let udp_report = running.udp_report.clone();
+    drop(running); // SIGTERM the chain: the device writes its report on the way out
+    if !o.status.success() {
+        let logs: String = ["plant.log", "bridge.log", "device.log"]
+            .iter()
+            .filter_map(|l| std::fs::read_to_string(dir.join(l)).ok())
+            .collect();
+        return Err(format!(
+            "controller against {} failed: {}\n{logs}",
+            chain.name(),
+            String::from_utf8_lossy(&o.stderr)
+        ));
+    }
+    let s = read_json(&out.join("summary.json"))?;
+    std::thread::sleep(Duration::from_millis(100));
+    let device = udp_report.and_then(|p| read_json(&p).ok());
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(json!({
+        "chain": chain.name(),
+        "round": round,
+        "ticks": s["ticks"],
+        "missed_ticks": s["missed_ticks"],
+        "stale_ticks": s["stale_ticks"],
+        "tail_max_abs_rad": s["tracking"]["tail_max_abs_rad"],
+        "sensor_to_actuation_us": us(&s["timing"]["plant_sensor_to_actuation_us"]),
+        "state_age_us": us(&s["timing"]["state_age_us"]),
+        "device": device,
+    }))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// Every chain of `chains`, `rounds` times, alternated.
+pub fn run(
+    scenario: &Path,
+    chains: &[Chain],
+    seconds: f64,
+    rounds: u32,
+    python: Option<&Path>,
+) -> Result<(String, Value), String> {
+    let mut rows = Vec::new();
+    let mut t = String::from(
+        "round | chain                        | sensor-to-actuation p50 / p99 [us] | state age p50 / p99 [us] | stale | missed | tail max |q~| [rad]\n",
+    );
+    for round in 0..rounds {
+        for &c in chains {
+            let r = measure(c, scenario, seconds, python, round)?;
+            let (sa, age) = (&r["sensor_to_actuation_us"], &r["state_age_us"]);
+            let tail = r["tail_max_abs_rad"]
+                .as_array()
+                .map(|v| v.iter().map(|x| format!("{:.1e}", f(x))).collect::<Vec<_>>().join(", "))
+                .unwrap_or_default();
+            let _ = writeln!(
+                t,
+                "{round:5} | {:<28} | {:10.0} / {:10.0}         | {:7.0} / {:7.0}        | {:5} | {:6} | {tail}",
+                c.name(),
+                f(&sa["p50"]),
+                f(&sa["p99"]),
+                f(&age["p50"]),
+                f(&age["p99"]),
+                r["stale_ticks"].as_u64().unwrap_or(0),
+                r["missed_ticks"].as_u64().unwrap_or(0),
+            );
+            if let Some(d) = r["device"].as_object() {
+                if let Some(rt) = d.get("round_trip_us").or_else(|| d.get("round_trip")) {
+                    let _ = writeln!(
+                        t,
+                        "      |   device round trip (state datagram out -> its command in): {rt}"
+                    );
+                }
+            }
+            rows.push(r);
+        }
+    }
+    Ok((
+        t,
+        json!({
+            "bench": "bridges",
+            "scenario": scenario.display().to_string(),
+            "seconds": seconds,
+            "rows": rows,
+        }),
+    ))
+}
