@@ -78,6 +78,9 @@ impl Proc {
 pub const PLANT: &str = "plant-sim-node";
 pub const CONTROLLER: &str = "controller-node";
 pub const MONITOR: &str = "monitor";
+/// Not started by `armctl run`; runnable as `armctl udp-bridge ARGS` / `armctl udp-sim-device ARGS`.
+pub const UDP_BRIDGE: &str = "udp-bridge";
+pub const UDP_SIM_DEVICE: &str = "udp-sim-device";
 
 /// Start node `name` as `armctl <name> ARGS` in a process of its own.
 fn spawn(name: &'static str, args: &[String]) -> Result<Proc, String> {

@@ -1,0 +1,364 @@
+//! udp-bridge: the plant side of the shared-memory contract (via bridge-kit) on one end, an arm
+//! speaking the UDP protocol of docs/UDP.md on the other.
+//!
+//! Each device state datagram becomes a JointState (the bridge's own seq, +1 per message,
+//! stamped with CLOCK_MONOTONIC at receipt); each valid TorqueCommand becomes a command datagram
+//! answering the device state it was computed from. The command watchdog lives here: without a
+//! valid command for the scenario's timeout, the bridge answers each device state with the
+//! watchdog torque, flagged SAFE. A device that stops sending is not papered over: no datagram,
+//! no JointState, and the controller's stale-state safety takes over.
+
+use crate::proto::{self, command_flags, DeviceCommand, DeviceState, MalformedCounts, COMMAND_LEN, MAX_LEN};
+use anyhow::{bail, Context, Result};
+use bridge_kit::PlantSide;
+use clap::Parser;
+use msgs::{state_flags, JointState};
+use std::io::ErrorKind;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use transport::clock::now_ns;
+use transport::process::{init_logging, StopFlag, EXIT_CONFIG};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "udp-bridge",
+    about = "Bridge between the armctl wire contract and an arm speaking UDP"
+)]
+pub struct Args {
+    /// Scenario file (TOML): the arm's DOF, model, rate and timeouts (the handshake).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Instance name: services live under armctl/<instance>/.
+    #[arg(long, default_value = "default")]
+    pub instance: String,
+    /// The device's address, HOST:PORT (commands go there; datagrams from elsewhere are ignored).
+    #[arg(long)]
+    pub device: String,
+    /// Local address to receive the device's states on, HOST:PORT.
+    #[arg(long)]
+    pub listen: String,
+    /// Run length in seconds (wall); without it, until SIGINT/SIGTERM.
+    #[arg(long, value_parser = transport::process::positive_seconds)]
+    pub duration: Option<f64>,
+    /// No state from the device for this long: log it and count it, ms [default: the scenario's
+    /// plant.command_timeout_ms].
+    #[arg(long, value_parser = transport::process::positive_seconds)]
+    pub device_timeout_ms: Option<f64>,
+    /// Receive timeout, us: how often queued commands are looked for between two device states
+    /// [default: a quarter period]. The controller does not signal its real-time commands, so
+    /// this bounds how long one waits for forwarding; shorter costs more wake-ups (never a spin).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(10..=1_000_000))]
+    pub poll_us: Option<u64>,
+}
+
+/// Entry point with an explicit command line (the first item is the program name).
+pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    let args = Args::parse_from(argv);
+    init_logging("udp-bridge");
+    let scenario = match scenario::load(&args.config) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("udp-bridge: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    let (device, listen) = match (resolve("--device", &args.device), resolve("--listen", &args.listen)) {
+        (Ok(d), Ok(l)) => (d, l),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("udp-bridge: {e}");
+            return ExitCode::from(EXIT_CONFIG);
+        }
+    };
+    let stop = match transport::process::stop_flag_or_exit("udp-bridge") {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    transport::process::finish("udp-bridge", run(&scenario, &args, device, listen, &stop))
+}
+
+/// HOST:PORT to one socket address, or an error naming the option.
+pub fn resolve(option: &str, s: &str) -> Result<SocketAddr, String> {
+    let mut it = s
+        .to_socket_addrs()
+        .map_err(|e| format!("{option} {s:?}: not a HOST:PORT address ({e})"))?;
+    it.next()
+        .ok_or_else(|| format!("{option} {s:?}: resolves to no address"))
+}
+
+/// What one bridge run did.
+#[derive(Debug, Default)]
+pub struct BridgeSummary {
+    pub states_received: u64,
+    pub states_published: u64,
+    pub malformed: MalformedCounts,
+    /// Duplicated or reordered device states (seq not above the last one), dropped.
+    pub out_of_order: u64,
+    pub commands_forwarded: u64,
+    pub commands_rejected: u64,
+    /// Valid commands answering a state no longer in the seq map (older than its ring).
+    pub commands_unmapped: u64,
+    pub safe_commands: u64,
+    pub watchdog_engaged: u64,
+    pub device_silences: u64,
+    pub device_restarts: u64,
+    pub send_errors: u64,
+    pub timing: String,
+}
+
+impl std::fmt::Display for BridgeSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "bridge done: {} device states received, {} published, {} malformed datagrams, {} out of order; {} commands forwarded ({} rejected, {} unmapped), {} safe commands, watchdog engaged {} times; device silent {} times, restarted {} times; {} send errors; bridge {}",
+            self.states_received,
+            self.states_published,
+            self.malformed.total(),
+            self.out_of_order,
+            self.commands_forwarded,
+            self.commands_rejected,
+            self.commands_unmapped,
+            self.safe_commands,
+            self.watchdog_engaged,
+            self.device_silences,
+            self.device_restarts,
+            self.send_errors,
+            self.timing
+        )?;
+        for (k, n) in self.malformed.by_kind().filter(|(_, n)| *n > 0) {
+            write!(f, "; malformed {k}: {n}")?;
+        }
+        Ok(())
+    }
+}
+
+/// JointState seq -> device seq, for the states a command may still answer. A power of two
+/// larger than max_command_age at any sensible rate (1 s at 1 kHz); a command answering an
+/// older state is too old anyway.
+const SEQ_MAP: usize = 1024;
+
+/// The device side of the bridge: where its states come from, what it was last heard saying.
+struct Device {
+    sock: UdpSocket,
+    dof: usize,
+    /// Seq and receipt time of the last state accepted.
+    last: Option<(u64, u64)>,
+    silent: bool,
+    timeout_ns: u64,
+    cmd_seq: u64,
+    buf: [u8; COMMAND_LEN],
+}
+
+impl Device {
+    /// Send one command datagram; a failure (the device's port closed: ECONNREFUSED) is
+    /// counted, not fatal: the device may come back.
+    #[inline]
+    fn send(&mut self, state_seq: u64, flags: u32, tau: &[f64; msgs::MAX_DOF], sum: &mut BridgeSummary) -> bool {
+        let c = DeviceCommand {
+            seq: self.cmd_seq,
+            state_seq,
+            dof: self.dof as u32,
+            flags,
+            tau: *tau,
+        };
+        proto::encode_command(&c, &mut self.buf);
+        match self.sock.send(&self.buf) {
+            Ok(_) => {
+                self.cmd_seq += 1;
+                true
+            }
+            Err(_) => {
+                sum.send_errors += 1;
+                false
+            }
+        }
+    }
+}
+
+pub fn run(
+    s: &scenario::Scenario,
+    a: &Args,
+    device: SocketAddr,
+    listen: SocketAddr,
+    stop: &StopFlag,
+) -> Result<BridgeSummary> {
+    let dof = s.dof();
+    let period_ns = s.period_ns();
+    let sock = UdpSocket::bind(listen).with_context(|| format!("cannot bind --listen {listen}"))?;
+    // Connected: the kernel drops datagrams from anyone but the device.
+    sock.connect(device)
+        .with_context(|| format!("cannot set the device address --device {device}"))?;
+    let poll = Duration::from_micros(a.poll_us.unwrap_or(period_ns.div_ceil(4000).max(10)));
+    sock.set_read_timeout(Some(poll))?;
+    let timeout_ns = match a.device_timeout_ms {
+        Some(ms) => (ms * 1e6) as u64,
+        None => (s.plant.command_timeout_s * 1e9) as u64,
+    };
+    let mut side = PlantSide::from_scenario(&a.instance, "plant", s)?;
+    side.announce()?;
+    tracing::info!(
+        instance = %a.instance,
+        arm = s.arm.name(),
+        "bridge up: device {device}, listening on {listen}, {dof} joints at {} Hz; watchdog {:?} after {:.1} ms; device silent after {:.1} ms; receive timeout {} us",
+        s.rate_hz,
+        s.plant.watchdog,
+        s.plant.command_timeout_s * 1e3,
+        timeout_ns as f64 / 1e6,
+        poll.as_micros()
+    );
+    let mut dev = Device {
+        sock,
+        dof,
+        last: None,
+        silent: false,
+        timeout_ns,
+        cmd_seq: 0,
+        buf: [0; COMMAND_LEN],
+    };
+    let mut sum = BridgeSummary::default();
+    let mut map = [(u64::MAX, 0u64); SEQ_MAP];
+    let mut buf = [0u8; MAX_LEN + 1];
+    let mut logged_refused = false;
+    let start = now_ns();
+    let end = a.duration.map(|d| start + (d * 1e9) as u64);
+    tracing::info!("waiting for the device's first state");
+    while !stop.is_set() {
+        let r = dev.sock.recv(&mut buf);
+        let now = now_ns();
+        if end.is_some_and(|e| now >= e) {
+            break;
+        }
+        let mut state = None;
+        match r {
+            Ok(n) => match proto::decode_state(&buf[..n], dof) {
+                Ok(ds) => state = Some(ds),
+                Err(m) => sum.malformed.count(m),
+            },
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                ) => {}
+            // An ICMP "port unreachable" for an earlier command: the device is not listening.
+            Err(e) if e.kind() == ErrorKind::ConnectionRefused => {
+                if !logged_refused {
+                    tracing::warn!("device {device} refuses datagrams (not running?); counting send errors only");
+                    logged_refused = true;
+                }
+            }
+            Err(e) => bail!("receiving from the device {device}: {e}"),
+        }
+        if let Some(ds) = state {
+            let prev = dev.last.filter(|_| !dev.silent);
+            state = accept(&mut dev, &mut sum, ds, now);
+            if let (Some(_), Some((_, t))) = (state, prev) {
+                // The bridge's "lateness": how much later than one period after the previous
+                // state this one arrived.
+                side.stats
+                    .lateness
+                    .record(now.saturating_sub(t).saturating_sub(period_ns));
+            }
+        }
+        // Commands: forwarded as soon as the bridge sees them, answering the device's seq.
+        for c in side.poll_commands()?.iter() {
+            let (js_seq, dev_seq) = map[(c.state_seq % SEQ_MAP as u64) as usize];
+            if js_seq != c.state_seq {
+                sum.commands_unmapped += 1;
+                continue;
+            }
+            if dev.send(dev_seq, 0, &c.tau, &mut sum) {
+                sum.commands_forwarded += 1;
+                side.take(c, now_ns());
+            }
+        }
+        if let Some(ds) = state {
+            // One device state = one period of the watchdog.
+            side.update_watchdog(now);
+            let mut flags = side.watchdog.state_flags();
+            if ds.flags & proto::state_flags::HAS_MEASURED_TORQUE != 0 {
+                flags |= state_flags::HAS_MEASURED_TORQUE;
+            }
+            if ds.flags & (proto::state_flags::DEVICE_TIMEOUT | proto::state_flags::BRAKED) != 0 {
+                flags |= state_flags::COMMAND_TIMEOUT;
+            }
+            if ds.flags & proto::state_flags::TORQUE_SATURATED != 0 {
+                flags |= state_flags::TORQUE_SATURATED;
+            }
+            // Stamped at receipt: the device's clock is not the contract's (see docs/UDP.md).
+            let js = JointState {
+                seq: 0,
+                stamp_ns: now,
+                dof: dof as u32,
+                flags,
+                q: ds.q,
+                qd: ds.qd,
+                tau_measured: if ds.flags & proto::state_flags::HAS_MEASURED_TORQUE != 0 {
+                    ds.tau
+                } else {
+                    [0.0; msgs::MAX_DOF]
+                },
+            };
+            let seq = side.publish(js)?;
+            map[(seq % SEQ_MAP as u64) as usize] = (seq, ds.seq);
+            sum.states_published += 1;
+            if side.watchdog.timed_out() && !side.watchdog.braked() {
+                let tau = side.watchdog.safe_torque(&ds.qd[..dof]);
+                sum.safe_commands += u64::from(dev.send(ds.seq, command_flags::SAFE, &tau, &mut sum));
+            }
+        } else if !dev.silent && dev.last.is_some_and(|(_, t)| now.saturating_sub(t) > dev.timeout_ns) {
+            // A transition: logged once per silence.
+            dev.silent = true;
+            sum.device_silences += 1;
+            tracing::warn!(
+                "device silent at monotonic_ns={now}: no state for {:.1} ms; not publishing joint states (the controller's stale-state safety takes over)",
+                dev.timeout_ns as f64 / 1e6
+            );
+        }
+        if sum.malformed.has_unlogged() {
+            for m in sum.malformed.take_unlogged() {
+                tracing::warn!("dropped a datagram from the device: {m}; further ones of this kind are counted only");
+            }
+        }
+    }
+    side.finish();
+    sum.commands_rejected = side.check.rejected();
+    sum.watchdog_engaged = side.watchdog.engaged_count();
+    sum.timing = format!(
+        "state receipt -> command sent {}",
+        side.stats.line().replace("sensor-to-actuation ", "")
+    );
+    Ok(sum)
+}
+
+/// Sequence bookkeeping for a decoded state: drop duplicates and reordered ones, notice a device
+/// that returns from silence (and one that restarted, its seq starting over).
+#[inline]
+fn accept(dev: &mut Device, sum: &mut BridgeSummary, ds: DeviceState, now: u64) -> Option<DeviceState> {
+    sum.states_received += 1;
+    if let Some((last, _)) = dev.last {
+        if ds.seq <= last && !dev.silent {
+            sum.out_of_order += 1;
+            return None;
+        }
+        if dev.silent {
+            if ds.seq <= last {
+                sum.device_restarts += 1;
+                tracing::warn!(
+                    "device back at monotonic_ns={now}: restarted (seq {} after {last}); publishing joint states again",
+                    ds.seq
+                );
+            } else {
+                tracing::info!(
+                    "device back at monotonic_ns={now}: seq {} after {last}; publishing joint states again",
+                    ds.seq
+                );
+            }
+            dev.silent = false;
+        }
+    } else {
+        tracing::info!("device up at monotonic_ns={now}: first state seq {}", ds.seq);
+    }
+    dev.last = Some((ds.seq, now));
+    Some(ds)
+}

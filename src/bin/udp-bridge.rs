@@ -1,0 +1,3 @@
+fn main() -> std::process::ExitCode {
+    udp_bridge::bridge::main_with(std::env::args_os())
+}

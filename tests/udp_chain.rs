@@ -1,0 +1,270 @@
+//! The UDP chain against the real binaries: udp-sim-device <-UDP-> udp-bridge <-iceoryx2->
+//! the unchanged controller-node, in real time over loopback. Tracking is bounded loosely (a few
+//! seconds on a shared machine); detection times are printed and bounded loosely, never tightly.
+
+mod common;
+use common::*;
+use msgs::{names, state_flags, JointState};
+use std::io::Read;
+use std::net::UdpSocket;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use transport::clock::now_ns;
+use transport::ipc::Endpoint;
+
+const BRIDGE: &str = env!("CARGO_BIN_EXE_udp-bridge");
+const DEVICE: &str = env!("CARGO_BIN_EXE_udp-sim-device");
+
+/// Two loopback ports the OS just handed out (then released for the child processes).
+fn free_ports() -> (u16, u16) {
+    let a = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let b = UdpSocket::bind("127.0.0.1:0").unwrap();
+    (a.local_addr().unwrap().port(), b.local_addr().unwrap().port())
+}
+
+fn spawn(bin: &str, args: &[&str]) -> Child {
+    Command::new(bin)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn device(cfg: &str, dev: u16, br: u16, report: &Path) -> Child {
+    spawn(
+        DEVICE,
+        &[
+            "--config",
+            cfg,
+            "--listen",
+            &format!("127.0.0.1:{dev}"),
+            "--bridge",
+            &format!("127.0.0.1:{br}"),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+    )
+}
+
+fn bridge(cfg: &str, inst: &str, dev: u16, br: u16) -> Child {
+    spawn(
+        BRIDGE,
+        &[
+            "--config",
+            cfg,
+            "--instance",
+            inst,
+            "--device",
+            &format!("127.0.0.1:{dev}"),
+            "--listen",
+            &format!("127.0.0.1:{br}"),
+        ],
+    )
+}
+
+fn kill9(c: &mut Child) {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGKILL) };
+    let _ = c.wait();
+}
+
+/// SIGTERM, wait, and its stderr; it must have exited successfully.
+fn term(c: &mut Child, what: &str) -> String {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+    let st = c.wait().unwrap();
+    let mut s = String::new();
+    c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
+    assert!(st.success(), "{what} exited with {st}:\n{s}");
+    s
+}
+
+fn wait_alive(inst: &str, role: &str) {
+    let t0 = Instant::now();
+    while !transport::ipc::leftovers(inst)
+        .unwrap()
+        .nodes
+        .iter()
+        .any(|n| n == &format!("{inst}/{role} (alive)"))
+    {
+        assert!(t0.elapsed() < Duration::from_secs(20), "{role} did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The monotonic_ns stamps of the log lines containing `what`.
+fn stamps(log: &str, what: &str) -> Vec<u64> {
+    log.lines()
+        .filter(|l| l.contains(what))
+        .filter_map(|l| {
+            l.split("monotonic_ns=")
+                .nth(1)?
+                .split(|c: char| !c.is_ascii_digit())
+                .next()?
+                .parse()
+                .ok()
+        })
+        .collect()
+}
+
+fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
+    s["safety"]["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e["at_ns"].as_u64().unwrap(),
+                e["kind"].as_str().unwrap().to_string(),
+                e["detail"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+fn read_json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+}
+
+#[test]
+fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
+    let inst = instance("udp-chain");
+    let out = out_dir("udp-chain");
+    let cfg = scenario("lewis_slotine_li.toml");
+    let cfg = cfg.to_str().unwrap();
+    let (dp, bp) = free_ports();
+    let report = out.join("device.json");
+    let mut dev = device(cfg, dp, bp, &report);
+    let mut br = bridge(cfg, &inst, dp, bp);
+    wait_alive(&inst, "plant");
+    let o = Command::new(CONTROLLER)
+        .args(["--config", cfg, "--instance", &inst, "--duration", "4"])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s = read_summary(&out);
+    assert_eq!(s["mode"], "realtime");
+    assert_eq!(s["ended_by"], "duration");
+    assert!(s["ticks"].as_u64().unwrap() > 0);
+    assert_eq!(s["rejected_states"], 0, "{}", s["safety"]);
+    // Loose: plant-sim-node gets a few mrad in the last 0.8 s of a 4 s run; lockstep over 10 s
+    // gets below 1e-3.
+    let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+    eprintln!(
+        "udp chain: tail max |q~| = {tail:?} rad, stale ticks {}, bridge sensor-to-actuation {}",
+        s["stale_ticks"], s["timing"]["plant_sensor_to_actuation_us"]
+    );
+    assert!(tail.iter().all(|e| *e < 0.05), "tail max |q~| = {tail:?} rad");
+    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
+    // The bridge's PlantTiming reached the controller: its handshake and report work.
+    assert!(
+        s["timing"]["plant_sensor_to_actuation_us"]["count"]
+            .as_u64()
+            .is_some_and(|c| c > 0),
+        "{}",
+        s["timing"]
+    );
+
+    // A second controller, killed: the bridge's watchdog must take over.
+    let observer = Endpoint::new(&inst, "observer").unwrap();
+    let states = observer.subscriber::<JointState>(names::JOINT_STATE).unwrap();
+    let mut ctl = spawn(CONTROLLER, &["--config", cfg, "--instance", &inst, "--duration", "30"]);
+    wait_alive(&inst, "controller");
+    std::thread::sleep(Duration::from_millis(1000));
+    let t_kill = now_ns();
+    kill9(&mut ctl);
+    std::thread::sleep(Duration::from_millis(500));
+    let js = states.latest().unwrap().expect("the bridge publishes joint states");
+    assert!(js.stamp_ns > t_kill, "no state since the kill: {js:?}");
+    assert_ne!(js.flags & state_flags::COMMAND_TIMEOUT, 0, "{js:?}");
+    let blog = term(&mut br, "udp-bridge");
+    let dlog = term(&mut dev, "udp-sim-device");
+    let engaged: Vec<u64> = stamps(&blog, "watchdog engaged")
+        .into_iter()
+        .filter(|t| *t >= t_kill)
+        .collect();
+    assert!(
+        !engaged.is_empty(),
+        "bridge watchdog did not engage after the kill:\n{blog}"
+    );
+    let detect_ms = (engaged[0] - t_kill) as f64 / 1e6;
+    eprintln!("bridge watchdog engaged {detect_ms:.1} ms after the controller was killed (timeout 5 ms)");
+    assert!(detect_ms < 1000.0, "{detect_ms} ms");
+    // The device saw it: safe-flagged zero torque (the scenario's watchdog is "zero").
+    let safe_at: Vec<u64> = stamps(&dlog, "safe commands from the bridge")
+        .into_iter()
+        .filter(|t| *t >= t_kill)
+        .collect();
+    assert!(
+        !safe_at.is_empty(),
+        "device saw no safe command after the kill:\n{dlog}"
+    );
+    let r = read_json(&report);
+    assert!(r["safe_commands"].as_u64().unwrap() > 0, "{r}");
+    assert_eq!(r["safe_max_abs_tau"].as_f64(), Some(0.0), "{r}");
+    assert_eq!(r["malformed_total"], 0, "{r}");
+    let rt = &r["round_trip_us"];
+    eprintln!(
+        "device round trip (state sent -> answering command received): p50 {} us, p99 {} us, max {} us",
+        rt["p50"], rt["p99"], rt["max"]
+    );
+    assert!(rt["count"].as_u64().unwrap() > 0, "{r}");
+    // The killed controller's node is dead, not gone: clean it up as a restarted node would.
+    observer.cleanup_dead_nodes();
+    drop(states);
+    drop(observer);
+    assert_no_leftovers(&inst);
+}
+
+#[test]
+fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe() {
+    let inst = instance("udp-kill-dev");
+    let out = out_dir("udp-kill-dev");
+    let cfg = scenario("lewis_slotine_li.toml");
+    let cfg = cfg.to_str().unwrap();
+    let (dp, bp) = free_ports();
+    let mut dev = device(cfg, dp, bp, &out.join("device1.json"));
+    let mut br = bridge(cfg, &inst, dp, bp);
+    wait_alive(&inst, "plant");
+    let ctl = Command::new(CONTROLLER)
+        .args(["--config", cfg, "--instance", &inst, "--duration", "5"])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_alive(&inst, "controller");
+    std::thread::sleep(Duration::from_millis(1500));
+    let t_kill = now_ns();
+    kill9(&mut dev);
+    std::thread::sleep(Duration::from_millis(800));
+    let mut dev2 = device(cfg, dp, bp, &out.join("device2.json"));
+    let o = ctl.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let blog = term(&mut br, "udp-bridge");
+    term(&mut dev2, "udp-sim-device");
+    let s = read_summary(&out);
+    let ev = events(&s);
+    let safe = ev
+        .iter()
+        .find(|e| e.1 == "safe" && e.0 >= t_kill)
+        .unwrap_or_else(|| panic!("no safe event after the device was killed: {ev:?}"));
+    assert_eq!(safe.2, "stale state");
+    let detect_ms = (safe.0 - t_kill) as f64 / 1e6;
+    eprintln!("controller went safe {detect_ms:.1} ms after the device was killed (stale_periods = 5 at 1 kHz)");
+    assert!(detect_ms < 1000.0, "{detect_ms} ms");
+    let silent: Vec<u64> = stamps(&blog, "device silent")
+        .into_iter()
+        .filter(|t| *t >= t_kill)
+        .collect();
+    assert!(!silent.is_empty(), "bridge did not notice the silent device:\n{blog}");
+    assert!(
+        stamps(&blog, "device back").iter().any(|t| *t > silent[0]) && blog.contains("restarted"),
+        "bridge did not resume with the restarted device:\n{blog}"
+    );
+    assert!(ev.iter().any(|e| e.1 == "resumed" && e.0 > safe.0), "{ev:?}");
+    assert_no_leftovers(&inst);
+}
