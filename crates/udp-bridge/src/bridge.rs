@@ -190,7 +190,9 @@ pub fn run(
     sock.connect(device)
         .with_context(|| format!("cannot set the device address --device {device}"))?;
     let poll = Duration::from_micros(a.poll_us.unwrap_or(period_ns.div_ceil(4000).max(10)));
-    sock.set_read_timeout(Some(poll))?;
+    // The wait is ppoll's (ns resolution, hrtimer): SO_RCVTIMEO counts in jiffies, so a 250 us
+    // receive timeout would really be 1 to 4 ms.
+    sock.set_nonblocking(true)?;
     let timeout_ns = match a.device_timeout_ms {
         Some(ms) => (ms * 1e6) as u64,
         None => (s.plant.command_timeout_s * 1e9) as u64,
@@ -223,7 +225,12 @@ pub fn run(
     let start = now_ns();
     let end = a.duration.map(|d| start + (d * 1e9) as u64);
     tracing::info!("waiting for the device's first state");
+    tracing::info!(
+        "{}",
+        transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
+    );
     while !stop.is_set() {
+        wait_readable(&dev.sock, poll)?;
         let r = dev.sock.recv(&mut buf);
         let now = now_ns();
         if end.is_some_and(|e| now >= e) {
@@ -329,6 +336,30 @@ pub fn run(
         side.stats.line().replace("sensor-to-actuation ", "")
     );
     Ok(sum)
+}
+
+/// Block until the socket has a datagram or `timeout` passes (a signal also ends the wait).
+#[inline]
+fn wait_readable(sock: &UdpSocket, timeout: Duration) -> Result<()> {
+    use std::os::fd::AsRawFd;
+    let mut fd = libc::pollfd {
+        fd: sock.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask change (null).
+    let rc = unsafe { libc::ppoll(&mut fd, 1, &ts, std::ptr::null()) };
+    if rc < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != ErrorKind::Interrupted {
+            bail!("waiting for the device's datagrams: {e}");
+        }
+    }
+    Ok(())
 }
 
 /// Sequence bookkeeping for a decoded state: drop duplicates and reordered ones, notice a device

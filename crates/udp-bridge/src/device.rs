@@ -349,6 +349,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
     }
 
     fn run(&mut self, period_ns: u64, args: &Args, stop: &StopFlag, rx: &mut rtrb::Consumer<Rx>) -> Result<()> {
+        tracing::info!(
+            "{}",
+            transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
+        );
         let max_step = period_ns / u64::from(self.plant.substeps.max(1));
         let start = now_ns();
         let end = args.duration.map(|d| start + (d * 1e9) as u64);
