@@ -61,6 +61,8 @@ fn main() -> ExitCode {
             launch::CONTROLLER => Some(controller_node::main_with),
             launch::MONITOR => Some(monitor::main_with),
             "bridge-skeleton" => Some(bridge_skeleton::main_with),
+            launch::UDP_BRIDGE => Some(udp_bridge::bridge::main_with),
+            launch::UDP_SIM_DEVICE => Some(udp_bridge::device::main_with),
             _ => None,
         };
         if let Some(run) = run {
