@@ -11,21 +11,6 @@ use std::time::{Duration, Instant};
 use transport::clock::now_ns;
 use transport::ipc::Endpoint;
 
-fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
-    s["safety"]["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| {
-            (
-                e["at_ns"].as_u64().unwrap(),
-                e["kind"].as_str().unwrap().to_string(),
-                e["detail"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
-}
-
 #[test]
 fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
     let inst = instance("kill-plant");

@@ -9,7 +9,7 @@ use std::io::Read;
 use std::net::UdpSocket;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use transport::clock::now_ns;
 use transport::ipc::Endpoint;
 
@@ -21,15 +21,6 @@ fn free_ports() -> (u16, u16) {
     let a = UdpSocket::bind("127.0.0.1:0").unwrap();
     let b = UdpSocket::bind("127.0.0.1:0").unwrap();
     (a.local_addr().unwrap().port(), b.local_addr().unwrap().port())
-}
-
-fn spawn(bin: &str, args: &[&str]) -> Child {
-    Command::new(bin)
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
 }
 
 fn device(cfg: &str, dev: u16, br: u16, report: &Path) -> Child {
@@ -64,14 +55,8 @@ fn bridge(cfg: &str, inst: &str, dev: u16, br: u16) -> Child {
     )
 }
 
-fn kill9(c: &mut Child) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGKILL) };
-    let _ = c.wait();
-}
-
 /// SIGTERM, wait, and its stderr; it must have exited successfully.
-fn term(c: &mut Child, what: &str) -> String {
+fn term_ok(c: &mut Child, what: &str) -> String {
     // SAFETY: kill(2) on our own child.
     unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
     let st = c.wait().unwrap();
@@ -79,19 +64,6 @@ fn term(c: &mut Child, what: &str) -> String {
     c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
     assert!(st.success(), "{what} exited with {st}:\n{s}");
     s
-}
-
-fn wait_alive(inst: &str, role: &str) {
-    let t0 = Instant::now();
-    while !transport::ipc::leftovers(inst)
-        .unwrap()
-        .nodes
-        .iter()
-        .any(|n| n == &format!("{inst}/{role} (alive)"))
-    {
-        assert!(t0.elapsed() < Duration::from_secs(20), "{role} did not start");
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 /// The monotonic_ns stamps of the log lines containing `what`.
@@ -105,21 +77,6 @@ fn stamps(log: &str, what: &str) -> Vec<u64> {
                 .next()?
                 .parse()
                 .ok()
-        })
-        .collect()
-}
-
-fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
-    s["safety"]["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| {
-            (
-                e["at_ns"].as_u64().unwrap(),
-                e["kind"].as_str().unwrap().to_string(),
-                e["detail"].as_str().unwrap().to_string(),
-            )
         })
         .collect()
 }
@@ -180,8 +137,8 @@ fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
     let js = states.latest().unwrap().expect("the bridge publishes joint states");
     assert!(js.stamp_ns > t_kill, "no state since the kill: {js:?}");
     assert_ne!(js.flags & state_flags::COMMAND_TIMEOUT, 0, "{js:?}");
-    let blog = term(&mut br, "udp-bridge");
-    let dlog = term(&mut dev, "udp-sim-device");
+    let blog = term_ok(&mut br, "udp-bridge");
+    let dlog = term_ok(&mut dev, "udp-sim-device");
     let engaged: Vec<u64> = stamps(&blog, "watchdog engaged")
         .into_iter()
         .filter(|t| *t >= t_kill)
@@ -244,8 +201,8 @@ fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe()
     let mut dev2 = device(cfg, dp, bp, &out.join("device2.json"));
     let o = ctl.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let blog = term(&mut br, "udp-bridge");
-    term(&mut dev2, "udp-sim-device");
+    let blog = term_ok(&mut br, "udp-bridge");
+    term_ok(&mut dev2, "udp-sim-device");
     let s = read_summary(&out);
     let ev = events(&s);
     let safe = ev
@@ -266,5 +223,27 @@ fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe()
         "bridge did not resume with the restarted device:\n{blog}"
     );
     assert!(ev.iter().any(|e| e.1 == "resumed" && e.0 > safe.0), "{ev:?}");
+    assert_no_leftovers(&inst);
+}
+
+/// The UDP chain, seen from the shared-memory side, passes `armctl conformance`: the bridge's
+/// checks and watchdog are the contract's (bridge-kit), and it holds to the declared rate.
+#[test]
+fn udp_chain_conforms() {
+    let inst = instance("udp-conf");
+    let out = out_dir("udp-conf");
+    let cfg = scenario("lewis_slotine_li.toml");
+    let cfg = cfg.to_str().unwrap();
+    let (dp, bp) = free_ports();
+    let mut dev = device(cfg, dp, bp, &out.join("device.json"));
+    let mut br = bridge(cfg, &inst, dp, bp);
+    wait_alive(&inst, "plant");
+    let (pass, report, _) = conformance(&inst, "udp-conf");
+    let blog = term_ok(&mut br, "udp-bridge");
+    let dlog = term_ok(&mut dev, "udp-sim-device");
+    assert!(
+        pass,
+        "the UDP chain fails the conformance check:\n{report}\nbridge:\n{blog}\ndevice:\n{dlog}"
+    );
     assert_no_leftovers(&inst);
 }

@@ -174,6 +174,7 @@ fn measure(chain: Chain, scenario: &Path, seconds: f64, python: Option<&Path>, r
         "missed_ticks": s["missed_ticks"],
         "stale_ticks": s["stale_ticks"],
         "tail_max_abs_rad": s["tracking"]["tail_max_abs_rad"],
+        "sensor_to_command_us": us(&s["timing"]["plant_sensor_to_command_us"]),
         "sensor_to_actuation_us": us(&s["timing"]["plant_sensor_to_actuation_us"]),
         "state_age_us": us(&s["timing"]["state_age_us"]),
         "device": device,
@@ -194,20 +195,26 @@ pub fn run(
 ) -> Result<(String, Value), String> {
     let mut rows = Vec::new();
     let mut t = String::from(
-        "round | chain                        | sensor-to-actuation p50 / p99 [us] | state age p50 / p99 [us] | stale | missed | tail max |q~| [rad]\n",
+        "round | chain                        | state -> command sent p50 / p99 [us] | state -> plant has it p50 / p99 [us] | state age p50 / p99 [us] | stale | missed | tail max |q~| [rad]\n",
     );
     for round in 0..rounds {
         for &c in chains {
             let r = measure(c, scenario, seconds, python, round)?;
-            let (sa, age) = (&r["sensor_to_actuation_us"], &r["state_age_us"]);
+            let (sc, sa, age) = (
+                &r["sensor_to_command_us"],
+                &r["sensor_to_actuation_us"],
+                &r["state_age_us"],
+            );
             let tail = r["tail_max_abs_rad"]
                 .as_array()
                 .map(|v| v.iter().map(|x| format!("{:.1e}", f(x))).collect::<Vec<_>>().join(", "))
                 .unwrap_or_default();
             let _ = writeln!(
                 t,
-                "{round:5} | {:<28} | {:10.0} / {:10.0}         | {:7.0} / {:7.0}        | {:5} | {:6} | {tail}",
+                "{round:5} | {:<28} | {:14.0} / {:<16.0} | {:14.0} / {:<16.0} | {:9.0} / {:<11.0} | {:5} | {:6} | {tail}",
                 c.name(),
+                f(&sc["p50"]),
+                f(&sc["p99"]),
                 f(&sa["p50"]),
                 f(&sa["p99"]),
                 f(&age["p50"]),
@@ -216,10 +223,12 @@ pub fn run(
                 r["missed_ticks"].as_u64().unwrap_or(0),
             );
             if let Some(d) = r["device"].as_object() {
-                if let Some(rt) = d.get("round_trip_us").or_else(|| d.get("round_trip")) {
+                if let Some(rt) = d.get("round_trip_us") {
                     let _ = writeln!(
                         t,
-                        "      |   device round trip (state datagram out -> its command in): {rt}"
+                        "      |   device round trip, state datagram out -> its command in: p50 {:.0} / p99 {:.0} us",
+                        f(&rt["p50"]),
+                        f(&rt["p99"])
                     );
                 }
             }

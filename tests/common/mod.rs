@@ -157,3 +157,19 @@ pub fn failed_checks(v: &serde_json::Value) -> Vec<String> {
         .map(|c| c["name"].as_str().unwrap().to_string())
         .collect()
 }
+
+/// The safety events of a summary.json: (at_ns, kind, detail).
+pub fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
+    s["safety"]["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e["at_ns"].as_u64().unwrap(),
+                e["kind"].as_str().unwrap().to_string(),
+                e["detail"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}

@@ -314,15 +314,18 @@ impl<const N: usize> Controller<N> {
             flags: 0,
             tau: pack(out.tau.as_slice()),
         };
-        // Compute time: wake-up to command sent (real time). In lockstep the notify hands the CPU
-        // to the plant, so the time is taken before it.
+        // Compute time: wake-up to command sent (real time). The notify wakes a plant or bridge
+        // that waits for commands (lockstep, or a bridge forwarding each command at once); it is
+        // outside the measurement: in lockstep it hands the CPU to the plant.
         let compute_ns = if self.lockstep {
             let c = now_ns().saturating_sub(wake_ns);
             self.io.command.send_and_notify(cmd)?;
             c
         } else {
             self.io.command.send(cmd)?;
-            now_ns().saturating_sub(wake_ns)
+            let c = now_ns().saturating_sub(wake_ns);
+            self.io.command.notify()?;
+            c
         };
         self.seq += 1;
         self.stats.ticks += 1;

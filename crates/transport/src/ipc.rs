@@ -143,6 +143,12 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Pub<T> {
         sample.write_payload(value).send().map_err(|e| anyhow!("send: {e:?}"))
     }
 
+    /// Wake any reader blocked on this stream's event (after [`Self::send`]).
+    #[inline]
+    pub fn notify(&self) -> Result<()> {
+        self.notifier.notify().map(|_| ()).map_err(|e| anyhow!("notify: {e:?}"))
+    }
+
     /// Publish and wake any reader blocked in [`Sub::wait`] (lockstep). Always notifies: the
     /// sender cannot know how its peer waits, and a peer that blocks must never miss a wake-up.
     #[inline]
@@ -178,6 +184,22 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
             n += 1;
         }
         Ok(n)
+    }
+
+    /// The file descriptor that becomes readable when the publisher notifies: for a loop that
+    /// waits on it together with other descriptors (ppoll/epoll), e.g. a bridge's socket.
+    pub fn notification_fd(&self) -> std::os::fd::RawFd {
+        // SAFETY: the descriptor lives as long as the listener; it is only read here.
+        unsafe { self.listener.file_descriptor().native_handle() }
+    }
+
+    /// Consume pending notifications without blocking (after a wake-up on [`Self::notification_fd`]).
+    #[inline]
+    pub fn clear_notifications(&self) -> Result<()> {
+        self.listener
+            .try_wait(|_| {})
+            .map(|_| ())
+            .map_err(|e| anyhow!("reading notifications: {e:?}"))
     }
 
     /// Block until the publisher notifies or `timeout` passes. Wake-ups can be spurious or

@@ -230,7 +230,10 @@ pub fn run(
         transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
     );
     while !stop.is_set() {
-        wait_readable(&dev.sock, poll)?;
+        // Wake on a device datagram or on a command (the controller notifies each one), so a
+        // command is forwarded the moment it is published; `poll` bounds the wait.
+        wait_readable(&dev.sock, side.ports.command.notification_fd(), poll)?;
+        side.ports.command.clear_notifications()?;
         let r = dev.sock.recv(&mut buf);
         let now = now_ns();
         if end.is_some_and(|e| now >= e) {
@@ -338,21 +341,23 @@ pub fn run(
     Ok(sum)
 }
 
-/// Block until the socket has a datagram or `timeout` passes (a signal also ends the wait).
+/// Block until the socket has a datagram, `commands` (a notification descriptor) is readable,
+/// or `timeout` passes (a signal also ends the wait).
 #[inline]
-fn wait_readable(sock: &UdpSocket, timeout: Duration) -> Result<()> {
+fn wait_readable(sock: &UdpSocket, commands: std::os::fd::RawFd, timeout: Duration) -> Result<()> {
     use std::os::fd::AsRawFd;
-    let mut fd = libc::pollfd {
-        fd: sock.as_raw_fd(),
+    let pfd = |fd| libc::pollfd {
+        fd,
         events: libc::POLLIN,
         revents: 0,
     };
+    let mut fds = [pfd(sock.as_raw_fd()), pfd(commands)];
     let ts = libc::timespec {
         tv_sec: timeout.as_secs() as libc::time_t,
         tv_nsec: timeout.subsec_nanos() as libc::c_long,
     };
-    // SAFETY: one valid pollfd, a valid timespec, no signal mask change (null).
-    let rc = unsafe { libc::ppoll(&mut fd, 1, &ts, std::ptr::null()) };
+    // SAFETY: two valid pollfds, a valid timespec, no signal mask change (null).
+    let rc = unsafe { libc::ppoll(fds.as_mut_ptr(), 2, &ts, std::ptr::null()) };
     if rc < 0 {
         let e = std::io::Error::last_os_error();
         if e.kind() != ErrorKind::Interrupted {
