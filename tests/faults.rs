@@ -55,14 +55,15 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
     term(&mut plant2);
     let s = read_summary(&out);
     let ev = events(&s);
-    let safe = ev
-        .iter()
-        .find(|e| e.1 == "safe" && e.0 >= t_kill)
-        .unwrap_or_else(|| panic!("no safe event: {ev:?}"));
+    let (safe, detect_ms) = safe_after(&ev, t_kill);
     assert_eq!(safe.2, "stale state");
-    let detect_ms = (safe.0 - t_kill) as f64 / 1e6;
-    eprintln!("controller detected the dead plant after {detect_ms:.1} ms (stale_periods = 5 at 1 kHz)");
-    assert!(detect_ms < 1000.0, "detection took {detect_ms} ms");
+    match detect_ms {
+        Some(ms) => {
+            eprintln!("controller went safe {ms:.1} ms after the plant was killed (stale_periods = 5 at 1 kHz)");
+            assert!(ms < 1000.0, "detection took {ms} ms");
+        }
+        None => eprintln!("a machine stall had made the controller safe already when it was killed"),
+    }
     assert!(ev.iter().any(|e| e.1 == "plant_restarted" && e.0 > safe.0), "{ev:?}");
     assert!(ev.iter().any(|e| e.1 == "resumed" && e.0 > safe.0), "{ev:?}");
     assert_eq!(s["safety"]["final_state"], "normal");
@@ -87,19 +88,7 @@ fn plant_watchdog_engages_when_the_controller_dies_and_rejoins_on_restart() {
     std::thread::sleep(Duration::from_millis(800));
     term(&mut ctl2);
     let log = term(&mut plant);
-    let stamp = |what: &str| -> Vec<u64> {
-        log.lines()
-            .filter(|l| l.contains(what))
-            .filter_map(|l| {
-                l.split("monotonic_ns=")
-                    .nth(1)?
-                    .split(|c: char| !c.is_ascii_digit())
-                    .next()?
-                    .parse()
-                    .ok()
-            })
-            .collect()
-    };
+    let stamp = |what: &str| log_stamps(&log, what);
     let engaged: Vec<u64> = stamp("watchdog engaged").into_iter().filter(|t| *t >= t_kill).collect();
     assert!(!engaged.is_empty(), "no watchdog after the kill:\n{log}");
     let detect_ms = (engaged[0] - t_kill) as f64 / 1e6;

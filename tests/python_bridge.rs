@@ -319,13 +319,7 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     let stale = s["stale_ticks"].as_u64().unwrap();
     assert!(stale < ticks / 3, "{stale} of {ticks} ticks found no fresh state");
     // The bridge's PlantTiming reached the controller.
-    assert!(
-        s["timing"]["plant_sensor_to_actuation_us"]["count"]
-            .as_u64()
-            .is_some_and(|c| c > 0),
-        "{}",
-        s["timing"]
-    );
+    assert_plant_timing_reached(&s);
     let b = read_json(&bridge_json);
     assert_eq!(b["rejected_commands"], 0, "{b}");
     assert!(b["commands"].as_u64().unwrap() > ticks / 2, "{b}");

@@ -34,13 +34,7 @@ fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("wake-up lateness us"), "{stdout}");
     // The plant's own view arrived, and missed periods are classified.
-    assert!(
-        s["timing"]["plant_sensor_to_actuation_us"]["count"]
-            .as_u64()
-            .is_some_and(|c| c > 0),
-        "{}",
-        s["timing"]
-    );
+    assert_plant_timing_reached(&s);
     let st = &s["stalls"];
     assert_eq!(
         st["missed_in_machine_stalls"].as_u64().unwrap() + st["missed_overruns"].as_u64().unwrap(),

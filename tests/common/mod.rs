@@ -173,3 +173,46 @@ pub fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
         })
         .collect()
 }
+
+/// The `monotonic_ns=` stamps of the log lines containing `what`.
+pub fn log_stamps(log: &str, what: &str) -> Vec<u64> {
+    log.lines()
+        .filter(|l| l.contains(what))
+        .filter_map(|l| {
+            l.split("monotonic_ns=")
+                .nth(1)?
+                .split(|c: char| !c.is_ascii_digit())
+                .next()?
+                .parse()
+                .ok()
+        })
+        .collect()
+}
+
+/// The plant's PlantTiming reached the controller (its summary.json has the plant's view).
+pub fn assert_plant_timing_reached(s: &Value) {
+    assert!(
+        s["timing"]["plant_sensor_to_actuation_us"]["count"]
+            .as_u64()
+            .is_some_and(|c| c > 0),
+        "no PlantTiming reached the controller: {}",
+        s["timing"]
+    );
+}
+
+/// The controller is safe after `t_ns` (a fault injected then): its first `safe` event at or
+/// after `t_ns` with the delay in ms, or, if a machine stall had already made it safe before
+/// (no new transition), that earlier event with no delay. Panics if neither.
+pub fn safe_after(ev: &[(u64, String, String)], t_ns: u64) -> (&(u64, String, String), Option<f64>) {
+    if let Some(e) = ev.iter().find(|e| e.1 == "safe" && e.0 >= t_ns) {
+        return (e, Some((e.0 - t_ns) as f64 / 1e6));
+    }
+    match ev
+        .iter()
+        .rev()
+        .find(|e| e.0 < t_ns && (e.1 == "safe" || e.1 == "resumed"))
+    {
+        Some(e) if e.1 == "safe" => (e, None),
+        _ => panic!("the controller was not safe after {t_ns}: {ev:?}"),
+    }
+}

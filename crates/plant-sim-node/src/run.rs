@@ -51,14 +51,7 @@ impl ModelVisitor for Runner<'_> {
     type Output = Result<PlantSummary>;
     fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, truth: M, _controller: M) -> Self::Output {
         let s = self.s;
-        let mut plant = Plant::new(
-            truth,
-            VecN::<N>::from_column_slice(&s.plant.q0),
-            VecN::<N>::from_column_slice(&s.plant.qd0),
-            VecN::<N>::from_column_slice(&s.plant.torque_limit),
-            s.plant.substeps,
-        );
-        plant.conditions = s.build_conditions::<N, P>();
+        let plant = s.build_plant(truth);
         // The plant side of the contract (ports, checks, watchdog, handshake, report) is
         // bridge-kit's, shared with the hardware bridges.
         let side = PlantSide::new(
@@ -284,12 +277,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 break;
             }
             let target = wake.deadline_ns;
-            if target - sim_ns > 1_000_000_000 {
+            if let Some(lost) = transport::clock::skip_stall(&mut sim_ns, target, period_ns) {
                 tracing::warn!(
                     "the plant lost {:.3} s (machine stall): not integrating the gap",
-                    (target - sim_ns) as f64 / 1e9
+                    lost as f64 / 1e9
                 );
-                sim_ns = target - period_ns;
             }
             // Valid commands in order of arrival (the queue holds at most a few).
             let fresh = self.side.poll_commands()?;

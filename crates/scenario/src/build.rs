@@ -9,6 +9,7 @@ use arm_core::law::{
 };
 use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm, VecN};
 use arm_core::rng::SplitMix64;
+use arm_core::sim::Plant;
 use arm_core::trajectory::{Desired, Trajectory};
 use nalgebra::{SMatrix, SVector};
 
@@ -224,6 +225,21 @@ impl Scenario {
             a.upper = SVector::<f64, P>::from_column_slice(hi);
         }
         a
+    }
+
+    /// The true plant of this scenario: `truth` (the arm with the plant's parameters) from
+    /// q0, q0' with the torque limits, RK4 substeps and conditions of `[plant]`/`[conditions]`.
+    pub fn build_plant<const N: usize, const P: usize, M: ArmModel<N, P>>(&self, truth: M) -> Plant<N, P, M> {
+        let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
+        let mut plant = Plant::new(
+            truth,
+            v(&self.plant.q0),
+            v(&self.plant.qd0),
+            v(&self.plant.torque_limit),
+            self.plant.substeps,
+        );
+        plant.conditions = self.build_conditions::<N, P>();
+        plant
     }
 
     /// The plant conditions of this scenario for an N-DOF, P-parameter arm.

@@ -152,6 +152,23 @@ impl Schedule {
     }
 }
 
+/// Longest gap a simulation on the wall clock integrates; a longer one is a machine stall.
+pub const MAX_SIM_GAP_NS: u64 = 1_000_000_000;
+
+/// A simulation that follows the wall clock is at `sim_ns` and must reach `target_ns`: after a
+/// machine stall longer than [`MAX_SIM_GAP_NS`] it does not integrate the gap (that would be
+/// seconds of motion under a stale torque) but resumes one period before the target. Returns the
+/// time skipped, ns.
+#[inline]
+pub fn skip_stall(sim_ns: &mut u64, target_ns: u64, period_ns: u64) -> Option<u64> {
+    let gap = target_ns.saturating_sub(*sim_ns);
+    if gap <= MAX_SIM_GAP_NS {
+        return None;
+    }
+    *sim_ns = target_ns - period_ns;
+    Some(gap)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,5 +213,15 @@ mod tests {
         let t0 = now_ns();
         sleep_until(t0 + 2_000_000);
         assert!(now_ns() >= t0 + 2_000_000);
+    }
+
+    #[test]
+    fn a_stall_longer_than_the_gap_is_skipped_not_integrated() {
+        let mut sim = 10_000_000_000;
+        assert_eq!(skip_stall(&mut sim, 10_000_000_000 + MAX_SIM_GAP_NS, 1_000_000), None);
+        assert_eq!(sim, 10_000_000_000);
+        let target = sim + 3 * MAX_SIM_GAP_NS;
+        assert_eq!(skip_stall(&mut sim, target, 1_000_000), Some(3 * MAX_SIM_GAP_NS));
+        assert_eq!(sim, target - 1_000_000);
     }
 }

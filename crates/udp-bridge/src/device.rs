@@ -192,14 +192,7 @@ impl ModelVisitor for Runner<'_> {
     type Output = Result<DeviceReport>;
     fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, truth: M, _controller: M) -> Self::Output {
         let s = self.s;
-        let mut plant = Plant::new(
-            truth,
-            VecN::<N>::from_column_slice(&s.plant.q0),
-            VecN::<N>::from_column_slice(&s.plant.qd0),
-            VecN::<N>::from_column_slice(&s.plant.torque_limit),
-            s.plant.substeps,
-        );
-        plant.conditions = s.build_conditions::<N, P>();
+        let plant = s.build_plant(truth);
         let sock = UdpSocket::bind(self.listen).with_context(|| format!("cannot bind --listen {}", self.listen))?;
         sock.connect(self.bridge)
             .with_context(|| format!("cannot set the bridge address --bridge {}", self.bridge))?;
@@ -369,12 +362,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
                 break;
             }
             let target = wake.deadline_ns;
-            if target - sim_ns > 1_000_000_000 {
+            if let Some(lost) = transport::clock::skip_stall(&mut sim_ns, target, period_ns) {
                 tracing::warn!(
                     "the device lost {:.3} s (machine stall): not integrating the gap",
-                    (target - sim_ns) as f64 / 1e9
+                    lost as f64 / 1e9
                 );
-                sim_ns = target - period_ns;
             }
             let mut saturated = false;
             // Each command acts from the instant it arrived, until the next one.
