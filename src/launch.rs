@@ -34,6 +34,19 @@ pub struct RunArgs {
     /// Do not start the monitor.
     #[arg(long)]
     pub no_monitor: bool,
+    /// What stands in for the arm: `sim` (plant-sim-node), `udp` (udp-sim-device behind
+    /// udp-bridge over loopback) or `skeleton` (bridge-skeleton, link1 scenarios). The
+    /// controller is the same in every case; udp and skeleton run in real time only.
+    #[arg(long, default_value = "sim", value_parser = ["sim", "udp", "skeleton"])]
+    pub plant: String,
+}
+
+/// Two free loopback UDP ports (bound, then released for the child processes).
+pub fn free_udp_ports() -> Result<(u16, u16), String> {
+    let bind = || std::net::UdpSocket::bind("127.0.0.1:0").map_err(|e| format!("cannot bind a loopback UDP port: {e}"));
+    let (a, b) = (bind()?, bind()?);
+    let port = |s: &std::net::UdpSocket| s.local_addr().map(|a| a.port()).map_err(|e| e.to_string());
+    Ok((port(&a)?, port(&b)?))
 }
 
 struct Proc {
@@ -81,6 +94,7 @@ pub const MONITOR: &str = "monitor";
 /// Not started by `armctl run`; runnable as `armctl udp-bridge ARGS` / `armctl udp-sim-device ARGS`.
 pub const UDP_BRIDGE: &str = "udp-bridge";
 pub const UDP_SIM_DEVICE: &str = "udp-sim-device";
+pub const BRIDGE_SKELETON: &str = "bridge-skeleton";
 
 /// Start node `name` as `armctl <name> ARGS` in a process of its own.
 fn spawn(name: &'static str, args: &[String]) -> Result<Proc, String> {
@@ -177,8 +191,42 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         scenario.arm.name(),
         out.display()
     );
-    let mut procs = vec![spawn(PLANT, &plant_args)?];
+    if a.lockstep && a.plant != "sim" {
+        return Err(format!("--plant {} runs in real time only (drop --lockstep)", a.plant));
+    }
+    if a.plant == "skeleton" && (scenario.arm.name() != "link1" || scenario.rate_hz != 1000.0) {
+        return Err(format!(
+            "--plant skeleton is a 1 kHz link1 arm; the scenario is {} at {} Hz (try config/pendulum_slotine_li.toml)",
+            scenario.arm.name(),
+            scenario.rate_hz
+        ));
+    }
+    let mut procs = Vec::new();
+    let mut plants = 0;
     let started = (|| -> Result<(), String> {
+        match a.plant.as_str() {
+            "udp" => {
+                let (dev, br) = free_udp_ports()?;
+                let (dev, br) = (format!("127.0.0.1:{dev}"), format!("127.0.0.1:{br}"));
+                let cfg = a.scenario.display().to_string();
+                let device = ["--config", &cfg, "--listen", &dev, "--bridge", &br, "--wait", &a.wait];
+                procs.push(spawn(UDP_SIM_DEVICE, &device.map(String::from))?);
+                let bridge = [
+                    "--config",
+                    &cfg,
+                    "--instance",
+                    &instance,
+                    "--device",
+                    &dev,
+                    "--listen",
+                    &br,
+                ];
+                procs.push(spawn(UDP_BRIDGE, &bridge.map(String::from))?);
+            }
+            "skeleton" => procs.push(spawn(BRIDGE_SKELETON, &["--instance".to_string(), instance.clone()])?),
+            _ => procs.push(spawn(PLANT, &plant_args)?),
+        }
+        plants = procs.len();
         procs.push(spawn(CONTROLLER, &ctl_args)?);
         if !a.no_monitor {
             let mon = [
@@ -198,7 +246,7 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         return Err(e);
     }
 
-    let (plant, ctl) = (0, 1);
+    let ctl = plants;
     let mut controller_done_at: Option<Instant> = None;
     loop {
         for p in procs.iter_mut() {
@@ -218,15 +266,18 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
                 Duration::ZERO
             };
             if at.elapsed() >= grace {
-                procs[plant].terminate();
+                procs[..plants].iter_mut().for_each(Proc::terminate);
             }
             if at.elapsed() >= Duration::from_secs(2) {
-                for p in procs.iter_mut().skip(2) {
+                for p in procs.iter_mut().skip(plants + 1) {
                     p.terminate();
                 }
             }
-        } else if !procs[plant].running() && !procs[plant].status.is_some_and(|s| s.success()) {
-            eprintln!("armctl: plant-sim-node failed; stopping the controller");
+        } else if let Some(p) = procs[..plants]
+            .iter()
+            .find(|p| !p.running() && !p.status.is_some_and(|s| s.success()))
+        {
+            eprintln!("armctl: {} failed; stopping the controller", p.name);
             procs[ctl].terminate();
         }
         for p in procs.iter_mut() {

@@ -60,7 +60,7 @@ fn main() -> ExitCode {
             launch::PLANT => Some(plant_sim_node::main_with),
             launch::CONTROLLER => Some(controller_node::main_with),
             launch::MONITOR => Some(monitor::main_with),
-            "bridge-skeleton" => Some(bridge_skeleton::main_with),
+            launch::BRIDGE_SKELETON => Some(bridge_skeleton::main_with),
             launch::UDP_BRIDGE => Some(udp_bridge::bridge::main_with),
             launch::UDP_SIM_DEVICE => Some(udp_bridge::device::main_with),
             _ => None,

@@ -79,3 +79,54 @@ fn shipped_scenarios_validate() {
     let o = Command::new(ARMCTL).arg("check").args(&files).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
 }
+
+/// `armctl run --plant udp|skeleton`: the same controller against a bridge chain, end to end,
+/// with the summary and a clean instance (loose checks: real time on a shared machine).
+#[test]
+fn run_drives_the_udp_chain_and_the_skeleton_in_place_of_the_simulator() {
+    for (plant, scenario_file) in [
+        ("udp", "lewis_slotine_li.toml"),
+        ("skeleton", "pendulum_slotine_li.toml"),
+    ] {
+        let tag = format!("run-plant-{plant}");
+        let (_, s, o) = armctl_run(
+            &tag,
+            scenario_file,
+            &["--plant", plant, "--duration", "2", "--no-monitor"],
+        );
+        assert_eq!(s["mode"], "realtime");
+        assert_eq!(s["ended_by"], "duration", "{plant}");
+        assert!(s["ticks"].as_u64().unwrap() > 1000, "{plant}: {}", s["ticks"]);
+        assert_eq!(s["rejected_states"], 0, "{plant}");
+        assert_plant_timing_reached(&s);
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("shared memory: clean"),
+            "{plant}"
+        );
+    }
+}
+
+#[test]
+fn run_refuses_a_bridge_chain_in_lockstep_and_the_skeleton_on_another_arm() {
+    for (args, want) in [
+        (
+            vec!["--plant", "udp", "--lockstep"],
+            "--plant udp runs in real time only",
+        ),
+        (vec!["--plant", "skeleton"], "--plant skeleton is a 1 kHz link1 arm"),
+    ] {
+        let o = Command::new(ARMCTL)
+            .args([
+                "run",
+                scenario("lewis_slotine_li.toml").to_str().unwrap(),
+                "--instance",
+                &instance("refuse"),
+            ])
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}

@@ -6,7 +6,6 @@
 use super::us;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
-use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -48,14 +47,6 @@ impl Drop for Running {
     }
 }
 
-/// Two free loopback ports (bound and released: the OS will not hand them out again at once).
-fn free_ports() -> Result<(u16, u16), String> {
-    let a = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
-    let b = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
-    let port = |s: &UdpSocket| s.local_addr().map(|a| a.port()).map_err(|e| e.to_string());
-    Ok((port(&a)?, port(&b)?))
-}
-
 fn start(chain: Chain, scenario: &Path, inst: &str, python: Option<&Path>, dir: &Path) -> Result<Running, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
     let cfg = scenario.to_str().ok_or("scenario path is not UTF-8")?;
@@ -83,7 +74,7 @@ fn start(chain: Chain, scenario: &Path, inst: &str, python: Option<&Path>, dir: 
             vec![spawn(py, &[script, "--config", cfg, "--instance", inst], "plant.log")?]
         }
         Chain::Udp => {
-            let (dev, br) = free_ports()?;
+            let (dev, br) = crate::launch::free_udp_ports()?;
             let (dev, br) = (format!("127.0.0.1:{dev}"), format!("127.0.0.1:{br}"));
             let report = dir.join("device.json");
             let rep = report.to_str().ok_or("path is not UTF-8")?.to_string();
