@@ -138,6 +138,12 @@ pub fn conformance(inst: &str, tag: &str) -> (bool, String, serde_json::Value) {
         .output()
         .unwrap();
     let report = std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("no report ({e})\n{}", text(&o)));
+    // The measured lines, for the test log (`--nocapture`).
+    for l in String::from_utf8_lossy(&o.stdout).lines() {
+        if l.contains("watchdog engages") || l.contains("declared rate") || l.starts_with("conformance:") {
+            eprintln!("[{tag}] {l}");
+        }
+    }
     let v: serde_json::Value = serde_json::from_str(&report).unwrap();
     assert_eq!(
         v["pass"].as_bool(),
