@@ -29,6 +29,26 @@ pub struct StepReport<const N: usize> {
     pub saturated: bool,
 }
 
+/// Why the plant could not advance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimError {
+    /// M(q) is not invertible at the current q.
+    SingularInertia,
+    /// q or q' became non-finite.
+    Diverged,
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SimError::SingularInertia => "singular inertia matrix",
+            SimError::Diverged => "state diverged (non-finite q or q')",
+        })
+    }
+}
+
+impl std::error::Error for SimError {}
+
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
     pub fn new(model: M, q0: VecN<N>, qd0: VecN<N>, tau_limit: VecN<N>, substeps: u32) -> Self {
         Self {
@@ -59,6 +79,24 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Plant<N, P, M> {
     /// Advance by `period` with `tau` held constant (zero-order hold), in `self.substeps` steps.
     pub fn step(&mut self, tau: &VecN<N>, period: f64) -> Result<StepReport<N>, SingularInertia> {
         self.step_with(tau, period, self.substeps)
+    }
+
+    /// Advance over `dt_ns` of wall-clock time under `tau`, in RK4 steps no longer than
+    /// `max_step_ns` (a plant on the wall clock integrates whatever interval passed). An empty
+    /// interval only saturates `tau`. Fails on a singular inertia matrix or a non-finite state.
+    pub fn advance_ns(&mut self, dt_ns: u64, tau: &VecN<N>, max_step_ns: u64) -> Result<StepReport<N>, SimError> {
+        if dt_ns == 0 {
+            let (applied, saturated) = self.saturate(tau);
+            return Ok(StepReport { applied, saturated });
+        }
+        let steps = dt_ns.div_ceil(max_step_ns.max(1)).min(u32::MAX as u64) as u32;
+        let r = self
+            .step_with(tau, dt_ns as f64 * 1e-9, steps)
+            .map_err(|_| SimError::SingularInertia)?;
+        if !self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite()) {
+            return Err(SimError::Diverged);
+        }
+        Ok(r)
     }
 
     /// Advance by `dt` with `tau` held constant, in `substeps` RK4 steps. The disturbance is
@@ -132,4 +170,38 @@ pub fn simulate<const N: usize, const P: usize, M: ArmModel<N, P>>(
         plant.step(&out.tau, dt)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn advance_ns_splits_the_interval_and_reports_divergence() {
+        let link = crate::model::Link1::course();
+        let lim = VecN::<1>::from_element(100.0);
+        let mut a = Plant::new(link.clone(), VecN::<1>::from_element(0.5), VecN::<1>::zeros(), lim, 4);
+        let mut b = a.clone();
+        let tau = VecN::<1>::from_element(1.0);
+        // 2.5 ms in steps of at most 0.25 ms: ten steps, as step_with with 10 substeps.
+        a.advance_ns(2_500_000, &tau, 250_000).unwrap();
+        b.step_with(&tau, 2.5e-3, 10).unwrap();
+        assert_eq!((a.q, a.qd), (b.q, b.qd));
+        // An empty interval moves nothing.
+        let before = (a.q, a.qd);
+        a.advance_ns(0, &tau, 250_000).unwrap();
+        assert_eq!((a.q, a.qd), before);
+        // A non-finite torque makes the state non-finite: reported, not returned as a state.
+        let mut c = Plant::new(
+            link,
+            VecN::<1>::zeros(),
+            VecN::<1>::zeros(),
+            VecN::<1>::from_element(f64::INFINITY),
+            1,
+        );
+        let err = c
+            .advance_ns(1_000_000, &VecN::<1>::from_element(f64::NAN), 1_000_000)
+            .unwrap_err();
+        assert_eq!(err, SimError::Diverged);
+    }
 }

@@ -234,20 +234,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     /// Integrate from wall time `from` to `to` (ns) under `tau`, with RK4 steps no longer than
     /// the configured substep.
     fn advance(&mut self, from: u64, to: u64, tau: &VecN<N>, max_step_ns: u64) -> Result<(VecN<N>, bool)> {
-        if to <= from {
-            return Ok((self.plant.saturate(tau).0, false));
-        }
-        let n = (to - from).div_ceil(max_step_ns.max(1)) as u32;
+        let q = self.plant.q;
         let r = self
             .plant
-            .step_with(tau, (to - from) as f64 * 1e-9, n)
-            .map_err(|e| anyhow::anyhow!("integration failed at q = {:?}: {e}", self.plant.q.as_slice()))?;
-        if !self.plant.q.iter().chain(self.plant.qd.iter()).all(|x| x.is_finite()) {
-            bail!(
-                "plant state diverged (non-finite q or q') under tau = {:?}",
-                r.applied.as_slice()
-            );
-        }
+            .advance_ns(to.saturating_sub(from), tau, max_step_ns)
+            .map_err(|e| anyhow::anyhow!("plant: {e} at q = {:?} under tau = {:?}", q.as_slice(), tau.as_slice()))?;
         self.summary.saturated_steps += u64::from(r.saturated);
         Ok((r.applied, r.saturated))
     }

@@ -9,7 +9,7 @@
 //! it received) is not rounded up to the loop's period.
 
 use crate::proto::{self, command_flags, DeviceState, MalformedCounts, COMMAND_LEN, STATE_LEN};
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, Context, Result};
 use arm_core::model::{ArmModel, VecN};
 use arm_core::sim::Plant;
 use arm_core::stats::{Histogram, Percentiles};
@@ -281,20 +281,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
     }
 
     fn advance(&mut self, from: u64, to: u64, tau: &VecN<N>, max_step_ns: u64) -> Result<(VecN<N>, bool)> {
-        if to <= from {
-            return Ok((self.plant.saturate(tau).0, false));
-        }
-        let n = (to - from).div_ceil(max_step_ns.max(1)) as u32;
+        let q = self.plant.q;
         let r = self
             .plant
-            .step_with(tau, (to - from) as f64 * 1e-9, n)
-            .map_err(|e| anyhow!("integration failed at q = {:?}: {e}", self.plant.q.as_slice()))?;
-        if !self.plant.q.iter().chain(self.plant.qd.iter()).all(|x| x.is_finite()) {
-            bail!(
-                "device state diverged (non-finite q or q') under tau = {:?}",
-                r.applied.as_slice()
-            );
-        }
+            .advance_ns(to.saturating_sub(from), tau, max_step_ns)
+            .map_err(|e| anyhow::anyhow!("device: {e} at q = {:?} under tau = {:?}", q.as_slice(), tau.as_slice()))?;
         Ok((r.applied, r.saturated))
     }
 
