@@ -33,8 +33,8 @@ impl Reject {
 pub struct CommandCheck {
     dof: usize,
     max_age_ns: u64,
-    /// Seq and stamp of the last state published.
-    last_state: (u64, u64),
+    /// Seq and stamp of the last state published (none yet: every command answers the future).
+    last_state: Option<(u64, u64)>,
     counts: [u64; 4],
     /// First rejected command of each kind (seq, state_seq), until it is logged.
     first: [Option<(u64, u64)>; 4],
@@ -47,7 +47,7 @@ impl CommandCheck {
         Self {
             dof: dof.min(MAX_DOF),
             max_age_ns: max_command_age_ns,
-            last_state: (0, 0),
+            last_state: None,
             counts: [0; 4],
             first: [None; 4],
             logged: 0,
@@ -62,11 +62,11 @@ impl CommandCheck {
     /// Record the state just published: commands may answer it from now on.
     #[inline]
     pub fn published(&mut self, seq: u64, stamp_ns: u64) {
-        self.last_state = (seq, stamp_ns);
+        self.last_state = Some((seq, stamp_ns));
     }
 
     /// Seq and stamp of the last state published.
-    pub fn last_state(&self) -> (u64, u64) {
+    pub fn last_state(&self) -> Option<(u64, u64)> {
         self.last_state
     }
 
@@ -81,7 +81,9 @@ impl CommandCheck {
         if !c.tau[..n].iter().all(|t| t.is_finite()) {
             return Err(Reject::NonFinite);
         }
-        let (seq, stamp) = self.last_state;
+        let Some((seq, stamp)) = self.last_state else {
+            return Err(Reject::Future);
+        };
         if c.state_seq > seq || c.state_stamp_ns > stamp {
             return Err(Reject::Future);
         }
@@ -162,6 +164,17 @@ mod tests {
         let mut c = check();
         c.published(10, 1_000);
         assert_eq!(c.check(&ok_cmd()), Ok(()));
+    }
+
+    #[test]
+    fn before_the_first_state_every_command_answers_the_future() {
+        let c = CommandCheck::new(2, 100);
+        let zero = TorqueCommand {
+            state_seq: 0,
+            state_stamp_ns: 0,
+            ..ok_cmd()
+        };
+        assert_eq!(c.check(&zero), Err(Reject::Future));
     }
 
     #[test]

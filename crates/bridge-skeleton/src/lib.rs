@@ -72,9 +72,8 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
     )
 }
 
-/// The bridge loop, until `stop` or the duration.
+/// The bridge, until `stop` or the duration; the arm is left safe however it ends.
 pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H, stop: &StopFlag) -> Result<u64> {
-    let period = (1e9 / arm.rate_hz) as u64;
     let info = PlantInfo {
         wire_version: msgs::WIRE_VERSION,
         dof: N as u32,
@@ -91,6 +90,25 @@ pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H
         Watchdog::new(N, arm.command_timeout_ns, arm.watchdog, arm.damping),
     );
     hw.brakes(true)?;
+    // Whatever ends the loop (stop, duration, an error of the SDK or of iceoryx2), the arm is
+    // left safe: no torque, brakes on.
+    let result = run_loop(args, arm, &mut hw, &mut side, stop);
+    let safe = hw.write(&[0.0; N]).and_then(|_| hw.brakes(true));
+    side.finish();
+    tracing::info!("{}", side.stats.line());
+    let states = result?;
+    safe?;
+    Ok(states)
+}
+
+fn run_loop<const N: usize, H: Hardware<N>>(
+    args: &Args,
+    arm: &ArmSpec,
+    hw: &mut H,
+    side: &mut PlantSide,
+    stop: &StopFlag,
+) -> Result<u64> {
+    let period = (1e9 / arm.rate_hz) as u64;
     side.announce()?;
     tracing::info!(instance = %args.instance, "bridge up: {} with {N} joints at {} Hz; brakes on until the first command", arm.model, arm.rate_hz);
     let limit = hw.torque_limit();
@@ -142,10 +160,67 @@ pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H
             tau_measured: measured.unwrap_or([0.0; MAX_DOF]),
         })?;
     }
-    // Leave the arm safe: no torque, brakes on.
-    hw.write(&[0.0; N])?;
-    hw.brakes(true)?;
-    side.finish();
-    tracing::info!("{}", side.stats.line());
     Ok(side.stats.states)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::RefCell;
+    use std::rc::Rc;
+
+    /// What the arm was last told.
+    #[derive(Default)]
+    struct Seen {
+        tau: Option<f64>,
+        braked: Option<bool>,
+    }
+
+    /// The simulated link whose SDK read fails at the `fail_at`-th call.
+    struct FlakyArm {
+        inner: SimulatedLink,
+        reads: u32,
+        fail_at: u32,
+        seen: Rc<RefCell<Seen>>,
+    }
+
+    impl Hardware<1> for FlakyArm {
+        fn read(&mut self) -> Result<Sample<1>> {
+            self.reads += 1;
+            if self.reads == self.fail_at {
+                anyhow::bail!("SDK read failed");
+            }
+            self.inner.read()
+        }
+        fn write(&mut self, tau: &[f64; 1]) -> Result<()> {
+            self.seen.borrow_mut().tau = Some(tau[0]);
+            self.inner.write(&[7.0])
+        }
+        fn brakes(&mut self, on: bool) -> Result<()> {
+            self.seen.borrow_mut().braked = Some(on);
+            self.inner.brakes(on)
+        }
+        fn torque_limit(&self) -> [f64; 1] {
+            self.inner.torque_limit()
+        }
+    }
+
+    #[test]
+    fn an_sdk_error_leaves_the_arm_without_torque_and_braked() {
+        let seen = Rc::new(RefCell::new(Seen::default()));
+        let arm = FlakyArm {
+            inner: SimulatedLink::new(ARM.rate_hz),
+            reads: 0,
+            fail_at: 30,
+            seen: seen.clone(),
+        };
+        let args = Args {
+            instance: format!("test-skeleton-{}", std::process::id()),
+            duration: Some(5.0),
+        };
+        let err = run(&args, &ARM, arm, &StopFlag::manual()).unwrap_err();
+        assert!(err.to_string().contains("SDK read failed"), "{err:#}");
+        let s = seen.borrow();
+        assert_eq!((s.tau, s.braked), (Some(0.0), Some(true)));
+    }
 }
