@@ -88,8 +88,10 @@ fn a_bridge_that_applies_malformed_commands_fails() {
         "NaN torque",
         "infinite torque",
         "wrong dof",
+        "dof 0",
         "torque beyond dof",
-        "answers a future state",
+        "answers a future seq",
+        "answers a future stamp",
         "answers a state 2 s old",
     ] {
         assert!(

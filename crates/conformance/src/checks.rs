@@ -39,30 +39,112 @@ fn ms(ns: u64) -> f64 {
     ns as f64 / 1e6
 }
 
+/// The plant's declared timing, clamped to what the probe's script can test (the probe sizes its
+/// phases from the same values).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub period_ns: u64,
+    pub timeout_ns: u64,
+    /// Latest a watchdog may engage after the last valid command.
+    pub engage_by_ns: u64,
+}
+
+impl Timing {
+    pub fn of(info: &PlantInfo) -> Self {
+        let rate = if info.rate_hz.is_finite() {
+            info.rate_hz.clamp(1.0, 100_000.0)
+        } else {
+            1000.0
+        };
+        let period_ns = (1e9 / rate) as u64;
+        let timeout_ns = info.command_timeout_ns.clamp(period_ns, MAX_TESTED_TIMEOUT_NS);
+        Self {
+            period_ns,
+            timeout_ns,
+            engage_by_ns: timeout_ns + 3 * period_ns + WATCHDOG_SLACK_NS,
+        }
+    }
+}
+
+/// Longest watchdog time the script tests (its phases scale with it).
+pub const MAX_TESTED_TIMEOUT_NS: u64 = 1_000_000_000;
+
 /// Every check, in report order. `info` is the first announcement (the declared contract).
 pub fn all(r: &Record, info: &PlantInfo) -> Vec<Check> {
+    let t = Timing::of(info);
     let mut out = vec![handshake(info), reannounced(r, info)];
-    let period_ns = (1e9 / info.rate_hz) as u64;
-    out.push(rate(r, period_ns));
-    out.push(sequence(r));
+    out.push(rate(r, t.period_ns));
+    out.push(sequence(r, t.period_ns));
     out.push(stamps(r));
     out.push(content(r, info.dof));
     out.push(plant_timing(r));
-    let timeout = info.command_timeout_ns;
-    let engage_by = timeout + 3 * period_ns + WATCHDOG_SLACK_NS;
     if let Some(p) = r.phases.first().filter(|p| p.send == Send::Nothing) {
-        out.push(idle_flagged(r, p, engage_by));
+        out.push(idle_flagged(r, p, t.engage_by_ns));
     }
     if let Some(p) = r.phases.iter().find(|p| p.send == Send::Valid) {
-        out.push(accepts_valid(r, p, period_ns));
+        out.push(accepts_valid(r, p, t.period_ns));
     }
     for (i, p) in r.phases.iter().enumerate() {
         if let Send::Bad(m) = p.send {
-            out.push(rejects(r, m, p, r.phases.get(i + 1), info, engage_by));
+            out.push(rejects(r, m, p, r.phases.get(i + 1), info, t.engage_by_ns));
         }
     }
-    out.push(watchdog(r, timeout, engage_by));
+    out.push(watchdog(r, t.timeout_ns, t.engage_by_ns));
     out
+}
+
+/// How the watchdog behaved in a phase without valid commands: it must flag COMMAND_TIMEOUT
+/// within `engage_by` of the phase start, stretched by the longest gap between the states of
+/// the phase (a stalled plant or probe), and on every state from then on.
+struct Engaged {
+    /// States from the first flagged one on, and how many of them are flagged.
+    after: usize,
+    flagged: usize,
+    /// The first flagged state came this long after the phase start, and it was allowed this.
+    delay_ns: Option<u64>,
+    allowed_ns: u64,
+}
+
+impl Engaged {
+    fn of(r: &Record, p: &Phase, engage_by: u64) -> Self {
+        let states: Vec<&StateObs> = r.states_between(p.start_ns, p.end_ns).collect();
+        // Gaps from the last state before the phase on (a stall across the switch counts).
+        let before = r
+            .states
+            .iter()
+            .rev()
+            .find(|s| s.recv_ns < p.start_ns)
+            .map_or(p.start_ns, |s| s.recv_ns);
+        let recv: Vec<u64> = std::iter::once(before)
+            .chain(states.iter().map(|s| s.recv_ns))
+            .collect();
+        let gap = recv.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+        let first = states.iter().position(|s| timed_out(s));
+        let after = first.map_or(&states[..0], |i| &states[i..]);
+        Self {
+            after: after.len(),
+            flagged: after.iter().filter(|s| timed_out(s)).count(),
+            delay_ns: first.map(|i| states[i].recv_ns - p.start_ns),
+            allowed_ns: engage_by + gap,
+        }
+    }
+
+    fn ok(&self) -> bool {
+        self.delay_ns.is_some_and(|d| d <= self.allowed_ns) && self.flagged == self.after
+    }
+
+    fn describe(&self) -> String {
+        match self.delay_ns {
+            None => "never flagged".into(),
+            Some(d) => format!(
+                "flagged {:.1} ms into the phase (allowed {:.1} ms), then {} of {} states flagged",
+                ms(d),
+                ms(self.allowed_ns),
+                self.flagged,
+                self.after
+            ),
+        }
+    }
 }
 
 /// PlantInfo announces a plant this contract can talk to.
@@ -84,9 +166,9 @@ pub fn handshake(p: &PlantInfo) -> Check {
         wrong.push("model must be NUL-padded (bytes after the first NUL must be 0)".into());
     }
     let period = 1e9 / p.rate_hz;
-    if !(p.command_timeout_ns as f64 >= period && p.command_timeout_ns <= 60_000_000_000) {
+    if !(p.command_timeout_ns as f64 >= period && p.command_timeout_ns <= MAX_TESTED_TIMEOUT_NS) {
         wrong.push(format!(
-            "command_timeout_ns {} (expected one period to 60 s)",
+            "command_timeout_ns {} (expected one period to 1 s: a slower watchdog protects nothing at the control rate, and is not tested)",
             p.command_timeout_ns
         ));
     }
@@ -167,23 +249,26 @@ pub fn rate(r: &Record, period_ns: u64) -> Check {
     )
 }
 
-/// seq increases by one per state: never backwards or repeated (gaps are samples the probe's
-/// queue dropped, counted).
-pub fn sequence(r: &Record) -> Check {
-    let mut back = 0;
-    let mut gaps = 0u64;
+/// seq increases by one per state: never backwards or repeated, and never faster than the
+/// stamps (a skip of k numbers needs at least k + 1 periods between the stamps: skips are samples
+/// the probe's queue dropped, or periods a stalled plant did not publish).
+pub fn sequence(r: &Record, period_ns: u64) -> Check {
+    let (mut back, mut ahead, mut gaps) = (0, 0, 0u64);
     for w in r.states.windows(2) {
         if w[1].seq <= w[0].seq {
             back += 1;
-        } else {
-            gaps += w[1].seq - w[0].seq - 1;
+            continue;
         }
+        let dseq = w[1].seq - w[0].seq;
+        gaps += dseq - 1;
+        let periods = (w[1].stamp_ns.saturating_sub(w[0].stamp_ns) as f64 / period_ns as f64).round() as u64;
+        ahead += u64::from(dseq > periods.max(1));
     }
     check(
         "sequence numbers",
-        back == 0 && !r.states.is_empty(),
+        back == 0 && ahead == 0 && !r.states.is_empty(),
         format!(
-            "{back} repeated or backwards, {gaps} skipped over {} states",
+            "{back} repeated or backwards, {ahead} advancing faster than the stamps, {gaps} skipped over {} states",
             r.states.len()
         ),
     )
@@ -240,10 +325,11 @@ pub fn plant_timing(r: &Record) -> Check {
     let (t0, first) = r.timing[0];
     let (t1, last) = *r.timing.last().unwrap();
     let seen = r.states_between(t0, t1).count() as u64;
-    let counted = last.states - first.states;
+    let silent_at_end = r.states.last().map_or(0, |s| s.recv_ns.saturating_sub(t1));
+    let counted = last.states.saturating_sub(first.states);
     check(
         name,
-        decreasing == 0 && gap <= 1_000_000_000 && counted * 10 >= seen * 9,
+        decreasing == 0 && gap <= 1_000_000_000 && silent_at_end <= 1_000_000_000 && counted.saturating_mul(10) >= seen * 9,
         format!(
             "{} reports, longest gap {:.1} ms, {decreasing} with a decreasing counter, states counter +{counted} while {seen} states arrived",
             r.timing.len(),
@@ -255,17 +341,8 @@ pub fn plant_timing(r: &Record) -> Check {
 /// Without commands the plant flags COMMAND_TIMEOUT (brakes before the first command, watchdog
 /// after the last).
 pub fn idle_flagged(r: &Record, p: &Phase, engage_by: u64) -> Check {
-    let from = p.start_ns + engage_by;
-    let (mut n, mut flagged) = (0, 0);
-    for s in r.states_between(from, p.end_ns) {
-        n += 1;
-        flagged += usize::from(timed_out(s));
-    }
-    check(
-        "no commands -> COMMAND_TIMEOUT",
-        n > 0 && flagged == n,
-        format!("{flagged} of {n} states without commands flagged"),
-    )
+    let e = Engaged::of(r, p, engage_by);
+    check("no commands -> COMMAND_TIMEOUT", e.ok(), e.describe())
 }
 
 /// Valid commands are applied: COMMAND_TIMEOUT clears soon after the first and the plant counts
@@ -277,8 +354,8 @@ pub fn accepts_valid(r: &Record, p: &Phase, period_ns: u64) -> Check {
     let (Some(b), Some(a)) = (before, after) else {
         return check(name, false, "no PlantTiming around the phase");
     };
-    let applied = a.commands - b.commands;
-    let rejected = a.rejected_commands - b.rejected_commands;
+    let applied = a.commands.saturating_sub(b.commands);
+    let rejected = a.rejected_commands.saturating_sub(b.rejected_commands);
     let clear_after = cleared.map(|s| s.recv_ns - p.start_ns);
     // Loose: the watchdog check judges timing; this one judges that commands are applied.
     let pass = clear_after.is_some_and(|t| t <= 100 * period_ns.max(1_000_000)) && applied > 0 && rejected == 0;
@@ -307,15 +384,11 @@ pub fn rejects(r: &Record, m: Malformed, p: &Phase, next: Option<&Phase>, info: 
     let (Some(b), Some(a)) = (r.timing_before(p.start_ns), r.timing_before(next.end_ns + 1)) else {
         return check(name, false, "no PlantTiming around the phase");
     };
-    let rejected = a.rejected_commands - b.rejected_commands;
-    let (mut n, mut flagged) = (0, 0);
-    for s in r.states_between(p.start_ns + engage_by, p.end_ns) {
-        n += 1;
-        flagged += usize::from(timed_out(s));
-    }
+    let rejected = a.rejected_commands.saturating_sub(b.rejected_commands);
+    let e = Engaged::of(r, p, engage_by);
     let nan_applied = r.states_between(p.start_ns, next.end_ns).any(|s| !s.tau_finite);
     let recovered = r.states_between(next.start_ns, next.end_ns).any(|s| !timed_out(s));
-    let pass = rejected > 0 && n > 0 && flagged == n && !nan_applied && recovered;
+    let pass = rejected > 0 && e.ok() && !nan_applied && recovered;
     let age_rule = if m == Malformed::StaleState && !pass {
         format!(
             " (commands answering states older than {:.0} ms must be rejected)",
@@ -328,8 +401,9 @@ pub fn rejects(r: &Record, m: Malformed, p: &Phase, next: Option<&Phase>, info: 
         name,
         pass,
         format!(
-            "{rejected} counted rejected of {} sent; watchdog engaged on {flagged} of {n} states{}; {}{age_rule}",
+            "{rejected} counted rejected of {} sent; watchdog {}{}; {}{age_rule}",
             p.sent,
+            e.describe(),
             if nan_applied {
                 "; NON-FINITE measured torque"
             } else {
@@ -350,6 +424,8 @@ pub fn watchdog(r: &Record, timeout: u64, engage_by: u64) -> Check {
     let name = "watchdog engages within its declared time";
     let mut lat = Vec::new();
     let mut never = 0;
+    // The periods under the watchdog action are counted (PlantTiming.timeout_periods).
+    let mut first_trial = None;
     for (i, p) in r.phases.iter().enumerate() {
         let prev_valid = i > 0 && r.phases[i - 1].send == Send::Valid;
         if p.send != Send::Nothing || !prev_valid {
@@ -358,6 +434,7 @@ pub fn watchdog(r: &Record, timeout: u64, engage_by: u64) -> Check {
         let Some(last) = r.phases[i - 1].last_sent_ns else {
             continue;
         };
+        first_trial.get_or_insert(p.start_ns);
         match r
             .states_between(last, p.end_ns)
             .find(|s| timed_out(s) && s.stamp_ns >= last)
@@ -370,11 +447,16 @@ pub fn watchdog(r: &Record, timeout: u64, engage_by: u64) -> Check {
     let list: Vec<String> = lat.iter().map(|l| format!("{:.2}", ms(*l))).collect();
     let mut sorted = lat.clone();
     let med = median(&mut sorted);
+    // From the report before the first trial to the newest one (the script ends with a trial).
+    let counted = match (first_trial.and_then(|t| r.timing_before(t)), r.timing.last()) {
+        (Some(b), Some((_, a))) => a.timeout_periods.saturating_sub(b.timeout_periods),
+        _ => 0,
+    };
     check(
         name,
-        trials > 0 && never == 0 && med.is_some_and(|m| m <= engage_by),
+        trials > 0 && never == 0 && med.is_some_and(|m| m <= engage_by) && counted > 0,
         format!(
-            "{trials} trials: engaged after [{}] ms (median {}), declared {:.3} ms, allowed {:.3} ms{}",
+            "{trials} trials: engaged after [{}] ms (median {}), declared {:.3} ms, allowed {:.3} ms; {counted} periods counted in timeout_periods{}",
             list.join(", "),
             med.map_or("-".into(), |m| format!("{:.2} ms", ms(m))),
             ms(timeout),
@@ -420,7 +502,7 @@ mod tests {
         ];
         let mut r = Record::default();
         let (mut t, mut seq) = (10_000 * P, 0);
-        let (mut applied, mut rejected) = (0, 0);
+        let (mut applied, mut rejected, mut timeouts) = (0, 0, 0);
         let mut last_valid: Option<u64> = None;
         for (send, len) in script {
             let mut phase = Phase {
@@ -432,6 +514,7 @@ mod tests {
             };
             for _ in 0..len {
                 let flagged = last_valid.is_none_or(|l| t - l > 5 * P);
+                timeouts += u64::from(flagged && last_valid.is_some());
                 r.states.push(StateObs {
                     recv_ns: t + P / 10,
                     seq,
@@ -460,6 +543,7 @@ mod tests {
                         states: seq,
                         commands: applied,
                         rejected_commands: rejected,
+                        timeout_periods: timeouts,
                         ..Default::default()
                     };
                     r.timing.push((t + P / 10, timing));
@@ -528,10 +612,50 @@ mod tests {
         let mut r = conforming();
         r.timing[5].1.states = 0;
         assert!(fails(&r, "plant timing"));
+        // seq stepping by two while the stamps step by one period
+        let mut r = conforming();
+        r.states
+            .iter_mut()
+            .enumerate()
+            .for_each(|(i, st)| st.seq = 2 * i as u64);
+        assert!(fails(&r, "sequence numbers"));
+        // periods under the watchdog never counted
+        let mut r = conforming();
+        r.timing.iter_mut().for_each(|(_, t)| t.timeout_periods = 0);
+        assert!(fails(&r, "watchdog engages"));
         // the announcement changes midway
         let mut r = conforming();
         r.info[10].1.rate_hz = 500.0;
         assert!(fails(&r, "handshake re-announced"));
+    }
+
+    #[test]
+    fn a_stall_across_a_phase_switch_stretches_the_engagement_bound() {
+        // The plant publishes nothing for 30 ms right after the malformed phase starts, then
+        // engages: a stall, not a late watchdog. Without the stall the same delay fails.
+        let i = info();
+        let mut r = conforming();
+        let bad = r.phases[2];
+        let stall = bad.start_ns..bad.start_ns + 30 * P;
+        r.states.retain(|st| !stall.contains(&st.recv_ns));
+        for st in r
+            .states
+            .iter_mut()
+            .filter(|st| st.recv_ns >= stall.end && st.recv_ns < stall.end + 2 * P)
+        {
+            st.flags = 0; // the command taken late at the wake restarts the watchdog
+        }
+        let f = failed(&r, &i);
+        assert!(!f.iter().any(|f| f.starts_with("rejects: NaN")), "{f:#?}");
+        let mut r = conforming();
+        for st in r
+            .states
+            .iter_mut()
+            .filter(|st| st.recv_ns >= bad.start_ns && st.recv_ns < bad.start_ns + 30 * P)
+        {
+            st.flags = 0;
+        }
+        assert!(failed(&r, &i).iter().any(|f| f.starts_with("rejects: NaN")));
     }
 
     #[test]

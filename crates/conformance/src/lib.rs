@@ -3,7 +3,7 @@
 //! instance, so no controller may run there at the time.
 //!
 //! The script: no commands (the plant must flag COMMAND_TIMEOUT), valid damping commands (must
-//! be applied), each kind of malformed command (must be rejected: counted, not applied, so the
+//! be applied), each of eight malformed commands (must be rejected: counted, not applied, so the
 //! watchdog engages), then the watchdog trials (commands stop; COMMAND_TIMEOUT must follow
 //! within the declared timeout). Rate, sequence numbers, stamps, content, the re-announced
 //! handshake and the PlantTiming counters are judged over the whole run.
@@ -86,9 +86,8 @@ fn run_inner(args: &Args) -> anyhow::Result<bool> {
         info.rate_hz,
         info.command_timeout_ns as f64 / 1e6
     );
-    let period = (1e9 / info.rate_hz.clamp(1.0, 100_000.0)) as u64;
-    let timeout = info.command_timeout_ns.clamp(period, 1_000_000_000);
-    let engage_by = timeout + 3 * period + WATCHDOG_SLACK_NS;
+    // The script's phases scale with the declared timing, clamped as the checks clamp it.
+    let engage_by = checks::Timing::of(&info).engage_by_ns;
     let ms = 1_000_000;
     probe.phase(Send::Nothing, (args.idle * 1e9) as u64, &info, false)?;
     probe.phase(Send::Valid, 500 * ms, &info, false)?;

@@ -107,7 +107,8 @@ impl Probe {
                 end = end.min(recv + 30_000_000);
             }
             if let Some(c) = self.command_for(send, &s, info) {
-                self.command.send(c)?;
+                // Notified, as the controller does: a bridge may block on the command event.
+                self.command.send_and_notify(c)?;
                 p.sent += 1;
                 p.last_sent_ns = Some(c.stamp_ns);
             }
@@ -138,14 +139,13 @@ impl Probe {
             Send::Valid => {}
             Send::Bad(m) => match m {
                 Malformed::NanTorque => c.tau[0] = f64::NAN,
-                Malformed::InfTorque => c.tau[0] = f64::INFINITY,
+                Malformed::InfTorque => c.tau[dof.clamp(1, MAX_DOF) - 1] = f64::INFINITY,
                 Malformed::WrongDof => c.dof = if dof < MAX_DOF { info.dof + 1 } else { info.dof - 1 },
+                Malformed::ZeroDof => c.dof = 0,
                 Malformed::NonzeroPadding if dof < MAX_DOF => c.tau[dof] = 1.0,
                 Malformed::NonzeroPadding => return None,
-                Malformed::FutureState => {
-                    c.state_seq = s.seq + 1000;
-                    c.state_stamp_ns = s.stamp_ns + 1_000_000_000;
-                }
+                Malformed::FutureSeq => c.state_seq = s.seq + 1000,
+                Malformed::FutureStamp => c.state_stamp_ns = s.stamp_ns + 1_000_000_000,
                 Malformed::StaleState => {
                     c.state_stamp_ns = s.stamp_ns.saturating_sub(2 * crate::MAX_COMMAND_AGE_NS);
                     c.state_seq = s.seq.saturating_sub((2.0 * info.rate_hz) as u64);

@@ -33,24 +33,33 @@ pub enum Send {
 /// The malformed commands a plant must reject.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Malformed {
+    /// NaN on the first joint.
     NanTorque,
+    /// +inf on the last joint.
     InfTorque,
+    /// dof one more than the plant's (one less when it has `MAX_DOF`).
     WrongDof,
+    /// dof 0.
+    ZeroDof,
     /// A non-zero torque beyond `dof`.
     NonzeroPadding,
-    /// Answers a state the plant has not published yet.
-    FutureState,
+    /// `state_seq` of a state the plant has not published yet (stamp valid).
+    FutureSeq,
+    /// `state_stamp_ns` of a state the plant has not published yet (seq valid).
+    FutureStamp,
     /// Answers a state older than [`crate::MAX_COMMAND_AGE_NS`].
     StaleState,
 }
 
 impl Malformed {
-    pub const ALL: [Malformed; 6] = [
+    pub const ALL: [Malformed; 8] = [
         Malformed::NanTorque,
         Malformed::InfTorque,
         Malformed::WrongDof,
+        Malformed::ZeroDof,
         Malformed::NonzeroPadding,
-        Malformed::FutureState,
+        Malformed::FutureSeq,
+        Malformed::FutureStamp,
         Malformed::StaleState,
     ];
     pub fn name(self) -> &'static str {
@@ -58,8 +67,10 @@ impl Malformed {
             Malformed::NanTorque => "NaN torque",
             Malformed::InfTorque => "infinite torque",
             Malformed::WrongDof => "wrong dof",
+            Malformed::ZeroDof => "dof 0",
             Malformed::NonzeroPadding => "torque beyond dof",
-            Malformed::FutureState => "answers a future state",
+            Malformed::FutureSeq => "answers a future seq",
+            Malformed::FutureStamp => "answers a future stamp",
             Malformed::StaleState => "answers a state 2 s old",
         }
     }
