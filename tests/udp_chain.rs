@@ -173,10 +173,19 @@ fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe()
         .spawn()
         .unwrap();
     wait_alive(&inst, "controller");
+    let observer = Endpoint::new(&inst, "observer").unwrap();
+    let info = observer.subscriber::<msgs::PlantInfo>(names::PLANT_INFO).unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     let t_kill = now_ns();
     kill9(&mut dev);
-    std::thread::sleep(Duration::from_millis(800));
+    std::thread::sleep(Duration::from_millis(300));
+    info.drain(|_| {}).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    // With the device silent the bridge publishes no states, but still announces itself.
+    let mut announced = 0;
+    info.drain(|_| announced += 1).unwrap();
+    assert!(announced > 0, "no PlantInfo while the device was silent");
+    drop((info, observer));
     let mut dev2 = device(cfg, dp, bp, &out.join("device2.json"));
     let o = ctl.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
@@ -225,5 +234,49 @@ fn udp_chain_conforms() {
         pass,
         "the UDP chain fails the conformance check:\n{report}\nbridge:\n{blog}\ndevice:\n{dlog}"
     );
+    assert_no_leftovers(&inst);
+}
+
+/// A bridge that stalls (SIGSTOP for 100 ms) finds ~100 states queued on its socket: it
+/// publishes only the newest, stamped at receipt, instead of a burst of stale states all
+/// stamped "now".
+#[test]
+fn a_stalled_bridge_publishes_the_newest_state_not_the_backlog() {
+    let inst = instance("udp-stall");
+    let out = out_dir("udp-stall");
+    let cfg = scenario("lewis_slotine_li.toml");
+    let cfg = cfg.to_str().unwrap();
+    let (dp, bp) = free_ports();
+    let mut dev = device(cfg, dp, bp, &out.join("device.json"));
+    let mut br = bridge(cfg, &inst, dp, bp);
+    wait_alive(&inst, "plant");
+    let ctl = Command::new(CONTROLLER)
+        .args(["--config", cfg, "--instance", &inst, "--duration", "2.5"])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_alive(&inst, "controller");
+    std::thread::sleep(Duration::from_millis(1000));
+    let pid = br.id() as libc::pid_t;
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(100));
+    // SAFETY: as above.
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    let o = ctl.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let blog = term_ok(&mut br, "udp-bridge");
+    term_ok(&mut dev, "udp-sim-device");
+    let superseded: u64 = blog
+        .split(" superseded")
+        .next()
+        .and_then(|h| h.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no superseded count in the bridge log:\n{blog}"));
+    eprintln!("bridge stalled 100 ms: {superseded} queued states superseded");
+    assert!(superseded >= 50, "{superseded} superseded\n{blog}");
+    assert_eq!(read_summary(&out)["rejected_states"], 0);
     assert_no_leftovers(&inst);
 }

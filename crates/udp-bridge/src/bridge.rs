@@ -10,7 +10,7 @@
 
 use crate::proto::{self, command_flags, DeviceCommand, DeviceState, MalformedCounts, COMMAND_LEN, MAX_LEN};
 use anyhow::{bail, Context, Result};
-use bridge_kit::PlantSide;
+use bridge_kit::{PlantSide, REPORT_EVERY};
 use clap::Parser;
 use msgs::{state_flags, JointState};
 use std::io::ErrorKind;
@@ -95,6 +95,9 @@ pub struct BridgeSummary {
     pub malformed: MalformedCounts,
     /// Duplicated or reordered device states (seq not above the last one), dropped.
     pub out_of_order: u64,
+    /// States that were already superseded by a newer queued one when the bridge read them
+    /// (after a stall of the bridge): dropped, only the newest is published, stamped now.
+    pub superseded: u64,
     pub commands_forwarded: u64,
     pub commands_rejected: u64,
     /// Valid commands answering a state no longer in the seq map (older than its ring).
@@ -111,11 +114,12 @@ impl std::fmt::Display for BridgeSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "bridge done: {} device states received, {} published, {} malformed datagrams, {} out of order; {} commands forwarded ({} rejected, {} unmapped), {} safe commands, watchdog engaged {} times; device silent {} times, restarted {} times; {} send errors; bridge {}",
+            "bridge done: {} device states received, {} published, {} malformed datagrams, {} out of order, {} superseded; {} commands forwarded ({} rejected, {} unmapped), {} safe commands, watchdog engaged {} times; device silent {} times, restarted {} times; {} send errors; bridge {}",
             self.states_received,
             self.states_published,
             self.malformed.total(),
             self.out_of_order,
+            self.superseded,
             self.commands_forwarded,
             self.commands_rejected,
             self.commands_unmapped,
@@ -229,35 +233,52 @@ pub fn run(
         "{}",
         transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
     );
+    let mut last_report = now_ns();
     while !stop.is_set() {
         // Wake on a device datagram or on a command (the controller notifies each one), so a
         // command is forwarded the moment it is published; `poll` bounds the wait.
         wait_readable(&dev.sock, side.ports.command.notification_fd(), poll)?;
         side.ports.command.clear_notifications()?;
-        let r = dev.sock.recv(&mut buf);
+        // Drain the socket: after a stall of the bridge several states may be queued; only the
+        // newest is published (stamped now, it is at most a period old), the others are counted.
+        let mut state = None;
+        loop {
+            match dev.sock.recv(&mut buf) {
+                Ok(n) => match proto::decode_state(&buf[..n], dof) {
+                    Ok(ds) => sum.superseded += u64::from(state.replace(ds).is_some()),
+                    Err(m) => sum.malformed.count(m),
+                },
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                    ) =>
+                {
+                    break
+                }
+                // ICMP errors for an earlier command: the device is not listening or not
+                // reachable (powered off, unplugged). It may come back: count, never exit.
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::ConnectionRefused
+                            | ErrorKind::HostUnreachable
+                            | ErrorKind::NetworkUnreachable
+                            | ErrorKind::ConnectionReset
+                    ) =>
+                {
+                    if !logged_refused {
+                        tracing::warn!("device {device} unreachable ({e}); counting send errors until it answers");
+                        logged_refused = true;
+                    }
+                    break;
+                }
+                Err(e) => bail!("receiving from the device {device}: {e}"),
+            }
+        }
         let now = now_ns();
         if end.is_some_and(|e| now >= e) {
             break;
-        }
-        let mut state = None;
-        match r {
-            Ok(n) => match proto::decode_state(&buf[..n], dof) {
-                Ok(ds) => state = Some(ds),
-                Err(m) => sum.malformed.count(m),
-            },
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
-                ) => {}
-            // An ICMP "port unreachable" for an earlier command: the device is not listening.
-            Err(e) if e.kind() == ErrorKind::ConnectionRefused => {
-                if !logged_refused {
-                    tracing::warn!("device {device} refuses datagrams (not running?); counting send errors only");
-                    logged_refused = true;
-                }
-            }
-            Err(e) => bail!("receiving from the device {device}: {e}"),
         }
         if let Some(ds) = state {
             let prev = dev.last.filter(|_| !dev.silent);
@@ -316,7 +337,15 @@ pub fn run(
                 let tau = side.watchdog.safe_torque(&ds.qd[..dof]);
                 sum.safe_commands += u64::from(dev.send(ds.seq, command_flags::SAFE, &tau, &mut sum));
             }
-        } else if !dev.silent && dev.last.is_some_and(|(_, t)| now.saturating_sub(t) > dev.timeout_ns) {
+            last_report = now;
+        } else if now.saturating_sub(last_report) > REPORT_EVERY * period_ns {
+            // No states to publish (device silent or not up yet): the handshake and the timing
+            // report still go out, so a controller can attach and monitors see the counters.
+            side.announce()?;
+            side.ports.timing.send(side.timing(side.next_seq() / REPORT_EVERY))?;
+            last_report = now;
+        }
+        if state.is_none() && !dev.silent && dev.last.is_some_and(|(_, t)| now.saturating_sub(t) > dev.timeout_ns) {
             // A transition: logged once per silence.
             dev.silent = true;
             sum.device_silences += 1;
@@ -330,6 +359,10 @@ pub fn run(
                 tracing::warn!("dropped a datagram from the device: {m}; further ones of this kind are counted only");
             }
         }
+    }
+    if let Some((seq, _)) = dev.last.filter(|_| !side.watchdog.braked()) {
+        // Leaving: the device gets a safe zero command rather than its last torque.
+        sum.safe_commands += u64::from(dev.send(seq, command_flags::SAFE, &[0.0; msgs::MAX_DOF], &mut sum));
     }
     side.finish();
     sum.commands_rejected = side.check.rejected();
