@@ -223,7 +223,12 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
                 ];
                 procs.push(spawn(UDP_BRIDGE, &bridge.map(String::from))?);
             }
-            "skeleton" => procs.push(spawn(BRIDGE_SKELETON, &["--instance".to_string(), instance.clone()])?),
+            "skeleton" => {
+                eprintln!(
+                    "armctl: --plant skeleton simulates its own link (bridge-skeleton's ARM and SimulatedLink): the scenario's [plant] section is not used"
+                );
+                procs.push(spawn(BRIDGE_SKELETON, &["--instance".to_string(), instance.clone()])?)
+            }
             _ => procs.push(spawn(PLANT, &plant_args)?),
         }
         plants = procs.len();

@@ -210,24 +210,26 @@ class PlantConfig:
         return round(1e9 / self.rate_hz)
 
 
-def _one(v: Any, key: str, default: float) -> float:
-    """A per-joint value for our single joint: a number or a one-element list."""
+def _one(v: Any, key: str, default: float, allow_inf: bool = False) -> float:
+    """A per-joint value for our single joint: a number or a one-element list (finite unless
+    `allow_inf`: an unlimited torque)."""
     if v is None:
         return default
     if isinstance(v, list):
         if len(v) != DOF:
             raise ValueError(f"{key} needs {DOF} entry (one per joint), got {len(v)}")
         v = v[0]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) and v != math.inf:
-        raise ValueError(f"{key} must be a number, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) or allow_inf and v == math.inf):
+        raise ValueError(f"{key} must be a finite number, got {v!r}")
     return float(v)
 
 
-def _timeout_ms(v: Any, key: str, default: float, rate_hz: float) -> float:
+def _timeout_ms(v: Any, key: str, default: float, rate_hz: float, max_ms: float) -> float:
+    """A watchdog time in ms, bounded as scenario::timeout_ms bounds it (one period to `max_ms`)."""
     ms = default if v is None else float(v)
     period_ms = 1e3 / rate_hz
-    if not (period_ms <= ms <= 10_000.0):
-        raise ValueError(f"{key} = {ms} ms is outside [{period_ms} ms, 10000 ms]")
+    if not (period_ms <= ms <= max_ms):
+        raise ValueError(f"{key} = {ms} ms is outside [{period_ms} ms, {max_ms} ms]")
     return ms / 1e3
 
 
@@ -275,9 +277,12 @@ def load_config(path: Path) -> PlantConfig:
         q0=_one(p.get("q0"), "plant.q0", 0.0),
         qd0=_one(p.get("qd0"), "plant.qd0", 0.0),
         substeps=substeps,
-        torque_limit=_one(p.get("torque_limit"), "plant.torque_limit", math.inf),
-        command_timeout_s=_timeout_ms(p.get("command_timeout_ms"), "plant.command_timeout_ms", 5.0, rate_hz),
-        max_command_age_s=_timeout_ms(p.get("max_command_age_ms"), "plant.max_command_age_ms", 100.0, rate_hz),
+        torque_limit=_one(p.get("torque_limit"), "plant.torque_limit", math.inf, allow_inf=True),
+        # The Rust parser's bounds: scenario::MAX_TIMEOUT_MS and MAX_COMMAND_AGE_MS.
+        command_timeout_s=_timeout_ms(p.get("command_timeout_ms"), "plant.command_timeout_ms", 5.0, rate_hz, 60_000.0),
+        max_command_age_s=_timeout_ms(
+            p.get("max_command_age_ms"), "plant.max_command_age_ms", 100.0, rate_hz, 1_000.0
+        ),
         watchdog=watchdog,
         watchdog_damping=_one(p.get("watchdog_damping"), "plant.watchdog_damping", 2.0),
     )
@@ -349,10 +354,15 @@ class Io:
         )
         self.node.try_cleanup_dead_nodes()
         self.ports: list[Any] = []
-        self.state_pub, self.state_ev = self._publisher(w.names.JOINT_STATE, w.JointState)
-        self.cmd_sub, self.cmd_ev = self._subscriber(w.names.TORQUE_COMMAND, w.TorqueCommand)
-        self.timing_pub, self.timing_ev = self._publisher(w.names.PLANT_TIMING, w.PlantTiming)
-        self.info_pub, self.info_ev = self._publisher(w.names.PLANT_INFO, w.PlantInfo)
+        try:
+            self.state_pub, self.state_ev = self._publisher(w.names.JOINT_STATE, w.JointState)
+            self.cmd_sub, self.cmd_ev = self._subscriber(w.names.TORQUE_COMMAND, w.TorqueCommand)
+            self.timing_pub, self.timing_ev = self._publisher(w.names.PLANT_TIMING, w.PlantTiming)
+            self.info_pub, self.info_ev = self._publisher(w.names.PLANT_INFO, w.PlantInfo)
+        except Exception:
+            # A port failed (e.g. another plant on the instance): release those already made.
+            self.close()
+            raise
 
     def _pubsub(self, name: str, t: type) -> Any:
         return (
@@ -724,7 +734,11 @@ def main(argv: Optional[list[str]] = None) -> int:
             file=sys.stderr,
         )
         return 2
-    io = Io(a.instance)
+    try:
+        io = Io(a.instance)
+    except Exception as e:  # a port or the node could not be made: say which, exit cleanly
+        print(f"{PROG}: {e}", file=sys.stderr)
+        return 1
     code = 0
     plant = Plant(cfg, io, a.lockstep, lambda: stopping)
     try:

@@ -41,8 +41,18 @@ impl Drop for Running {
             // SAFETY: kill(2) on our own child; SIGTERM lets it release its shared memory.
             unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
         }
+        // A child that ignores SIGTERM for 5 s is killed: the bench never hangs on one.
+        let t0 = std::time::Instant::now();
         for c in &mut self.children {
-            let _ = c.wait();
+            while matches!(c.try_wait(), Ok(None)) {
+                if t0.elapsed() > Duration::from_secs(5) {
+                    eprintln!("armctl bench bridges: a chain process ignored SIGTERM; killing it");
+                    let _ = c.kill();
+                    let _ = c.wait();
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
         }
     }
 }
@@ -51,33 +61,51 @@ fn start(chain: Chain, scenario: &Path, inst: &str, python: Option<&Path>, dir: 
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
     let cfg = scenario.to_str().ok_or("scenario path is not UTF-8")?;
     let spawn = |program: &Path, args: &[&str], log: &str| -> Result<Child, String> {
+        use std::os::unix::process::CommandExt;
         let f = std::fs::File::create(dir.join(log)).map_err(|e| e.to_string())?;
-        Command::new(program)
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(f)
-            .spawn()
+        let mut cmd = Command::new(program);
+        cmd.args(args).stdout(Stdio::null()).stderr(f);
+        // Like `armctl run`: if the bench dies, its chain gets SIGTERM, never orphaned.
+        // SAFETY: prctl is async-signal-safe; the closure touches no memory of the parent.
+        unsafe {
+            cmd.pre_exec(|| {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        cmd.spawn()
             .map_err(|e| format!("cannot start {}: {e}", program.display()))
     };
-    let mut udp_report = None;
-    let children = match chain {
-        Chain::Sim => vec![spawn(
+    // Built up one child at a time: if a later spawn fails, the ones started are stopped.
+    let mut running = Running {
+        children: Vec::new(),
+        udp_report: None,
+    };
+    match chain {
+        Chain::Sim => running.children.push(spawn(
             &exe,
             &["plant-sim-node", "--config", cfg, "--instance", inst],
             "plant.log",
-        )?],
-        Chain::Skeleton => vec![spawn(&exe, &["bridge-skeleton", "--instance", inst], "plant.log")?],
+        )?),
+        Chain::Skeleton => running
+            .children
+            .push(spawn(&exe, &["bridge-skeleton", "--instance", inst], "plant.log")?),
         Chain::Python => {
             let py = python.ok_or("no --python given")?;
             let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/python/link1_bridge.py");
             let script = script.to_str().ok_or("path is not UTF-8")?;
-            vec![spawn(py, &[script, "--config", cfg, "--instance", inst], "plant.log")?]
+            running
+                .children
+                .push(spawn(py, &[script, "--config", cfg, "--instance", inst], "plant.log")?)
         }
         Chain::Udp => {
             let (dev, br) = crate::launch::free_udp_ports()?;
             let (dev, br) = (format!("127.0.0.1:{dev}"), format!("127.0.0.1:{br}"));
             let report = dir.join("device.json");
             let rep = report.to_str().ok_or("path is not UTF-8")?.to_string();
+            running.udp_report = Some(report.clone());
             let device = spawn(
                 &exe,
                 &[
@@ -93,6 +121,7 @@ fn start(chain: Chain, scenario: &Path, inst: &str, python: Option<&Path>, dir: 
                 ],
                 "device.log",
             )?;
+            running.children.push(device);
             let bridge = spawn(
                 &exe,
                 &[
@@ -108,11 +137,10 @@ fn start(chain: Chain, scenario: &Path, inst: &str, python: Option<&Path>, dir: 
                 ],
                 "bridge.log",
             )?;
-            udp_report = Some(report);
-            vec![device, bridge]
+            running.children.push(bridge);
         }
-    };
-    Ok(Running { children, udp_report })
+    }
+    Ok(running)
 }
 
 fn read_json(p: &Path) -> Result<Value, String> {
