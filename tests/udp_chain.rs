@@ -155,24 +155,56 @@ fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
     assert_no_leftovers(&inst);
 }
 
-#[test]
-fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe() {
-    let inst = instance("udp-kill-dev");
-    let out = out_dir("udp-kill-dev");
+/// The UDP chain on a fresh instance with a controller running for `secs`: (instance, run
+/// directory, device, bridge, controller, device and bridge ports).
+struct Chain {
+    inst: String,
+    out: std::path::PathBuf,
+    dev: Child,
+    br: Child,
+    ctl: Child,
+    ports: (u16, u16),
+}
+
+fn chain_under_control(tag: &str, secs: &str) -> Chain {
+    let inst = instance(tag);
+    let out = out_dir(tag);
     let cfg = scenario("lewis_slotine_li.toml");
     let cfg = cfg.to_str().unwrap();
     let (dp, bp) = free_ports();
-    let mut dev = device(cfg, dp, bp, &out.join("device1.json"));
-    let mut br = bridge(cfg, &inst, dp, bp);
+    let dev = device(cfg, dp, bp, &out.join("device1.json"));
+    let br = bridge(cfg, &inst, dp, bp);
     wait_alive(&inst, "plant");
     let ctl = Command::new(CONTROLLER)
-        .args(["--config", cfg, "--instance", &inst, "--duration", "5"])
+        .args(["--config", cfg, "--instance", &inst, "--duration", secs])
         .args(["--out", out.to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     wait_alive(&inst, "controller");
+    Chain {
+        inst,
+        out,
+        dev,
+        br,
+        ctl,
+        ports: (dp, bp),
+    }
+}
+
+#[test]
+fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe() {
+    let Chain {
+        inst,
+        out,
+        mut dev,
+        mut br,
+        ctl,
+        ports: (dp, bp),
+    } = chain_under_control("udp-kill-dev", "5");
+    let cfg = scenario("lewis_slotine_li.toml");
+    let cfg = cfg.to_str().unwrap();
     let observer = Endpoint::new(&inst, "observer").unwrap();
     let info = observer.subscriber::<msgs::PlantInfo>(names::PLANT_INFO).unwrap();
     std::thread::sleep(Duration::from_millis(1500));
@@ -242,22 +274,14 @@ fn udp_chain_conforms() {
 /// stamped "now".
 #[test]
 fn a_stalled_bridge_publishes_the_newest_state_not_the_backlog() {
-    let inst = instance("udp-stall");
-    let out = out_dir("udp-stall");
-    let cfg = scenario("lewis_slotine_li.toml");
-    let cfg = cfg.to_str().unwrap();
-    let (dp, bp) = free_ports();
-    let mut dev = device(cfg, dp, bp, &out.join("device.json"));
-    let mut br = bridge(cfg, &inst, dp, bp);
-    wait_alive(&inst, "plant");
-    let ctl = Command::new(CONTROLLER)
-        .args(["--config", cfg, "--instance", &inst, "--duration", "2.5"])
-        .args(["--out", out.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_alive(&inst, "controller");
+    let Chain {
+        inst,
+        out,
+        mut dev,
+        mut br,
+        ctl,
+        ..
+    } = chain_under_control("udp-stall", "2.5");
     std::thread::sleep(Duration::from_millis(1000));
     let pid = br.id() as libc::pid_t;
     // SAFETY: kill(2) on our own child.
