@@ -146,6 +146,19 @@ pub enum SafeReason {
 }
 
 impl SafeReason {
+    /// The reason a `ControllerStatus::safe_reason` carries (0 and unknown values: none).
+    pub fn from_wire(v: u32) -> Option<Self> {
+        [
+            SafeReason::Stale,
+            SafeReason::BadState,
+            SafeReason::Estimates,
+            SafeReason::NonFiniteTorque,
+            SafeReason::PlantChanged,
+        ]
+        .into_iter()
+        .find(|r| *r as u32 == v)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             SafeReason::Stale => "stale state",
@@ -312,6 +325,21 @@ impl EstimateGuard {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn safe_reasons_round_trip_through_the_wire_value() {
+        for r in [
+            SafeReason::Stale,
+            SafeReason::BadState,
+            SafeReason::Estimates,
+            SafeReason::NonFiniteTorque,
+            SafeReason::PlantChanged,
+        ] {
+            assert_eq!(SafeReason::from_wire(r as u32), Some(r));
+        }
+        assert_eq!(SafeReason::from_wire(0), None);
+        assert_eq!(SafeReason::from_wire(99), None);
+    }
 
     #[test]
     fn validation_names_field_joint_and_value() {

@@ -149,6 +149,16 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: O
             us(p.sensor_to_actuation.p99_ns)
         );
     }
+    if s.flags & status_flags::SAFE_STATE != 0 {
+        let why = arm_core::safety::SafeReason::from_wire(s.safe_reason).map_or("unknown reason", |r| r.name());
+        let _ = write!(line, " [SAFE: {why}]");
+    }
+    if s.flags & status_flags::STALE_STATE != 0 {
+        line.push_str(" [stale state]");
+    }
+    if s.flags & status_flags::TORQUE_CLIPPED != 0 {
+        line.push_str(" [torque clipped]");
+    }
     if s.flags & status_flags::FINISHED != 0 {
         line.push_str(" [finished]");
     }
@@ -195,6 +205,13 @@ mod tests {
         ] {
             assert!(line.contains(want), "{want:?} not in {line:?}");
         }
+        s.flags = status_flags::SAFE_STATE | status_flags::STALE_STATE;
+        s.safe_reason = arm_core::safety::SafeReason::PlantChanged as u32;
+        let line = render("x", &s, Some(&t), None);
+        assert!(
+            line.contains("[SAFE: plant changed its announcement] [stale state]"),
+            "{line}"
+        );
         s.flags = status_flags::FINISHED;
         t.lockstep = 1;
         let line = render("x", &s, Some(&t), None);
