@@ -362,22 +362,7 @@ mod tests {
     use super::*;
 
     fn shipped() -> Vec<PathBuf> {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
-        let mut files = Vec::new();
-        for dir in std::iter::once(root.clone()).chain(
-            std::fs::read_dir(root.join("experiments"))
-                .unwrap()
-                .map(|e| e.unwrap().path()),
-        ) {
-            files.extend(
-                std::fs::read_dir(&dir)
-                    .unwrap()
-                    .map(|e| e.unwrap().path())
-                    .filter(|p| p.extension().is_some_and(|x| x == "toml")),
-            );
-        }
-        files.sort();
-        files
+        scenario::files::shipped(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config")).unwrap()
     }
 
     #[test]

@@ -102,42 +102,15 @@ fn write_json(path: &PathBuf, v: &Value) -> Result<(), String> {
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
-fn default_scenarios() -> Vec<PathBuf> {
-    let mut v = vec![PathBuf::from("config")];
-    if let Ok(rd) = std::fs::read_dir("config/experiments") {
-        let mut dirs: Vec<PathBuf> = rd
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.is_dir())
-            .collect();
-        dirs.sort();
-        v.extend(dirs);
-    }
-    v
-}
-
-fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
-    let mut files = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| format!("{}: {e}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
-                .collect();
-            v.sort();
-            files.extend(v);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    Ok(files)
-}
-
 pub fn run(cmd: BenchCmd) -> ExitCode {
     let r = match cmd {
         BenchCmd::Compute { files, ticks, out } => {
-            let files = if files.is_empty() { default_scenarios() } else { files };
-            expand(&files).and_then(|f| compute::run(&f, ticks)).and_then(|rows| {
+            let files = if files.is_empty() {
+                scenario::files::shipped(std::path::Path::new("config"))
+            } else {
+                scenario::files::expand(&files)
+            };
+            files.and_then(|f| compute::run(&f, ticks)).and_then(|rows| {
                 print!("{}", compute::table(&rows));
                 write_json(&out, &compute::to_json(&rows)).map(|_| out)
             })

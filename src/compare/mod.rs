@@ -33,29 +33,8 @@ pub struct Run {
     pub dir: PathBuf,
 }
 
-fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
-    let mut files = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| format!("cannot read directory {}: {e}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
-                .collect();
-            v.sort();
-            if v.is_empty() {
-                return Err(format!("{}: no *.toml scenario in this directory", p.display()));
-            }
-            files.extend(v);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    Ok(files)
-}
-
 pub fn run(a: CompareArgs) -> ExitCode {
-    let files = match expand(&a.inputs) {
+    let files = match scenario::files::expand(&a.inputs) {
         Ok(f) => f,
         Err(e) => {
             eprintln!("armctl compare: {e}");

@@ -800,21 +800,8 @@ mod alloc_tests {
     #[test]
     fn tick_allocates_only_the_iceoryx2_loan_for_every_law() {
         // Every shipped scenario: all laws, every arm.
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
-        let mut files: Vec<std::path::PathBuf> = Vec::new();
-        for dir in std::iter::once(root.clone()).chain(
-            std::fs::read_dir(root.join("experiments"))
-                .unwrap()
-                .map(|e| e.unwrap().path()),
-        ) {
-            files.extend(
-                std::fs::read_dir(&dir)
-                    .unwrap()
-                    .map(|e| e.unwrap().path())
-                    .filter(|p| p.extension().is_some_and(|x| x == "toml")),
-            );
-        }
-        files.sort();
+        let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        let files = scenario::files::shipped(&config).unwrap();
         let mut laws = std::collections::BTreeSet::new();
         for path in &files {
             let f = path.display();

@@ -4,6 +4,7 @@
 
 mod build;
 mod error;
+pub mod files;
 pub mod laws;
 mod raw;
 mod table;

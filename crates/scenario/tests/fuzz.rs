@@ -10,26 +10,15 @@ use std::sync::LazyLock;
 
 /// Every shipped scenario (config/*.toml and config/experiments/*/*.toml), with its path.
 static SHIPPED: LazyLock<Vec<(PathBuf, String)>> = LazyLock::new(|| {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
-    let mut dirs = vec![root.clone()];
-    for e in std::fs::read_dir(root.join("experiments")).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            dirs.push(p);
-        }
-    }
-    let mut out = Vec::new();
-    for d in dirs {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            if p.extension().is_some_and(|x| x == "toml") && !name.starts_with("iceoryx2") {
-                let text = std::fs::read_to_string(&p).unwrap();
-                out.push((p, text));
-            }
-        }
-    }
-    out.sort();
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    let out: Vec<(PathBuf, String)> = scenario::files::shipped(&config)
+        .unwrap()
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p, text)
+        })
+        .collect();
     assert!(out.len() >= 10, "expected the shipped scenarios, found {}", out.len());
     out
 });
