@@ -55,15 +55,8 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
     term(&mut plant2);
     let s = read_summary(&out);
     let ev = events(&s);
-    let (safe, detect_ms) = safe_after(&ev, t_kill);
+    let safe = safe_after(&ev, t_kill, "the plant was killed");
     assert_eq!(safe.2, "stale state");
-    match detect_ms {
-        Some(ms) => {
-            eprintln!("controller went safe {ms:.1} ms after the plant was killed (stale_periods = 5 at 1 kHz)");
-            assert!(ms < 1000.0, "detection took {ms} ms");
-        }
-        None => eprintln!("a machine stall had made the controller safe already when it was killed"),
-    }
     assert!(ev.iter().any(|e| e.1 == "plant_restarted" && e.0 > safe.0), "{ev:?}");
     assert!(ev.iter().any(|e| e.1 == "resumed" && e.0 > safe.0), "{ev:?}");
     assert_eq!(s["safety"]["final_state"], "normal");

@@ -225,15 +225,8 @@ fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe()
     term_ok(&mut dev2, "udp-sim-device");
     let s = read_summary(&out);
     let ev = events(&s);
-    let (safe, detect_ms) = safe_after(&ev, t_kill);
+    let safe = safe_after(&ev, t_kill, "the device was killed");
     assert_eq!(safe.2, "stale state");
-    match detect_ms {
-        Some(ms) => {
-            eprintln!("controller went safe {ms:.1} ms after the device was killed (stale_periods = 5 at 1 kHz)");
-            assert!(ms < 1000.0, "detection took {ms} ms");
-        }
-        None => eprintln!("a machine stall had made the controller safe already when it was killed"),
-    }
     let silent: Vec<u64> = log_stamps(&blog, "device silent")
         .into_iter()
         .filter(|t| *t >= t_kill)

@@ -206,19 +206,25 @@ pub fn assert_plant_timing_reached(s: &Value) {
     );
 }
 
-/// The controller is safe after `t_ns` (a fault injected then): its first `safe` event at or
-/// after `t_ns` with the delay in ms, or, if a machine stall had already made it safe before
-/// (no new transition), that earlier event with no delay. Panics if neither.
-pub fn safe_after(ev: &[(u64, String, String)], t_ns: u64) -> (&(u64, String, String), Option<f64>) {
+/// The controller is safe after `t_ns`, when `what` was done to its peer: its first `safe` event
+/// at or after `t_ns`, within 1 s (the delay is printed), or, if a machine stall had already made
+/// it safe (no new transition), that earlier event. Panics if neither.
+pub fn safe_after<'a>(ev: &'a [(u64, String, String)], t_ns: u64, what: &str) -> &'a (u64, String, String) {
     if let Some(e) = ev.iter().find(|e| e.1 == "safe" && e.0 >= t_ns) {
-        return (e, Some((e.0 - t_ns) as f64 / 1e6));
+        let ms = (e.0 - t_ns) as f64 / 1e6;
+        eprintln!("controller went safe {ms:.1} ms after {what} (stale_periods = 5 at 1 kHz)");
+        assert!(ms < 1000.0, "detection took {ms} ms");
+        return e;
     }
     match ev
         .iter()
         .rev()
         .find(|e| e.0 < t_ns && (e.1 == "safe" || e.1 == "resumed"))
     {
-        Some(e) if e.1 == "safe" => (e, None),
+        Some(e) if e.1 == "safe" => {
+            eprintln!("a machine stall had made the controller safe already when {what}");
+            e
+        }
         _ => panic!("the controller was not safe after {t_ns}: {ev:?}"),
     }
 }
