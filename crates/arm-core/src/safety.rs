@@ -193,6 +193,8 @@ pub struct Supervisor {
     pub resume: Resume,
     safe: Option<SafeReason>,
     good: u32,
+    /// A held fault (see [`Supervisor::hold`]) is active: good samples do not count.
+    held: bool,
     pub entered: u64,
 }
 
@@ -202,6 +204,7 @@ impl Supervisor {
             resume,
             safe: None,
             good: 0,
+            held: false,
             entered: 0,
         }
     }
@@ -220,9 +223,29 @@ impl Supervisor {
             }
         }
     }
+    /// A fault that lasts as long as its condition (the plant announces another arm): `active`
+    /// enters the safe state with `reason`, and while it is active no good sample counts
+    /// towards resuming; once released, the resume rule applies as after any fault.
+    pub fn hold(&mut self, reason: SafeReason, active: bool) -> Option<Transition> {
+        self.held = active;
+        if active {
+            self.fault(reason)
+        } else {
+            None
+        }
+    }
+
+    /// Whether a held fault is active.
+    pub fn held(&self) -> bool {
+        self.held
+    }
+
     /// Report a good sample; returns `Resumed` when the resume rule is met.
     pub fn good_sample(&mut self) -> Option<Transition> {
         let r = self.safe?;
+        if self.held {
+            return None;
+        }
         if matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque) {
             return None;
         }
@@ -362,6 +385,22 @@ mod tests {
             Err(Rejection::Sequence { got: 4, last: 4 })
         );
         assert!(l.check(2, 3, Some(4), &[0.0; 2], &[0.0; 2]).is_err());
+    }
+
+    #[test]
+    fn a_held_fault_keeps_the_safe_state_until_released_then_the_resume_rule_applies() {
+        let mut s = Supervisor::new(Resume::AfterGood(2));
+        assert_eq!(
+            s.hold(SafeReason::PlantChanged, true),
+            Some(Transition::EnteredSafe(SafeReason::PlantChanged))
+        );
+        for _ in 0..10 {
+            assert_eq!(s.good_sample(), None, "good samples do not count while held");
+        }
+        assert_eq!(s.hold(SafeReason::PlantChanged, false), None);
+        assert_eq!(s.good_sample(), None);
+        assert_eq!(s.good_sample(), Some(Transition::Resumed));
+        assert_eq!(s.safe(), None);
     }
 
     #[test]

@@ -65,8 +65,6 @@ pub struct Guard<const N: usize> {
     stale_run: u32,
     last_seq: Option<u64>,
     last_stamp: u64,
-    /// The plant's current announcement differs from the accepted one.
-    plant_changed: bool,
     pub report: SafetyReport,
     tx: rtrb::Producer<Event>,
     logger: Option<JoinHandle<Vec<LoggedEvent>>>,
@@ -145,7 +143,6 @@ impl<const N: usize> Guard<N> {
             stale_run: 0,
             last_seq: None,
             last_stamp: 0,
-            plant_changed: false,
             report: SafetyReport::default(),
             tx,
             logger: Some(logger),
@@ -190,11 +187,8 @@ impl<const N: usize> Guard<N> {
                 self.last_seq = Some(js.seq);
                 self.last_stamp = js.stamp_ns;
                 self.stale_run = 0;
-                // A changed plant keeps the controller safe whatever its samples look like.
-                if !self.plant_changed {
-                    let t = self.supervisor.good_sample();
-                    self.transition(t, now);
-                }
+                let t = self.supervisor.good_sample();
+                self.transition(t, now);
                 true
             }
             Err(why) => {
@@ -226,18 +220,17 @@ impl<const N: usize> Guard<N> {
     /// the controller safe until the accepted announcement returns (then the normal resume rule).
     #[inline]
     pub fn plant_announced(&mut self, matches: bool, now: u64) {
-        if matches != self.plant_changed {
+        if matches != self.supervisor.held() {
             return;
         }
-        self.plant_changed = !matches;
-        if self.plant_changed {
+        let t = self.supervisor.hold(SafeReason::PlantChanged, !matches);
+        if matches {
+            self.event(Event::PlantRestored { at_ns: now });
+        } else {
             self.report.plant_changes += 1;
             self.event(Event::PlantChanged { at_ns: now });
-            let t = self.supervisor.fault(SafeReason::PlantChanged);
-            self.transition(t, now);
-        } else {
-            self.event(Event::PlantRestored { at_ns: now });
         }
+        self.transition(t, now);
     }
 
     /// Whether the law may run this tick.
