@@ -187,7 +187,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
     }
 
     /// The file descriptor that becomes readable when the publisher notifies: for a loop that
-    /// waits on it together with other descriptors (ppoll/epoll), e.g. a bridge's socket.
+    /// waits on it together with other descriptors (ppoll/epoll), e.g. a bridge's socket. It
+    /// never changes; fetch it once, outside the loop (iceoryx2 locks to hand it out).
     pub fn notification_fd(&self) -> std::os::fd::RawFd {
         // SAFETY: the descriptor lives as long as the listener; it is only read here.
         unsafe { self.listener.file_descriptor().native_handle() }

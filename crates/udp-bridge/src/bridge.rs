@@ -234,10 +234,12 @@ pub fn run(
         transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
     );
     let mut last_report = now_ns();
+    // Fetched once: iceoryx2 takes a lock to hand the descriptor out.
+    let commands_fd = side.ports.command.notification_fd();
     while !stop.is_set() {
         // Wake on a device datagram or on a command (the controller notifies each one), so a
         // command is forwarded the moment it is published; `poll` bounds the wait.
-        wait_readable(&dev.sock, side.ports.command.notification_fd(), poll)?;
+        wait_readable(&dev.sock, commands_fd, poll)?;
         side.ports.command.clear_notifications()?;
         // Drain the socket: after a stall of the bridge several states may be queued; only the
         // newest is published (stamped now, it is at most a period old), the others are counted.
