@@ -94,13 +94,17 @@ impl Probe {
             self.state
                 .wait_until(WaitStrategy::Block, end, end.min(now + 5_000_000))?;
             self.poll_side_channels()?;
-            let recv = now_ns();
+            // Received means: in the probe's hands, so the time is taken after the drain (taken
+            // before it, a probe descheduled in between would see states "from the future").
+            let first = self.record.states.len();
             let mut newest = None;
             let rec = &mut self.record;
             self.state.drain(|s| {
-                rec.states.push(observe(recv, s));
+                rec.states.push(observe(0, s));
                 newest = Some(*s);
             })?;
+            let recv = now_ns();
+            self.record.states[first..].iter_mut().for_each(|o| o.recv_ns = recv);
             let Some(s) = newest else { continue };
             if until_flagged && !flagged_seen && s.flags & msgs::state_flags::COMMAND_TIMEOUT != 0 {
                 flagged_seen = true;
