@@ -70,22 +70,68 @@ fn read_json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
 }
 
+/// The UDP chain (device and bridge over loopback) on a fresh instance, up; the device reports
+/// to `out/device1.json`.
+struct Chain {
+    inst: String,
+    out: std::path::PathBuf,
+    cfg: String,
+    dev: Child,
+    br: Child,
+    ports: (u16, u16),
+}
+
+fn start_chain(tag: &str) -> Chain {
+    let inst = instance(tag);
+    let out = out_dir(tag);
+    let cfg = scenario("lewis_slotine_li.toml").to_str().unwrap().to_string();
+    let (dp, bp) = free_ports();
+    let dev = device(&cfg, dp, bp, &out.join("device1.json"));
+    let br = bridge(&cfg, &inst, dp, bp);
+    wait_alive(&inst, "plant");
+    Chain {
+        inst,
+        out,
+        cfg,
+        dev,
+        br,
+        ports: (dp, bp),
+    }
+}
+
+/// The unchanged controller on the chain for `secs`, writing to the chain's run directory.
+fn controller(c: &Chain, secs: &str) -> Command {
+    let mut cmd = Command::new(CONTROLLER);
+    cmd.args(["--config", &c.cfg, "--instance", &c.inst, "--duration", secs])
+        .args(["--out", c.out.to_str().unwrap()]);
+    cmd
+}
+
+/// The controller started in the background; returns once its node is up.
+fn spawn_controller(c: &Chain, secs: &str) -> Child {
+    let ctl = controller(c, secs)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_alive(&c.inst, "controller");
+    ctl
+}
+
 #[test]
 fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
-    let inst = instance("udp-chain");
-    let out = out_dir("udp-chain");
-    let cfg = scenario("lewis_slotine_li.toml");
-    let cfg = cfg.to_str().unwrap();
-    let (dp, bp) = free_ports();
-    let report = out.join("device.json");
-    let mut dev = device(cfg, dp, bp, &report);
-    let mut br = bridge(cfg, &inst, dp, bp);
-    wait_alive(&inst, "plant");
-    let o = Command::new(CONTROLLER)
-        .args(["--config", cfg, "--instance", &inst, "--duration", "4"])
-        .args(["--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let chain = start_chain("udp-chain");
+    let o = controller(&chain, "4").output().unwrap();
+    let Chain {
+        inst,
+        out,
+        cfg,
+        mut dev,
+        mut br,
+        ..
+    } = chain;
+    let cfg = cfg.as_str();
+    let report = out.join("device1.json");
     assert!(o.status.success(), "{}", text(&o));
     let s = read_summary(&out);
     assert_eq!(s["mode"], "realtime");
@@ -155,56 +201,19 @@ fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
     assert_no_leftovers(&inst);
 }
 
-/// The UDP chain on a fresh instance with a controller running for `secs`: (instance, run
-/// directory, device, bridge, controller, device and bridge ports).
-struct Chain {
-    inst: String,
-    out: std::path::PathBuf,
-    dev: Child,
-    br: Child,
-    ctl: Child,
-    ports: (u16, u16),
-}
-
-fn chain_under_control(tag: &str, secs: &str) -> Chain {
-    let inst = instance(tag);
-    let out = out_dir(tag);
-    let cfg = scenario("lewis_slotine_li.toml");
-    let cfg = cfg.to_str().unwrap();
-    let (dp, bp) = free_ports();
-    let dev = device(cfg, dp, bp, &out.join("device1.json"));
-    let br = bridge(cfg, &inst, dp, bp);
-    wait_alive(&inst, "plant");
-    let ctl = Command::new(CONTROLLER)
-        .args(["--config", cfg, "--instance", &inst, "--duration", secs])
-        .args(["--out", out.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_alive(&inst, "controller");
-    Chain {
-        inst,
-        out,
-        dev,
-        br,
-        ctl,
-        ports: (dp, bp),
-    }
-}
-
 #[test]
 fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe() {
+    let chain = start_chain("udp-kill-dev");
+    let ctl = spawn_controller(&chain, "5");
     let Chain {
         inst,
         out,
+        cfg,
         mut dev,
         mut br,
-        ctl,
         ports: (dp, bp),
-    } = chain_under_control("udp-kill-dev", "5");
-    let cfg = scenario("lewis_slotine_li.toml");
-    let cfg = cfg.to_str().unwrap();
+    } = chain;
+    let cfg = cfg.as_str();
     let observer = Endpoint::new(&inst, "observer").unwrap();
     let info = observer.subscriber::<msgs::PlantInfo>(names::PLANT_INFO).unwrap();
     std::thread::sleep(Duration::from_millis(1500));
@@ -244,14 +253,9 @@ fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe()
 /// checks and watchdog are the contract's (bridge-kit), and it holds to the declared rate.
 #[test]
 fn udp_chain_conforms() {
-    let inst = instance("udp-conf");
-    let out = out_dir("udp-conf");
-    let cfg = scenario("lewis_slotine_li.toml");
-    let cfg = cfg.to_str().unwrap();
-    let (dp, bp) = free_ports();
-    let mut dev = device(cfg, dp, bp, &out.join("device.json"));
-    let mut br = bridge(cfg, &inst, dp, bp);
-    wait_alive(&inst, "plant");
+    let Chain {
+        inst, mut dev, mut br, ..
+    } = start_chain("udp-conf");
     let (pass, report, _) = conformance(&inst, "udp-conf");
     let blog = term_ok(&mut br, "udp-bridge");
     let dlog = term_ok(&mut dev, "udp-sim-device");
@@ -267,14 +271,15 @@ fn udp_chain_conforms() {
 /// stamped "now".
 #[test]
 fn a_stalled_bridge_publishes_the_newest_state_not_the_backlog() {
+    let chain = start_chain("udp-stall");
+    let ctl = spawn_controller(&chain, "2.5");
     let Chain {
         inst,
         out,
         mut dev,
         mut br,
-        ctl,
         ..
-    } = chain_under_control("udp-stall", "2.5");
+    } = chain;
     std::thread::sleep(Duration::from_millis(1000));
     let pid = br.id() as libc::pid_t;
     // SAFETY: kill(2) on our own child.
