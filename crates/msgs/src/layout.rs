@@ -84,6 +84,10 @@ pub fn all() -> Vec<TypeLayout> {
             command_timeout_ns: "u64",
             lockstep: "u32",
             _reserved: "u32",
+            tau_max: "f64" * MAX_DOF,
+            qd_max: "f64" * MAX_DOF,
+            q_min: "f64" * MAX_DOF,
+            q_max: "f64" * MAX_DOF,
         }),
         layout!(LatencySummary {
             count: "u64",

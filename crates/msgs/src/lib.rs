@@ -12,7 +12,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of this contract; bumped on any layout or semantic change.
-pub const WIRE_VERSION: u32 = 1;
+pub const WIRE_VERSION: u32 = 2;
 /// Largest number of joints any message carries.
 pub const MAX_DOF: usize = 7;
 /// Largest number of parameter estimates `ControllerStatus` carries: a 7-DOF arm has 10 inertial
@@ -178,6 +178,14 @@ pub struct PlantInfo {
     /// 1 when the plant runs in lockstep.
     pub lockstep: u32,
     pub _reserved: u32,
+    /// Per-joint torque limit |tau_i| <= tau_max_i the plant enforces (saturates at), N m;
+    /// `+inf` = the plant knows no limit. Finite entries are > 0.
+    pub tau_max: [f64; MAX_DOF],
+    /// Per-joint velocity limit |q'_i| <= qd_max_i, rad/s; `+inf` = none. Finite entries are > 0.
+    pub qd_max: [f64; MAX_DOF],
+    /// Per-joint position limits q_min_i <= q_i <= q_max_i, rad; `-inf` / `+inf` = none.
+    pub q_min: [f64; MAX_DOF],
+    pub q_max: [f64; MAX_DOF],
 }
 
 impl PlantInfo {
@@ -185,6 +193,107 @@ impl PlantInfo {
     pub fn model_name(&self) -> &str {
         let n = self.model.iter().position(|b| *b == 0).unwrap_or(self.model.len());
         core::str::from_utf8(&self.model[..n]).unwrap_or("?")
+    }
+
+    /// Whether every field is well formed, on its own (the one check a controller applies at
+    /// the handshake and to every re-announcement): a known wire version, 1..=MAX_DOF joints,
+    /// a finite rate > 0, a NUL-terminated ASCII model name, a command timeout > 0, lockstep 0
+    /// or 1, and limits that are not NaN, with finite torque and velocity limits > 0,
+    /// q_min < q_max, and zero padding past `dof`. Allocation-free.
+    pub fn validate(&self) -> Result<(), InfoDefect> {
+        use InfoDefect as D;
+        if self.wire_version != WIRE_VERSION {
+            return Err(D::WireVersion(self.wire_version));
+        }
+        let n = self.dof as usize;
+        if n == 0 || n > MAX_DOF {
+            return Err(D::Dof(self.dof));
+        }
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return Err(D::Rate(self.rate_hz));
+        }
+        let len = self.model.iter().position(|b| *b == 0);
+        if !len.is_some_and(|l| l > 0 && self.model[..l].iter().all(|b| b.is_ascii_graphic())) {
+            return Err(D::Model);
+        }
+        if self.command_timeout_ns == 0 {
+            return Err(D::CommandTimeout);
+        }
+        if self.lockstep > 1 {
+            return Err(D::Lockstep(self.lockstep));
+        }
+        for j in 0..MAX_DOF {
+            let lims = [
+                (LimitField::TauMax, self.tau_max[j]),
+                (LimitField::QdMax, self.qd_max[j]),
+                (LimitField::QMin, self.q_min[j]),
+                (LimitField::QMax, self.q_max[j]),
+            ];
+            for (field, v) in lims {
+                let ok = if j >= n {
+                    v == 0.0
+                } else {
+                    match field {
+                        LimitField::TauMax | LimitField::QdMax => v > 0.0,
+                        LimitField::QMin => v < self.q_max[j] && v != f64::INFINITY,
+                        LimitField::QMax => v > self.q_min[j] && v != f64::NEG_INFINITY,
+                    }
+                };
+                if !ok {
+                    return Err(D::Limit { field, joint: j, value: v });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A limit field of [`PlantInfo`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitField {
+    TauMax,
+    QdMax,
+    QMin,
+    QMax,
+}
+
+impl LimitField {
+    pub fn name(self) -> &'static str {
+        match self {
+            LimitField::TauMax => "tau_max",
+            LimitField::QdMax => "qd_max",
+            LimitField::QMin => "q_min",
+            LimitField::QMax => "q_max",
+        }
+    }
+}
+
+/// What is wrong with a [`PlantInfo`] (see [`PlantInfo::validate`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InfoDefect {
+    WireVersion(u32),
+    Dof(u32),
+    Rate(f64),
+    Model,
+    CommandTimeout,
+    Lockstep(u32),
+    /// `joint` counts from 0; past `dof` the entry must be 0 (padding).
+    Limit { field: LimitField, joint: usize, value: f64 },
+}
+
+impl core::fmt::Display for InfoDefect {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            InfoDefect::WireVersion(v) => write!(f, "wire_version = {v} (this side speaks {WIRE_VERSION})"),
+            InfoDefect::Dof(d) => write!(f, "dof = {d} is not in 1..={MAX_DOF}"),
+            InfoDefect::Rate(r) => write!(f, "rate_hz = {r} is not a finite rate > 0"),
+            InfoDefect::Model => write!(f, "model is not NUL-terminated, non-empty printable ASCII"),
+            InfoDefect::CommandTimeout => write!(f, "command_timeout_ns = 0"),
+            InfoDefect::Lockstep(v) => write!(f, "lockstep = {v} is neither 0 nor 1"),
+            InfoDefect::Limit { field, joint, value } => {
+                write!(f, "{}[{}] = {value} is not a valid limit", field.name(), joint + 1)
+            }
+        }
     }
 }
 
@@ -271,6 +380,48 @@ mod tests {
         ] {
             assert_eq!(a, 8);
         }
+    }
+
+    fn good_info() -> PlantInfo {
+        let mut p = PlantInfo {
+            wire_version: WIRE_VERSION,
+            dof: 2,
+            rate_hz: 1000.0,
+            model: name32("lewis"),
+            command_timeout_ns: 50_000_000,
+            ..Default::default()
+        };
+        p.tau_max[..2].copy_from_slice(&[100.0, f64::INFINITY]);
+        p.qd_max[..2].copy_from_slice(&[f64::INFINITY, 3.0]);
+        p.q_min[..2].copy_from_slice(&[-3.0, f64::NEG_INFINITY]);
+        p.q_max[..2].copy_from_slice(&[3.0, f64::INFINITY]);
+        p
+    }
+
+    #[test]
+    fn plant_info_validation_names_the_defect() {
+        assert_eq!(good_info().validate(), Ok(()));
+        let bad = |f: fn(&mut PlantInfo)| {
+            let mut p = good_info();
+            f(&mut p);
+            p.validate().unwrap_err().to_string()
+        };
+        assert!(bad(|p| p.rate_hz = f64::NAN).starts_with("rate_hz = NaN"));
+        assert!(bad(|p| p.rate_hz = 0.0).starts_with("rate_hz = 0"));
+        assert!(bad(|p| p.dof = 0).starts_with("dof = 0"));
+        assert!(bad(|p| p.dof = 8).starts_with("dof = 8"));
+        assert!(bad(|p| p.wire_version = 1).starts_with("wire_version = 1"));
+        assert!(bad(|p| p.model = [b'x'; 32]).starts_with("model"));
+        assert!(bad(|p| p.model = [0; 32]).starts_with("model"));
+        assert!(bad(|p| p.command_timeout_ns = 0).starts_with("command_timeout_ns"));
+        assert!(bad(|p| p.lockstep = 2).starts_with("lockstep = 2"));
+        assert_eq!(bad(|p| p.tau_max[0] = f64::NAN), "tau_max[1] = NaN is not a valid limit");
+        assert_eq!(bad(|p| p.tau_max[1] = -1.0), "tau_max[2] = -1 is not a valid limit");
+        assert_eq!(bad(|p| p.tau_max[0] = 0.0), "tau_max[1] = 0 is not a valid limit");
+        assert_eq!(bad(|p| p.qd_max[1] = 0.0), "qd_max[2] = 0 is not a valid limit");
+        assert_eq!(bad(|p| p.q_min[0] = 4.0), "q_min[1] = 4 is not a valid limit");
+        assert_eq!(bad(|p| p.q_max[1] = f64::NAN), "q_max[2] = NaN is not a valid limit");
+        assert_eq!(bad(|p| p.tau_max[2] = 5.0), "tau_max[3] = 5 is not a valid limit");
     }
 
     #[test]
