@@ -229,7 +229,9 @@ impl PlantInfo {
                 (LimitField::QMin, self.q_min[j]),
                 (LimitField::QMax, self.q_max[j]),
             ];
-            for (field, v) in lims {
+            // NaN first, so the field named is the one that holds it.
+            let nan_first = lims.iter().filter(|l| l.1.is_nan()).chain(lims.iter().filter(|l| !l.1.is_nan()));
+            for &(field, v) in nan_first {
                 let ok = if j >= n {
                     v == 0.0
                 } else {
