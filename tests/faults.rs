@@ -115,7 +115,9 @@ fn bad_states_are_rejected_named_counted_and_make_the_controller_safe() {
         command_timeout_ns: 5_000_000,
         lockstep: 0,
         _reserved: 0,
-    };
+        ..Default::default()
+    }
+    .with_torque_limits(&[1000.0, 1000.0]);
     let ctl = Command::new(CONTROLLER)
         .args([
             "--config",

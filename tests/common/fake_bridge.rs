@@ -32,7 +32,9 @@ pub fn link1_info() -> PlantInfo {
         command_timeout_ns: 5_000_000,
         lockstep: 0,
         _reserved: 0,
+        ..Default::default()
     }
+    .with_torque_limits(&[10.0])
 }
 
 /// Run the bridge on `inst` until `stop`; `announce(t_s)` is the PlantInfo it sends at `t_s`

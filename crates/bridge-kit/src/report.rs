@@ -18,7 +18,9 @@ pub fn plant_info(s: &scenario::Scenario, lockstep: bool) -> PlantInfo {
         command_timeout_ns: (s.plant.command_timeout_s * 1e9) as u64,
         lockstep: u32::from(lockstep),
         _reserved: 0,
+        ..Default::default()
     }
+    .with_torque_limits(&s.plant.torque_limit)
 }
 
 /// Counters and latency histograms of a plant's loop (allocation-free).

@@ -82,7 +82,9 @@ pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H
         command_timeout_ns: arm.command_timeout_ns,
         lockstep: 0,
         _reserved: 0,
-    };
+        ..Default::default()
+    }
+    .with_torque_limits(&hw.torque_limit());
     let mut side = PlantSide::new(
         PlantPorts::open(&args.instance, "plant")?,
         info,

@@ -501,7 +501,9 @@ mod tests {
             command_timeout_ns: 5 * P,
             lockstep: 0,
             _reserved: 0,
+            ..Default::default()
         }
+        .with_torque_limits(&[100.0, 100.0])
     }
 
     /// What a conforming plant shows the probe's script: states every period, COMMAND_TIMEOUT

@@ -195,6 +195,19 @@ impl PlantInfo {
         core::str::from_utf8(&self.model[..n]).unwrap_or("?")
     }
 
+    /// The announcement with torque limits `tau_max` (one per joint, `+inf` = none) and no
+    /// velocity or position limits for its first `dof` joints; padding stays zero.
+    pub fn with_torque_limits(mut self, tau_max: &[f64]) -> Self {
+        let n = (self.dof as usize).min(MAX_DOF);
+        for j in 0..n {
+            self.tau_max[j] = tau_max.get(j).copied().unwrap_or(f64::INFINITY);
+            self.qd_max[j] = f64::INFINITY;
+            self.q_min[j] = f64::NEG_INFINITY;
+            self.q_max[j] = f64::INFINITY;
+        }
+        self
+    }
+
     /// Whether every field is well formed, on its own (the one check a controller applies at
     /// the handshake and to every re-announcement): a known wire version, 1..=MAX_DOF joints,
     /// a finite rate > 0, a NUL-terminated ASCII model name, a command timeout > 0, lockstep 0
@@ -230,7 +243,10 @@ impl PlantInfo {
                 (LimitField::QMax, self.q_max[j]),
             ];
             // NaN first, so the field named is the one that holds it.
-            let nan_first = lims.iter().filter(|l| l.1.is_nan()).chain(lims.iter().filter(|l| !l.1.is_nan()));
+            let nan_first = lims
+                .iter()
+                .filter(|l| l.1.is_nan())
+                .chain(lims.iter().filter(|l| !l.1.is_nan()));
             for &(field, v) in nan_first {
                 let ok = if j >= n {
                     v == 0.0
@@ -242,7 +258,11 @@ impl PlantInfo {
                     }
                 };
                 if !ok {
-                    return Err(D::Limit { field, joint: j, value: v });
+                    return Err(D::Limit {
+                        field,
+                        joint: j,
+                        value: v,
+                    });
                 }
             }
         }
@@ -280,7 +300,11 @@ pub enum InfoDefect {
     CommandTimeout,
     Lockstep(u32),
     /// `joint` counts from 0; past `dof` the entry must be 0 (padding).
-    Limit { field: LimitField, joint: usize, value: f64 },
+    Limit {
+        field: LimitField,
+        joint: usize,
+        value: f64,
+    },
 }
 
 impl core::fmt::Display for InfoDefect {
@@ -417,7 +441,10 @@ mod tests {
         assert!(bad(|p| p.model = [0; 32]).starts_with("model"));
         assert!(bad(|p| p.command_timeout_ns = 0).starts_with("command_timeout_ns"));
         assert!(bad(|p| p.lockstep = 2).starts_with("lockstep = 2"));
-        assert_eq!(bad(|p| p.tau_max[0] = f64::NAN), "tau_max[1] = NaN is not a valid limit");
+        assert_eq!(
+            bad(|p| p.tau_max[0] = f64::NAN),
+            "tau_max[1] = NaN is not a valid limit"
+        );
         assert_eq!(bad(|p| p.tau_max[1] = -1.0), "tau_max[2] = -1 is not a valid limit");
         assert_eq!(bad(|p| p.tau_max[0] = 0.0), "tau_max[1] = 0 is not a valid limit");
         assert_eq!(bad(|p| p.qd_max[1] = 0.0), "qd_max[2] = 0 is not a valid limit");
