@@ -93,6 +93,7 @@ pub fn render(v: &Value, dir: &Path) -> String {
         let _ = writeln!(out, "state age us:        {}", row("state_age_us"));
     }
     let _ = writeln!(out, "compute us:          {}", row("compute_us"));
+    render_safety(&mut out, v);
     let dropped = v["trace_records_dropped"].as_u64().unwrap_or(0);
     if dropped > 0 {
         let _ = writeln!(
@@ -102,4 +103,56 @@ pub fn render(v: &Value, dir: &Path) -> String {
     }
     let _ = writeln!(out, "run directory: {} (trace.csv, summary.json)", dir.display());
     out
+}
+
+/// The `safety:` block, when the protections did anything, and the fault line when one ended
+/// the run.
+fn render_safety(out: &mut String, v: &Value) {
+    let sf = &v["safety"];
+    let n = |k: &str| sf[k].as_u64().unwrap_or(0);
+    let counters = [
+        ("entries into the safe state", n("entered_safe")),
+        ("safe ticks", n("safe_ticks")),
+        ("rejected states", n("rejected_states")),
+        ("commands rejected by the plant", n("rejected_commands")),
+        ("torque-clipped ticks", n("torque_clipped_ticks")),
+        ("torque-rate-clipped ticks", n("torque_rate_clipped_ticks")),
+        ("saturated plant steps", n("saturated_plant_steps")),
+        ("plant restarts", n("plant_restarts")),
+        ("plant announcement changes", n("plant_changes")),
+    ];
+    let final_state = sf["final_state"].as_str().unwrap_or("normal");
+    if counters.iter().any(|c| c.1 > 0) || final_state != "normal" || !v["fault"].is_null() {
+        let _ = writeln!(out, "safety: final state {final_state}");
+        if let Some(limits) = sf["tau_max_nm"].as_array().filter(|a| !a.is_empty()) {
+            let l: Vec<String> = limits
+                .iter()
+                .filter_map(Value::as_f64)
+                .map(|x| format!("{x}"))
+                .collect();
+            let _ = writeln!(out, "  torque limit enforced: [{}] N m", l.join(", "));
+        }
+        for (label, count) in counters.iter().filter(|c| c.1 > 0) {
+            let _ = writeln!(out, "  {label}: {count}");
+        }
+        if let Some(reasons) = sf["reasons"].as_object().filter(|r| !r.is_empty()) {
+            let r: Vec<String> = reasons.iter().map(|(k, n)| format!("{k} x{n}")).collect();
+            let _ = writeln!(out, "  reasons: {}", r.join(", "));
+        }
+        if let Some(first) = sf["events"]
+            .as_array()
+            .and_then(|e| e.iter().find(|e| e["kind"] != "resumed"))
+        {
+            let _ = writeln!(
+                out,
+                "  first event: t={:.3} s {} {}",
+                first["t"].as_f64().unwrap_or(f64::NAN),
+                first["kind"].as_str().unwrap_or("?"),
+                first["detail"].as_str().unwrap_or("")
+            );
+        }
+    }
+    if let Some(why) = v["fault"].as_str() {
+        let _ = writeln!(out, "FAULT: {why}");
+    }
 }

@@ -21,11 +21,39 @@ pub enum Rejection {
         lo: f64,
         hi: f64,
     },
-    /// seq did not increase: replayed (equal) or going backwards.
+    /// seq did not increase: replayed (equal) or going backwards (not a restart: see
+    /// [`is_restart`]).
     Sequence {
         got: u64,
         last: u64,
     },
+    /// Stamped later than the controller's own clock allows (real time: more than
+    /// [`FUTURE_STAMP_TOLERANCE_NS`] ahead of CLOCK_MONOTONIC).
+    FutureStamp {
+        ahead_ns: u64,
+    },
+    /// The stamp went back from the last accepted state's.
+    StampBackwards {
+        got: u64,
+        last: u64,
+    },
+}
+
+/// How far ahead of the controller's CLOCK_MONOTONIC a real-time state may be stamped (the two
+/// read one clock; this allows for a sample taken between the controller's reading of the clock
+/// and its use of the sample, and for no clock skew at all).
+pub const FUTURE_STAMP_TOLERANCE_NS: u64 = 1_000_000;
+
+/// The one restart rule. A restarted plant counts its seq from 0 again, one per period, so its
+/// k-th state is stamped at least k periods after the last state of its former life: a seq lower
+/// than the last accepted one, stamped later by at least seq periods, is a restart (the sample
+/// with seq 0 itself may have been superseded before the controller read it). Any other seq that
+/// does not increase is rejected ([`Rejection::Sequence`]): a seq back by 100 one period later is
+/// not a restart.
+pub fn is_restart(seq: u64, stamp_ns: u64, last_seq: u64, last_stamp_ns: u64, period_ns: u64) -> bool {
+    seq < last_seq
+        && stamp_ns > last_stamp_ns
+        && u128::from(seq) * u128::from(period_ns) <= u128::from(stamp_ns - last_stamp_ns)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,6 +69,21 @@ impl Field {
             Field::Q => "q",
             Field::Qd => "qd",
             Field::Tau => "tau",
+        }
+    }
+}
+
+impl Rejection {
+    /// What kind of rejection this is, without its values (repeated rejections of one kind are
+    /// collapsed in the log): e.g. "q[2] out of limits".
+    pub fn kind(&self) -> (u8, u8, u8) {
+        match *self {
+            Rejection::WrongDof { .. } => (0, 0, 0),
+            Rejection::NonFinite { field, joint, .. } => (1, field as u8, joint as u8),
+            Rejection::OutOfLimits { field, joint, .. } => (2, field as u8, joint as u8),
+            Rejection::Sequence { .. } => (3, 0, 0),
+            Rejection::FutureStamp { .. } => (4, 0, 0),
+            Rejection::StampBackwards { .. } => (5, 0, 0),
         }
     }
 }
@@ -61,7 +104,19 @@ impl std::fmt::Display for Rejection {
             } => {
                 write!(f, "{}[{}] = {value} is outside [{lo}, {hi}]", field.name(), joint + 1)
             }
-            Rejection::Sequence { got, last } => write!(f, "seq {got} after {last} (replayed or going backwards)"),
+            Rejection::Sequence { got, last } => write!(
+                f,
+                "seq {got} after {last} (replayed or going backwards, and not a restart)"
+            ),
+            Rejection::FutureStamp { ahead_ns } => write!(
+                f,
+                "stamped {:.3} ms ahead of the controller's clock (tolerance {:.3} ms)",
+                ahead_ns as f64 * 1e-6,
+                FUTURE_STAMP_TOLERANCE_NS as f64 * 1e-6
+            ),
+            Rejection::StampBackwards { got, last } => {
+                write!(f, "stamp {got} ns is older than the last accepted {last} ns")
+            }
         }
     }
 }
@@ -211,14 +266,22 @@ impl Supervisor {
     pub fn safe(&self) -> Option<SafeReason> {
         self.safe
     }
-    /// Report a fault; returns the transition if this one entered the safe state.
+    /// Report a fault; returns the transition if this one entered the safe state, or took over
+    /// its reason. While safe, the first reason stays, unless a stronger one comes: a fault that
+    /// latches (estimates, non-finite torque) over all others, a held fault over the rest.
+    /// `entered` counts entries from the normal state only.
     pub fn fault(&mut self, reason: SafeReason) -> Option<Transition> {
         self.good = 0;
+        let rank = |r: SafeReason| match r {
+            SafeReason::Estimates | SafeReason::NonFiniteTorque => 2,
+            SafeReason::PlantChanged => 1,
+            _ => 0,
+        };
         match self.safe {
-            Some(r) if r == reason || matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque) => None,
-            _ => {
+            Some(r) if rank(reason) <= rank(r) => None,
+            was => {
                 self.safe = Some(reason);
-                self.entered += 1;
+                self.entered += u64::from(was.is_none());
                 Some(Transition::EnteredSafe(reason))
             }
         }
@@ -412,6 +475,14 @@ mod tests {
             Some(Transition::EnteredSafe(SafeReason::Stale))
         );
         assert_eq!(s.fault(SafeReason::Stale), None, "no repeated transition");
+        assert_eq!(s.fault(SafeReason::BadState), None, "the first reason stays");
+        assert_eq!(
+            s.fault(SafeReason::PlantChanged),
+            Some(Transition::EnteredSafe(SafeReason::PlantChanged)),
+            "a held fault takes over"
+        );
+        assert_eq!(s.entered, 1, "one entry, however many faults");
+        s.hold(SafeReason::PlantChanged, false);
         assert_eq!((s.good_sample(), s.good_sample()), (None, None));
         assert_eq!(s.good_sample(), Some(Transition::Resumed));
         assert_eq!(s.safe(), None);
@@ -424,6 +495,37 @@ mod tests {
         est.fault(SafeReason::Estimates);
         assert_eq!(est.good_sample(), None, "estimate faults latch");
         assert_eq!(est.fault(SafeReason::Stale), None, "and keep their reason");
+    }
+
+    #[test]
+    fn a_restart_is_a_seq_back_no_higher_than_the_periods_since_the_last_state() {
+        let p = 1_000_000;
+        let last = 5_000_000_000;
+        assert!(is_restart(0, last + p, 5000, last, p));
+        assert!(
+            is_restart(3, last + 2_000 * p, 5000, last, p),
+            "seq 0 superseded, 2 s later"
+        );
+        assert!(
+            !is_restart(4900, last + p, 5000, last, p),
+            "back by 100 one period later"
+        );
+        assert!(
+            !is_restart(300, last + 299 * p, 5000, last, p),
+            "too high for the time elapsed"
+        );
+        assert!(
+            !is_restart(0, last - 1, 5000, last, p),
+            "an older stamp is not a restart"
+        );
+        assert!(!is_restart(0, last + p, 0, last, p), "0 after 0 is a replay");
+    }
+
+    #[test]
+    fn the_damping_safe_action_is_bounded_by_the_torque_limit() {
+        let mut l = OutputLimits::<2>::new(VecN::<2>::new(10.0, 20.0), VecN::<2>::repeat(f64::INFINITY));
+        let tau = SafeAction::Damping(VecN::<2>::new(5.0, 5.0)).torque(&VecN::<2>::new(1e200, -3.0));
+        assert_eq!(l.apply(&tau, 0.001), (VecN::<2>::new(-10.0, 15.0), true));
     }
 
     #[test]

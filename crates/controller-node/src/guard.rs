@@ -8,30 +8,63 @@
 use arm_core::law::LawOutput;
 use arm_core::model::VecN;
 use arm_core::safety::{
-    EstimateGuard, OutputLimits, Rejection, Resume, SafeAction, SafeReason, StateLimits, Supervisor, Transition,
+    is_restart, EstimateGuard, OutputLimits, Rejection, Resume, SafeAction, SafeReason, StateLimits, Supervisor,
+    Transition, FUTURE_STAMP_TOLERANCE_NS,
 };
-use msgs::JointState;
+use msgs::{InfoDefect, JointState, PlantInfo};
 use scenario::SafetySpec;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::thread::JoinHandle;
 use std::time::Duration;
+use std::time::Instant;
 
 /// Something worth a log line, produced on the loop thread.
 #[derive(Debug, Clone, Copy)]
-pub enum Event {
-    Safe { at_ns: u64, reason: SafeReason },
-    Resumed { at_ns: u64 },
-    Rejected { at_ns: u64, seq: u64, why: Rejection },
-    PlantRestarted { at_ns: u64, seq: u64 },
-    PlantChanged { at_ns: u64 },
-    PlantRestored { at_ns: u64 },
+pub struct Event {
+    /// CLOCK_MONOTONIC, ns.
+    pub at_ns: u64,
+    /// Trajectory time of the tick it happened on (the trace's `t`), s.
+    pub t: f64,
+    pub what: What,
 }
+
+#[derive(Debug, Clone, Copy)]
+pub enum What {
+    Safe(SafeReason),
+    Resumed,
+    Rejected { seq: u64, why: Rejection },
+    PlantRestarted { seq: u64 },
+    PlantChanged,
+    PlantInvalid(InfoDefect),
+    PlantRestored,
+}
+
+impl What {
+    /// Events of one key are one log line repeated: collapsed by the logger.
+    fn key(&self) -> EventKey {
+        match *self {
+            What::Safe(r) => (0, r as u32, (0, 0, 0)),
+            What::Resumed => (1, 0, (0, 0, 0)),
+            What::Rejected { why, .. } => (2, 0, why.kind()),
+            What::PlantRestarted { .. } => (3, 0, (0, 0, 0)),
+            What::PlantChanged => (4, 0, (0, 0, 0)),
+            What::PlantInvalid(_) => (5, 0, (0, 0, 0)),
+            What::PlantRestored => (6, 0, (0, 0, 0)),
+        }
+    }
+}
+
+/// What makes two events the same log line: kind, reason, rejection kind.
+type EventKey = (u8, u32, (u8, u8, u8));
 
 /// An event as kept in summary.json.
 #[derive(Debug, Clone, Serialize)]
 pub struct LoggedEvent {
     /// CLOCK_MONOTONIC, ns.
     pub at_ns: u64,
+    /// Trajectory time (the trace's `t`), s.
+    pub t: f64,
     pub kind: &'static str,
     pub detail: String,
 }
@@ -40,19 +73,44 @@ pub struct LoggedEvent {
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct SafetyReport {
     pub entered_safe: u64,
+    /// Entries into the safe state per reason.
+    pub reasons: BTreeMap<String, u64>,
     pub safe_ticks: u64,
     pub rejected_states: u64,
     pub stale_faults: u64,
     pub torque_clipped_ticks: u64,
     pub torque_rate_clipped_ticks: u64,
+    /// States the plant flagged TORQUE_SATURATED (it clipped the applied torque).
+    pub saturated_plant_steps: u64,
+    /// Commands the plant rejected (its last PlantTiming report).
+    pub rejected_commands: u64,
     pub plant_restarts: u64,
-    /// Times the plant's announcement changed from the accepted one.
+    /// Times the plant's announcement changed from the accepted one or became invalid.
     pub plant_changes: u64,
+    /// The torque limit the controller enforced: per joint, the tighter of the scenario's
+    /// `safety.tau_max` and the plant's announced `tau_max`, N m.
+    pub tau_max_nm: Vec<f64>,
     pub events_dropped: u64,
     /// "normal" or the reason of the safe state at the end.
     pub final_state: String,
     /// The first events of the run (at most 1000).
     pub events: Vec<LoggedEvent>,
+}
+
+impl SafetyReport {
+    /// Whether anything happened that a person should see in the printed summary.
+    pub fn eventful(&self) -> bool {
+        self.entered_safe
+            + self.rejected_states
+            + self.torque_clipped_ticks
+            + self.torque_rate_clipped_ticks
+            + self.saturated_plant_steps
+            + self.rejected_commands
+            + self.plant_restarts
+            + self.plant_changes
+            > 0
+            || self.final_state != "normal"
+    }
 }
 
 pub struct Guard<const N: usize> {
@@ -65,77 +123,181 @@ pub struct Guard<const N: usize> {
     stale_run: u32,
     last_seq: Option<u64>,
     last_stamp: u64,
+    /// Real time: stamps are CLOCK_MONOTONIC and may not run ahead of ours.
+    realtime: bool,
+    /// The plant's period (from its announced rate), for the restart rule.
+    period_ns: u64,
+    /// Trajectory time of the current tick, for the events.
+    t: f64,
+    reasons: [u64; 8],
     pub report: SafetyReport,
     tx: rtrb::Producer<Event>,
     logger: Option<JoinHandle<Vec<LoggedEvent>>>,
 }
 
-fn log(e: &Event) -> LoggedEvent {
-    let (at_ns, kind, detail) = match *e {
-        Event::Safe { at_ns, reason } => {
-            tracing::error!("entering the safe state: {}", reason.name());
-            (at_ns, "safe", reason.name().to_string())
+fn describe(w: &What) -> (&'static str, String) {
+    match *w {
+        What::Safe(reason) => ("safe", reason.name().to_string()),
+        What::Resumed => ("resumed", String::new()),
+        What::Rejected { seq, why } => ("rejected", format!("seq {seq}: {why}")),
+        What::PlantRestarted { seq } => ("plant_restarted", format!("seq {seq}")),
+        What::PlantChanged => ("plant_changed", String::new()),
+        What::PlantInvalid(d) => ("plant_invalid", d.to_string()),
+        What::PlantRestored => ("plant_restored", String::new()),
+    }
+}
+
+fn log_line(w: &What, detail: &str, repeated: Option<(u64, f64)>) {
+    let rep = repeated.map_or(String::new(), |(n, s)| {
+        format!(" (repeated {n} times in the last {s:.1} s)")
+    });
+    match *w {
+        What::Safe(_) => tracing::error!("entering the safe state: {detail}{rep}"),
+        What::Resumed => tracing::warn!("leaving the safe state: fresh valid states again{rep}"),
+        What::Rejected { .. } => tracing::error!("rejected joint state {detail}{rep}"),
+        What::PlantRestarted { .. } => {
+            tracing::warn!("the plant restarted (its seq began again at 0 with a newer stamp): accepting it{rep}")
         }
-        Event::Resumed { at_ns } => {
-            tracing::warn!("leaving the safe state: fresh valid states again");
-            (at_ns, "resumed", String::new())
+        What::PlantChanged => tracing::error!(
+            "the plant's announcement changed (PlantInfo differs from the one accepted at start): safe until it is restored{rep}"
+        ),
+        What::PlantInvalid(_) => {
+            tracing::error!("the plant announces an invalid PlantInfo ({detail}): safe until it is restored{rep}")
         }
-        Event::Rejected { at_ns, seq, why } => {
-            tracing::error!("rejected joint state seq {seq}: {why}");
-            (at_ns, "rejected", format!("seq {seq}: {why}"))
+        What::PlantRestored => tracing::warn!("the plant announces the accepted PlantInfo again{rep}"),
+    }
+}
+
+/// The logger thread: logs each event, collapsing repeats (the first of a kind is logged, then
+/// once a second a line with how often it repeated, and a last count at the end), and keeps
+/// the first 1000 events for summary.json.
+fn logger(mut rx: rtrb::Consumer<Event>) -> Vec<LoggedEvent> {
+    struct Repeat {
+        what: What,
+        detail: String,
+        since: Instant,
+        count: u64,
+    }
+    let mut kept = Vec::new();
+    let mut repeats: Vec<(EventKey, Repeat)> = Vec::new();
+    let flush = |r: &mut Repeat, now: Instant| {
+        if r.count > 0 {
+            log_line(&r.what, &r.detail, Some((r.count, (now - r.since).as_secs_f64())));
+            r.count = 0;
         }
-        Event::PlantRestarted { at_ns, seq } => {
-            tracing::warn!("the plant restarted (its seq went back to {seq} with a newer stamp): accepting it");
-            (at_ns, "plant_restarted", format!("seq {seq}"))
-        }
-        Event::PlantChanged { at_ns } => {
-            tracing::error!("the plant's announcement changed (PlantInfo differs from the one accepted at start): safe until it is restored");
-            (at_ns, "plant_changed", String::new())
-        }
-        Event::PlantRestored { at_ns } => {
-            tracing::warn!("the plant announces the accepted PlantInfo again");
-            (at_ns, "plant_restored", String::new())
-        }
+        r.since = now;
     };
-    LoggedEvent { at_ns, kind, detail }
+    loop {
+        let now = Instant::now();
+        let mut got = false;
+        while let Ok(e) = rx.pop() {
+            got = true;
+            let (kind, detail) = describe(&e.what);
+            let key = e.what.key();
+            match repeats.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, r)) => {
+                    r.count += 1;
+                    r.what = e.what;
+                    r.detail.clone_from(&detail);
+                }
+                None => {
+                    log_line(&e.what, &detail, None);
+                    repeats.push((
+                        key,
+                        Repeat {
+                            what: e.what,
+                            detail: detail.clone(),
+                            since: now,
+                            count: 0,
+                        },
+                    ));
+                }
+            }
+            if kept.len() < 1000 {
+                kept.push(LoggedEvent {
+                    at_ns: e.at_ns,
+                    t: e.t,
+                    kind,
+                    detail,
+                });
+            }
+        }
+        for (_, r) in repeats.iter_mut() {
+            if now - r.since >= Duration::from_secs(1) {
+                flush(r, now);
+            }
+        }
+        // A kind quiet for a second (nothing left to count) is forgotten: its next event is
+        // logged in full again.
+        repeats.retain(|(_, r)| r.count > 0 || now - r.since < Duration::from_secs(1));
+        if !got {
+            if rx.is_abandoned() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    let now = Instant::now();
+    for (_, r) in repeats.iter_mut() {
+        flush(r, now);
+    }
+    kept
+}
+
+/// Why the controller cannot start against this plant with this scenario.
+#[derive(Debug)]
+pub struct NoTorqueLimit {
+    pub joint: usize,
+}
+
+impl std::fmt::Display for NoTorqueLimit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "no torque limit for joint {}: neither the scenario (safety.tau_max) nor the plant (PlantInfo.tau_max) sets one; \
+             set safety.tau_max (or plant.torque_limit for the simulator) to the actuator's peak torque",
+            self.joint + 1
+        )
+    }
+}
+
+/// The tighter of two limit vectors (the scenario's and the plant's), per joint.
+fn tighter(a: &[f64], b: &[f64], n: usize, max: bool) -> Vec<f64> {
+    (0..n)
+        .map(|j| if max { a[j].max(b[j]) } else { a[j].min(b[j]) })
+        .collect()
 }
 
 impl<const N: usize> Guard<N> {
-    pub fn new(s: &SafetySpec) -> std::io::Result<Self> {
+    /// The protections for this scenario against the plant that announced `info`: every limit
+    /// is the tighter of the two. No torque limit on a joint from either is an error.
+    pub fn new(s: &SafetySpec, info: &PlantInfo, lockstep: bool) -> Result<Self, String> {
         let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
-        let (tx, mut rx) = rtrb::RingBuffer::<Event>::new(4096);
-        let logger = std::thread::Builder::new().name("safety-log".into()).spawn(move || {
-            let mut kept = Vec::new();
-            loop {
-                let mut got = false;
-                while let Ok(e) = rx.pop() {
-                    got = true;
-                    let l = log(&e);
-                    if kept.len() < 1000 {
-                        kept.push(l);
-                    }
-                }
-                if !got {
-                    if rx.is_abandoned() {
-                        break;
-                    }
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-            }
-            kept
-        })?;
+        let tau_max = tighter(&s.tau_max, &info.tau_max, N, false);
+        if let Some(joint) = tau_max.iter().position(|t| !t.is_finite()) {
+            return Err(NoTorqueLimit { joint }.to_string());
+        }
+        let (tx, rx) = rtrb::RingBuffer::<Event>::new(4096);
+        let logger = std::thread::Builder::new()
+            .name("safety-log".into())
+            .spawn(move || logger(rx))
+            .map_err(|e| format!("cannot start the safety logger thread: {e}"))?;
+        let report = SafetyReport {
+            tau_max_nm: tau_max.clone(),
+            ..Default::default()
+        };
         Ok(Self {
             limits: StateLimits {
-                q_min: v(&s.q_min),
-                q_max: v(&s.q_max),
-                qd_max: v(&s.qd_max),
+                q_min: v(&tighter(&s.q_min, &info.q_min, N, true)),
+                q_max: v(&tighter(&s.q_max, &info.q_max, N, false)),
+                qd_max: v(&tighter(&s.qd_max, &info.qd_max, N, false)),
             },
             supervisor: Supervisor::new(s.resume_after.map_or(Resume::Never, Resume::AfterGood)),
             action: s
                 .damping
                 .as_ref()
                 .map_or(SafeAction::Zero, |d| SafeAction::Damping(v(d))),
-            out: OutputLimits::new(v(&s.tau_max), v(&s.tau_rate_max)),
+            out: OutputLimits::new(v(&tau_max), v(&s.tau_rate_max)),
             estimates: EstimateGuard {
                 norm_max: s.estimate_norm_max,
             },
@@ -143,15 +305,29 @@ impl<const N: usize> Guard<N> {
             stale_run: 0,
             last_seq: None,
             last_stamp: 0,
-            report: SafetyReport::default(),
+            realtime: !lockstep,
+            period_ns: if info.rate_hz > 0.0 {
+                (1e9 / info.rate_hz) as u64
+            } else {
+                1_000_000
+            },
+            t: 0.0,
+            reasons: [0; 8],
+            report,
             tx,
             logger: Some(logger),
         })
     }
 
+    /// Trajectory time of the tick being computed (carried by the events).
     #[inline]
-    fn event(&mut self, e: Event) {
-        if self.tx.push(e).is_err() {
+    pub fn set_time(&mut self, t: f64) {
+        self.t = t;
+    }
+
+    #[inline]
+    fn event(&mut self, at_ns: u64, what: What) {
+        if self.tx.push(Event { at_ns, t: self.t, what }).is_err() {
             self.report.events_dropped += 1;
         }
     }
@@ -159,31 +335,53 @@ impl<const N: usize> Guard<N> {
     #[inline]
     fn transition(&mut self, t: Option<Transition>, now: u64) {
         match t {
-            Some(Transition::EnteredSafe(reason)) => self.event(Event::Safe { at_ns: now, reason }),
-            Some(Transition::Resumed) => self.event(Event::Resumed { at_ns: now }),
+            Some(Transition::EnteredSafe(reason)) => {
+                self.reasons[(reason as usize).min(7)] += 1;
+                self.event(now, What::Safe(reason))
+            }
+            Some(Transition::Resumed) => self.event(now, What::Resumed),
             None => {}
         }
     }
 
-    /// Validate a sample. A seq that goes back with a newer stamp is a restarted plant (accepted,
-    /// logged); a replayed or backwards sample, wrong DOF, non-finite or out-of-limit values are
-    /// rejected, counted, logged and put the controller in its safe state.
+    /// Validate a sample received at `now`. The seq must increase, except for a plant restart
+    /// ([`arm_core::safety::is_restart`]: accepted and logged); the stamp may not go back, nor (real time) run more than
+    /// [`FUTURE_STAMP_TOLERANCE_NS`] ahead of our clock; DOF, finiteness and limits as
+    /// [`StateLimits::check`]. A rejected sample is counted and logged and puts the controller
+    /// in its safe state.
     #[inline]
     pub fn validate(&mut self, js: &JointState, now: u64) -> bool {
         let mut last = self.last_seq;
+        let mut restart = false;
         if let Some(l) = last {
-            if js.seq <= l && js.stamp_ns > self.last_stamp && js.seq < l {
-                self.report.plant_restarts += 1;
-                self.event(Event::PlantRestarted {
-                    at_ns: now,
-                    seq: js.seq,
-                });
+            if is_restart(js.seq, js.stamp_ns, l, self.last_stamp, self.period_ns) {
+                restart = true;
                 last = None;
             }
         }
         let n = (js.dof as usize).min(msgs::MAX_DOF);
-        match self.limits.check(js.dof, js.seq, last, &js.q[..n], &js.qd[..n]) {
+        let mut verdict = self.limits.check(js.dof, js.seq, last, &js.q[..n], &js.qd[..n]);
+        if verdict.is_ok() {
+            if self.realtime && js.stamp_ns > now.saturating_add(FUTURE_STAMP_TOLERANCE_NS) {
+                verdict = Err(Rejection::FutureStamp {
+                    ahead_ns: js.stamp_ns - now,
+                });
+            } else if self.last_seq.is_some() && js.stamp_ns < self.last_stamp {
+                verdict = Err(Rejection::StampBackwards {
+                    got: js.stamp_ns,
+                    last: self.last_stamp,
+                });
+            }
+        }
+        match verdict {
             Ok(()) => {
+                if restart {
+                    self.report.plant_restarts += 1;
+                    self.event(now, What::PlantRestarted { seq: js.seq });
+                }
+                if js.flags & msgs::state_flags::TORQUE_SATURATED != 0 {
+                    self.report.saturated_plant_steps += 1;
+                }
                 self.last_seq = Some(js.seq);
                 self.last_stamp = js.stamp_ns;
                 self.stale_run = 0;
@@ -193,11 +391,7 @@ impl<const N: usize> Guard<N> {
             }
             Err(why) => {
                 self.report.rejected_states += 1;
-                self.event(Event::Rejected {
-                    at_ns: now,
-                    seq: js.seq,
-                    why,
-                });
+                self.event(now, What::Rejected { seq: js.seq, why });
                 let t = self.supervisor.fault(SafeReason::BadState);
                 self.transition(t, now);
                 false
@@ -216,21 +410,33 @@ impl<const N: usize> Guard<N> {
         }
     }
 
-    /// The plant's latest announcement matches the accepted one (`true`) or not: a change makes
-    /// the controller safe until the accepted announcement returns (then the normal resume rule).
+    /// The plant's latest announcement, against the accepted one: one that differs or is not
+    /// valid ([`PlantInfo::validate`]) makes the controller safe until the accepted
+    /// announcement returns (then the normal resume rule).
     #[inline]
-    pub fn plant_announced(&mut self, matches: bool, now: u64) {
+    pub fn plant_announced(&mut self, info: &PlantInfo, accepted: &PlantInfo, now: u64) {
+        let defect = info.validate().err();
+        let matches = defect.is_none() && info == accepted;
         if matches != self.supervisor.held() {
             return;
         }
         let t = self.supervisor.hold(SafeReason::PlantChanged, !matches);
         if matches {
-            self.event(Event::PlantRestored { at_ns: now });
+            self.event(now, What::PlantRestored);
         } else {
             self.report.plant_changes += 1;
-            self.event(Event::PlantChanged { at_ns: now });
+            match defect {
+                Some(d) => self.event(now, What::PlantInvalid(d)),
+                None => self.event(now, What::PlantChanged),
+            }
         }
         self.transition(t, now);
+    }
+
+    /// The plant's own count of rejected commands (from its timing report).
+    #[inline]
+    pub fn plant_rejected_commands(&mut self, n: u64) {
+        self.report.rejected_commands = n;
     }
 
     /// Whether the law may run this tick.
@@ -239,8 +445,8 @@ impl<const N: usize> Guard<N> {
         self.supervisor.safe().is_none()
     }
 
-    /// The command of this tick: the law's output if it is sound, else the safe action; then
-    /// the output limits. Returns (tau, clipped).
+    /// The command of this tick: the law's output if it is sound, else the safe action on
+    /// `qd`; then the output limits. Returns (tau, clipped, safe).
     #[inline]
     pub fn command(
         &mut self,
@@ -249,7 +455,7 @@ impl<const N: usize> Guard<N> {
         qd: &VecN<N>,
         dt: f64,
         now: u64,
-    ) -> (VecN<N>, bool) {
+    ) -> (VecN<N>, bool, bool) {
         if let Some(out) = law {
             if !out.tau.iter().all(|x| x.is_finite()) {
                 let t = self.supervisor.fault(SafeReason::NonFiniteTorque);
@@ -259,14 +465,25 @@ impl<const N: usize> Guard<N> {
                 self.transition(t, now);
             }
         }
-        let tau = match (law, self.supervisor.safe()) {
-            (Some(out), None) => out.tau,
+        let (tau, safe) = match (law, self.supervisor.safe()) {
+            (Some(out), None) => (out.tau, false),
             _ => {
                 self.report.safe_ticks += 1;
-                self.action.torque(qd)
+                // A velocity that is not finite (a rejected state) damps nothing.
+                let qd = qd.map(|x| if x.is_finite() { x } else { 0.0 });
+                (self.action.torque(&qd), true)
             }
         };
-        self.out.apply(&tau, dt)
+        let (tau, clipped) = self.out.apply(&tau, dt);
+        (tau, clipped, safe)
+    }
+
+    /// The safe action on `qd` within the torque limit, outside the tick (the last command of a
+    /// run): no fault, no counters.
+    pub fn safe_command(&self, qd: &VecN<N>) -> VecN<N> {
+        let qd = qd.map(|x| if x.is_finite() { x } else { 0.0 });
+        let tau = self.action.torque(&qd);
+        VecN::<N>::from_fn(|j, _| tau[j].clamp(-self.out.tau_max[j], self.out.tau_max[j]))
     }
 
     /// Close the logger and fill in the report.
@@ -275,6 +492,12 @@ impl<const N: usize> Guard<N> {
         r.entered_safe = self.supervisor.entered;
         r.torque_clipped_ticks = self.out.clipped_ticks;
         r.torque_rate_clipped_ticks = self.out.rate_clipped_ticks;
+        for reason in ALL_REASONS {
+            let n = self.reasons[(reason as usize).min(7)];
+            if n > 0 {
+                r.reasons.insert(reason.name().to_string(), n);
+            }
+        }
         r.final_state = self
             .supervisor
             .safe()
@@ -285,5 +508,131 @@ impl<const N: usize> Guard<N> {
             r.events = l.join().unwrap_or_default();
         }
         r
+    }
+}
+
+const ALL_REASONS: [SafeReason; 5] = [
+    SafeReason::Stale,
+    SafeReason::BadState,
+    SafeReason::Estimates,
+    SafeReason::NonFiniteTorque,
+    SafeReason::PlantChanged,
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(tau_max: f64) -> SafetySpec {
+        SafetySpec {
+            stale_periods: 5,
+            damping: Some(vec![10.0, 10.0]),
+            resume_after: Some(3),
+            q_min: vec![-3.0, -3.0],
+            q_max: vec![3.0, 3.0],
+            qd_max: vec![f64::INFINITY; 2],
+            tau_max: vec![tau_max; 2],
+            tau_rate_max: vec![f64::INFINITY; 2],
+            estimate_norm_max: f64::INFINITY,
+        }
+    }
+
+    fn info(tau_max: [f64; 2]) -> PlantInfo {
+        PlantInfo {
+            wire_version: msgs::WIRE_VERSION,
+            dof: 2,
+            rate_hz: 1000.0,
+            model: msgs::name32("lewis"),
+            command_timeout_ns: 5_000_000,
+            ..Default::default()
+        }
+        .with_torque_limits(&tau_max)
+    }
+
+    fn state(seq: u64, stamp_ns: u64, q: f64) -> JointState {
+        let mut js = JointState {
+            seq,
+            stamp_ns,
+            dof: 2,
+            ..Default::default()
+        };
+        js.q[0] = q;
+        js
+    }
+
+    #[test]
+    fn the_torque_limit_is_the_tighter_of_scenario_and_plant_and_one_is_required() {
+        let g = Guard::<2>::new(&spec(100.0), &info([50.0, f64::INFINITY]), false).unwrap();
+        assert_eq!(g.report.tau_max_nm, vec![50.0, 100.0]);
+        let e = Guard::<2>::new(&spec(f64::INFINITY), &info([50.0, f64::INFINITY]), false)
+            .err()
+            .unwrap();
+        assert!(e.starts_with("no torque limit for joint 2"), "{e}");
+        // Whatever the law asks, the command stays within the effective limit, safe or not.
+        let mut g = Guard::<2>::new(&spec(100.0), &info([50.0, f64::INFINITY]), false).unwrap();
+        let out = LawOutput {
+            tau: VecN::<2>::new(2e200, -5.7e7),
+            s: VecN::<2>::zeros(),
+        };
+        let (tau, clipped, safe) = g.command(Some(&out), &[], &VecN::<2>::zeros(), 1e-3, 0);
+        assert_eq!((tau, clipped, safe), (VecN::<2>::new(50.0, -100.0), true, false));
+        g.supervisor.fault(SafeReason::Stale);
+        let (tau, _, safe) = g.command(None, &[], &VecN::<2>::new(-1e9, f64::NAN), 1e-3, 0);
+        assert_eq!((tau, safe), (VecN::<2>::new(50.0, 0.0), true));
+    }
+
+    #[test]
+    fn future_and_backward_stamps_are_rejected_in_real_time_and_restarts_follow_one_rule() {
+        let now = 10_000_000_000;
+        let mut g = Guard::<2>::new(&spec(100.0), &info([100.0; 2]), false).unwrap();
+        assert!(g.validate(&state(5, now - 1_000, 0.0), now));
+        assert!(
+            !g.validate(&state(6, now + 3_600_000_000_000, 0.0), now),
+            "an hour ahead"
+        );
+        assert!(g.validate(&state(6, now + 500_000, 0.0), now), "within the tolerance");
+        assert!(!g.validate(&state(7, now - 10_000, 0.0), now), "stamp went back");
+        assert!(
+            !g.validate(&state(0, now - 10_000, 0.0), now),
+            "seq 0 with an older stamp"
+        );
+        assert!(
+            !g.validate(&state(3, now + 600_000, 0.0), now),
+            "seq back by 3 within 0.1 ms"
+        );
+        assert!(
+            g.validate(&state(0, now + 600_000, 0.0), now),
+            "seq 0 with a newer stamp"
+        );
+        assert_eq!((g.report.rejected_states, g.report.plant_restarts), (4, 1));
+        // Lockstep: simulated stamps are not compared with the clock.
+        let mut l = Guard::<2>::new(&spec(100.0), &info([100.0; 2]), true).unwrap();
+        assert!(l.validate(&state(0, now * 1000, 0.0), 0));
+        let r = g.finish();
+        assert_eq!(r.reasons.get("rejected state"), Some(&1));
+        assert!(r
+            .events
+            .iter()
+            .any(|e| e.detail.contains("ahead of the controller's clock")));
+    }
+
+    #[test]
+    fn an_invalid_announcement_is_a_held_fault_until_the_accepted_one_returns() {
+        let accepted = info([100.0; 2]);
+        let mut g = Guard::<2>::new(&spec(100.0), &accepted, false).unwrap();
+        let mut nan = accepted;
+        nan.rate_hz = f64::NAN;
+        g.plant_announced(&nan, &accepted, 1);
+        assert_eq!(g.supervisor.safe(), Some(SafeReason::PlantChanged));
+        g.plant_announced(&accepted, &accepted, 2);
+        for k in 0..3 {
+            g.validate(&state(k, 3 + k, 0.0), 1_000);
+        }
+        assert_eq!(g.supervisor.safe(), None);
+        let r = g.finish();
+        assert!(r
+            .events
+            .iter()
+            .any(|e| e.kind == "plant_invalid" && e.detail.starts_with("rate_hz = NaN")));
     }
 }

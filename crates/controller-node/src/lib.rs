@@ -99,8 +99,14 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         Ok(s) => s,
         Err(code) => return code,
     };
-    transport::process::finish(
-        "controller-node",
-        run::run(&scenario, &args, &stop).map(|s| s.one_line()),
-    )
+    // A run that a fault ended (or left in the safe state) is summarised like any other, then
+    // fails with its one-line reason.
+    let result = run::run(&scenario, &args, &stop).and_then(|s| match &s.fault {
+        Some(why) => {
+            tracing::info!("{}", s.one_line());
+            Err(anyhow::anyhow!("{why}"))
+        }
+        None => Ok(s.one_line()),
+    });
+    transport::process::finish("controller-node", result)
 }

@@ -1,6 +1,6 @@
 //! The controller loops (real time and lockstep), generic over the arm.
 
-use crate::guard::Guard;
+use crate::guard::{Guard, SafetyReport};
 use crate::recorder::{Recorder, TraceRecord};
 use crate::summary::{Estimates, Summary, Timing};
 use crate::timing::LoopStats;
@@ -11,13 +11,14 @@ use arm_core::model::{ArmModel, VecN};
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
-    names, pack, status_flags, ControllerStatus, JointState, LoopTiming, PlantInfo, PlantTiming, TorqueCommand,
-    MAX_PARAMS,
+    command_flags, names, pack, status_flags, ControllerStatus, JointState, LoopTiming, PlantInfo, PlantTiming,
+    TorqueCommand, MAX_PARAMS,
 };
 pub use scenario::ClockMode;
 use scenario::{ModelVisitor, Scenario};
+use std::time::Instant;
 use transport::clock::{now_ns, Schedule};
-use transport::ipc::{Endpoint, Pub, Sub, WaitStrategy};
+use transport::ipc::{peer_state, Endpoint, PeerState, Pub, Sub, WaitStrategy};
 use transport::process::StopFlag;
 use transport::rt::{apply_to_current_thread, RtRequest};
 use transport::stall::{MissLog, StallWatch};
@@ -150,22 +151,32 @@ impl ModelVisitor for Runner<'_> {
             last: None,
             misses: MissLog::with_capacity(16_384),
             plant_timing: None,
-            guard: Guard::new(&s.safety)?,
+            guard: Guard::new(&s.safety, &plant_info, args.lockstep).map_err(|e| anyhow::anyhow!(e))?,
             t_last: 0.0,
             clipped: false,
+            safe_cmd: false,
             stale: false,
             plant_info,
+            answered: None,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
-        let ended_by = if args.lockstep {
-            ctl.lockstep(s, self.stop, peer_timeout)?
+        // However the loop ends, the run is summarised: an error of the loop (IPC, the plant
+        // lost) is the reason it ended, not a reason to write nothing.
+        let end = if args.lockstep {
+            ctl.lockstep(s, self.stop, peer_timeout, &args.instance)
         } else {
-            ctl.realtime(s, &rt_loop, self.stop, peer_timeout)?
-        };
+            ctl.realtime(s, &rt_loop, self.stop, peer_timeout)
+        }
+        .unwrap_or_else(|e| End::Fault(format!("{e:#}")));
+        if let Err(e) = ctl.send_final() {
+            tracing::debug!("final command not sent: {e:#}");
+        }
         let stalls = stall_watch.map(|w| ctl.misses.classify(&w.finish(), s.period_ns()));
         let wall = wall0.elapsed().as_secs_f64();
-        ctl.publish_status(true)?;
+        if let Err(e) = ctl.publish_status(true) {
+            tracing::debug!("final status not sent: {e:#}");
+        }
 
         let final_ = if adaptive {
             ctl.law.estimates().to_vec()
@@ -176,6 +187,7 @@ impl ModelVisitor for Runner<'_> {
         let stats = std::mem::take(&mut ctl.stats);
         let (tracking, dropped) = ctl.recorder.finish()?;
         let safety = ctl.guard.finish();
+        let fault = end.fault(&safety);
         let summary = Summary {
             scenario: s.name.clone(),
             scenario_file: s.file.display().to_string(),
@@ -220,7 +232,8 @@ impl ModelVisitor for Runner<'_> {
             stalls,
             safety,
             preflight,
-            ended_by: ended_by.to_string(),
+            ended_by: end.name().to_string(),
+            fault,
         };
         if let Some(out) = &args.out {
             let path = out.join("summary.json");
@@ -228,6 +241,52 @@ impl ModelVisitor for Runner<'_> {
             std::fs::write(&path, text + "\n").map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         }
         Ok(summary)
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+enum End {
+    /// Its duration: simulated (lockstep) or on the controller's own clock (real time).
+    Duration,
+    /// The plant said so (END_OF_RUN).
+    PlantEnded,
+    /// SIGINT / SIGTERM.
+    Signal,
+    /// Something ended it early: the plant lost, an IPC error.
+    Fault(String),
+}
+
+impl End {
+    fn name(&self) -> &'static str {
+        match self {
+            End::Duration => "duration",
+            End::PlantEnded => "end_of_run",
+            End::Signal => "signal",
+            End::Fault(_) => "fault",
+        }
+    }
+
+    /// The one-line reason when a fault ended the run or left it in the safe state.
+    fn fault(&self, safety: &SafetyReport) -> Option<String> {
+        if let End::Fault(why) = self {
+            return Some(why.clone());
+        }
+        if safety.final_state == "normal" {
+            return None;
+        }
+        let reason = safety
+            .final_state
+            .strip_prefix("safe (")
+            .and_then(|r| r.strip_suffix(')'));
+        let mut why = format!("the run ended in the safe state ({})", reason.unwrap_or("?"));
+        if safety.rejected_states > 0 {
+            why += &format!(", {} states rejected", safety.rejected_states);
+        }
+        if let Some(first) = safety.events.iter().find(|e| e.kind == "rejected") {
+            why += &format!(" (first: {})", first.detail);
+        }
+        Some(why)
     }
 }
 
@@ -257,24 +316,34 @@ struct Controller<const N: usize> {
     t_last: f64,
     /// The last command was clipped by the output limits.
     clipped: bool,
+    /// The last command was the safe action.
+    safe_cmd: bool,
     /// The last tick found no new joint state (it reused the previous one).
     stale: bool,
     /// The announcement accepted by the handshake.
     plant_info: PlantInfo,
+    /// The newest state received (valid or not): the one the next command answers.
+    answered: Option<JointState>,
 }
 
 impl<const N: usize> Controller<N> {
-    /// One control step on `js` at trajectory time `t`. The hot path: no allocation, no lock,
-    /// no logging, no formatting.
+    /// One control step at trajectory time `t`: the law on `used` (the newest valid state),
+    /// the command paired with `answer` (the newest state received, which a rejected state
+    /// makes differ from `used`: it is answered with the safe action, so the plant applies it).
+    /// The hot path: no allocation, no lock, no logging, no formatting.
+    #[allow(clippy::too_many_arguments)]
     #[inline]
     fn tick(
         &mut self,
-        js: &JointState,
+        used: &JointState,
+        answer: &JointState,
         t: f64,
         wake_ns: u64,
         lateness_ns: u64,
         state_age_ns: u64,
+        flags: u32,
     ) -> Result<TorqueCommand> {
+        self.guard.set_time(t);
         // The law runs only outside the safe state; after it, the first tick has dt = 0 so the
         // adaptation does not integrate over the time it was off.
         let allowed = self.guard.law_allowed();
@@ -287,31 +356,32 @@ impl<const N: usize> Controller<N> {
         self.t_last = t;
         let input = LawInput {
             t,
-            q: VecN::<N>::from_column_slice(&js.q[..N]),
-            qd: VecN::<N>::from_column_slice(&js.qd[..N]),
+            q: VecN::<N>::from_column_slice(&used.q[..N]),
+            qd: VecN::<N>::from_column_slice(&used.qd[..N]),
             desired: self.traj.eval(t),
         };
         let law_out = allowed.then(|| self.law.compute(&input, dt));
-        let (tau, clipped) = self.guard.command(
+        let (tau, clipped, safe) = self.guard.command(
             law_out.as_ref(),
             self.law.estimates(),
-            &input.qd,
+            &VecN::<N>::from_column_slice(&answer.qd[..N]),
             self.period_ns as f64 * 1e-9,
             wake_ns,
         );
         self.clipped = clipped;
+        self.safe_cmd = safe;
         let out = LawOutput {
             tau,
             s: law_out.map_or(input.qd_err(), |o| o.s),
         };
-        let stamp = if self.lockstep { js.stamp_ns } else { now_ns() };
+        let stamp = if self.lockstep { answer.stamp_ns } else { now_ns() };
         let cmd = TorqueCommand {
             seq: self.seq,
             stamp_ns: stamp,
-            state_seq: js.seq,
-            state_stamp_ns: js.stamp_ns,
+            state_seq: answer.seq,
+            state_stamp_ns: answer.stamp_ns,
             dof: N as u32,
-            flags: 0,
+            flags: flags | if safe { command_flags::SAFE } else { 0 },
             tau: pack(out.tau.as_slice()),
         };
         // Compute time: wake-up to command sent (real time). The notify wakes a plant or bridge
@@ -337,9 +407,9 @@ impl<const N: usize> Controller<N> {
         self.recorder.push(TraceRecord {
             t,
             seq: cmd.seq,
-            state_seq: js.seq,
-            q: js.q,
-            qd: js.qd,
+            state_seq: answer.seq,
+            q: used.q,
+            qd: used.qd,
             q_des: pack(input.desired.q.as_slice()),
             qd_des: pack(input.desired.qd.as_slice()),
             tau: cmd.tau,
@@ -348,7 +418,8 @@ impl<const N: usize> Controller<N> {
             compute_ns,
             state_age_ns,
         });
-        self.last = Some((*js, out, input));
+        self.answered = Some(*answer);
+        self.last = Some((*used, out, input));
         if self.stats.ticks.is_multiple_of(self.status_every) {
             // Status and timing go out on the loop thread at the status rate; their cost is
             // measured on its own (timing.status_publish_us), outside compute_us.
@@ -357,6 +428,41 @@ impl<const N: usize> Controller<N> {
             self.stats.status_publish.record(now_ns().saturating_sub(t));
         }
         Ok(cmd)
+    }
+
+    /// Real time: the controller is ending its run on purpose; its last command (the safe
+    /// action on the newest state) says so, so the plant's watchdog engaging next is expected.
+    /// Lockstep flags the answer to the last state instead.
+    fn send_final(&mut self) -> Result<()> {
+        let (Some(answer), false) = (self.answered, self.lockstep) else {
+            return Ok(());
+        };
+        let tau = self.guard.safe_command(&VecN::<N>::from_column_slice(&answer.qd[..N]));
+        self.io.command.send_and_notify(TorqueCommand {
+            seq: self.seq,
+            stamp_ns: now_ns(),
+            state_seq: answer.seq,
+            state_stamp_ns: answer.stamp_ns,
+            dof: N as u32,
+            flags: command_flags::FINAL | command_flags::SAFE,
+            tau: pack(tau.as_slice()),
+        })?;
+        self.seq += 1;
+        Ok(())
+    }
+
+    /// Fold in the plant's latest timing report and announcement.
+    #[inline]
+    fn plant_reports(&mut self, now: u64) -> Result<()> {
+        if let Some(pt) = self.io.plant_timing.latest()? {
+            self.guard.plant_rejected_commands(pt.rejected_commands);
+            self.plant_timing = Some(pt);
+        }
+        if let Some(pi) = self.io.plant_info.latest()? {
+            let accepted = self.plant_info;
+            self.guard.plant_announced(&pi, &accepted, now);
+        }
+        Ok(())
     }
 
     fn publish_status(&mut self, finished: bool) -> Result<()> {
@@ -402,82 +508,130 @@ impl<const N: usize> Controller<N> {
         Ok(())
     }
 
-    /// Compute on each state as it arrives; time is the state's simulated stamp.
-    fn lockstep(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
+    /// Compute on each state as it arrives; time is the state's simulated stamp. Every state
+    /// is answered: a rejected one with the safe action (paired with it, so the plant moves on
+    /// instead of re-sending it forever). The run ends at its simulated duration, at the plant's
+    /// END_OF_RUN, or with a fault when the plant is gone (its node dead or left, checked twice a
+    /// second while waiting) or silent for `peer_timeout`.
+    fn lockstep(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration, instance: &str) -> Result<End> {
         let ticks = s.ticks();
-        let mut last_seq: Option<u64> = None;
+        let mut answered_seq: Option<u64> = None;
         let mut last_cmd: Option<TorqueCommand> = None;
-        let mut idle = Duration::ZERO;
+        let mut latest: Option<JointState> = None;
+        let mut idle_since: Option<Instant> = None;
+        let mut checked = Instant::now();
+        // A plant seen alive that then disappears has left; one never seen (a bridge whose node
+        // has another name) is only timed out.
+        let seen_alive = peer_state(instance, PLANT_ROLE)? == PeerState::Alive;
         let poll = Duration::from_millis(20);
         loop {
             if stop.is_set() {
-                return Ok("signal");
+                return Ok(End::Signal);
             }
             let Some(js) = self.io.state.latest()? else {
-                if idle >= peer_timeout {
-                    bail!("no joint state for {:.1} s (is plant-sim-node running with --lockstep on the same --instance?)", peer_timeout.as_secs_f64());
+                let since = *idle_since.get_or_insert_with(Instant::now);
+                if since.elapsed() >= peer_timeout {
+                    return Ok(End::Fault(format!(
+                        "no joint state for {:.1} s in lockstep (the plant stopped answering; see --peer-timeout)",
+                        peer_timeout.as_secs_f64()
+                    )));
+                }
+                if seen_alive && checked.elapsed() >= LIVENESS_EVERY {
+                    checked = Instant::now();
+                    match peer_state(instance, PLANT_ROLE)? {
+                        PeerState::Alive => {}
+                        PeerState::Dead => {
+                            return Ok(End::Fault(
+                                "the plant is gone before the end of the lockstep run (its process died: its iceoryx2 node is dead)".into(),
+                            ))
+                        }
+                        PeerState::Absent => {
+                            return Ok(End::Fault(
+                                "the plant is gone before the end of the lockstep run (its iceoryx2 node was removed)".into(),
+                            ))
+                        }
+                    }
                 }
                 self.io.state.wait_with(self.wait, poll)?;
-                idle += poll;
                 continue;
             };
-            idle = Duration::ZERO;
+            idle_since = None;
             // A re-sent state we already answered: answer again, identically.
-            if last_seq == Some(js.seq) {
+            if answered_seq == Some(js.seq) {
                 if let Some(c) = last_cmd {
                     self.io.command.send_and_notify(c)?;
                 }
                 continue;
             }
-            if !self.guard.validate(&js, now_ns()) {
-                self.stats.rejected_states += 1;
-                continue;
-            }
             let wake = now_ns();
-            last_cmd = Some(self.tick(&js, js.stamp_ns as f64 * 1e-9, wake, 0, 0)?);
-            if let Some(pt) = self.io.plant_timing.latest()? {
-                self.plant_timing = Some(pt);
+            let valid = self.guard.validate(&js, wake);
+            if valid {
+                latest = Some(js);
+            } else {
+                self.stats.rejected_states += 1;
             }
-            if let Some(pi) = self.io.plant_info.latest()? {
-                self.guard.plant_announced(pi == self.plant_info, wake);
-            }
-            last_seq = Some(js.seq);
-            if js.flags & msgs::state_flags::END_OF_RUN != 0 {
-                return Ok("end_of_run");
-            }
-            if js.seq >= ticks {
-                return Ok("duration");
+            // A rejected state's stamp is suspect: the trajectory time moves on by at most the
+            // one period a lockstep plant steps per state.
+            let stamp_s = js.stamp_ns as f64 * 1e-9;
+            let t = if valid {
+                stamp_s
+            } else {
+                stamp_s.clamp(self.t_last, self.t_last + self.period_ns as f64 * 1e-9)
+            };
+            let end = if js.flags & msgs::state_flags::END_OF_RUN != 0 {
+                Some(End::PlantEnded)
+            } else if js.seq >= ticks {
+                Some(End::Duration)
+            } else {
+                None
+            };
+            let flags = if end.is_some() { command_flags::FINAL } else { 0 };
+            last_cmd = Some(self.tick(&latest.unwrap_or(js), &js, t, wake, 0, 0, flags)?);
+            answered_seq = Some(js.seq);
+            self.plant_reports(wake)?;
+            if let Some(e) = end {
+                return Ok(e);
             }
         }
     }
 
-    /// Take the newest state if it passes validation (rejections are counted, logged, and put
-    /// the controller in its safe state).
+    /// The newest state received, if any, and whether it passed validation (rejections are
+    /// counted, logged, and put the controller in its safe state).
     #[inline]
-    fn newest_state(&mut self, now: u64) -> Result<Option<JointState>> {
-        match self.io.state.latest()? {
-            Some(js) if self.guard.validate(&js, now) => Ok(Some(js)),
-            Some(_) => {
-                self.stats.rejected_states += 1;
-                Ok(None)
+    fn newest_state(&mut self, now: u64) -> Result<Option<(JointState, bool)>> {
+        Ok(match self.io.state.latest()? {
+            Some(js) => {
+                // The clock read after the receive: a state published between the wake-up and the
+                // receive is not from the future.
+                let valid = self.guard.validate(&js, now.max(now_ns()));
+                if !valid {
+                    self.stats.rejected_states += 1;
+                }
+                Some((js, valid))
             }
-            None => Ok(None),
-        }
+            None => None,
+        })
     }
 
     /// Real time. `Clock::Timer`: own fixed-rate schedule on absolute deadlines, phase-locked to
     /// the plant's stamps; each tick uses the newest state. `Clock::Plant`: the plant's samples
     /// set the pace; the loop wakes on each arrival, and a sample later than 1.5 periods after
-    /// the previous one counts as missed.
-    fn realtime(&mut self, s: &Scenario, rt: &RtLoop, stop: &StopFlag, peer_timeout: Duration) -> Result<&'static str> {
+    /// the previous one counts as missed. Either way the run lasts its duration on the
+    /// controller's own clock from the first tick, whatever the plant's stamps do, and every
+    /// state received is answered (a rejected one with the safe action).
+    fn realtime(&mut self, s: &Scenario, rt: &RtLoop, stop: &StopFlag, peer_timeout: Duration) -> Result<End> {
         let period = s.period_ns();
         let peer_ns = peer_timeout.as_nanos() as u64;
-        let wall_limit = (s.duration_s * 1e9) as u64 + peer_ns;
+        let duration_ns = (s.duration_s * 1e9) as u64;
         let mut sched = Schedule::starting_at(now_ns() + period, period);
         let mut latest: Option<JointState> = None;
+        let mut answer: Option<JointState> = None;
         let mut t0: Option<u64> = None;
+        let mut run_start: Option<u64> = None;
         let started = now_ns();
         let mut prev_wake: Option<u64> = None;
+        // Plant clock: the stamp the next sample is expected after.
+        let mut expect_after: Option<u64> = None;
         loop {
             // Wait for the next tick: a deadline of our own, or the plant's next sample.
             let (now, lateness, fresh) = match rt.clock {
@@ -492,57 +646,59 @@ impl<const N: usize> Controller<N> {
                     (wake.now_ns, wake.now_ns.saturating_sub(wake.deadline_ns), fresh)
                 }
                 ClockMode::Plant => {
-                    let last_stamp = latest.map_or(now_ns(), |l| l.stamp_ns);
+                    let last_stamp = expect_after.unwrap_or_else(now_ns);
                     let expected = last_stamp + period;
                     let deadline = last_stamp + period + period / 2;
                     let arrived = self.io.state.wait_until(rt.wait, expected, deadline)?;
                     let now = now_ns();
                     if !arrived {
-                        if latest.is_some() {
+                        if let (Some(used), Some(ans)) = (latest, answer) {
                             // A late or missing sample: count it, never compute on old data.
                             self.stats.missed += 1;
                             self.misses.record(last_stamp + period, now, 1);
                             self.guard.no_fresh_sample(now);
-                            if let Some(js) = latest {
-                                // While safe, keep commanding the safe action.
-                                if !self.guard.law_allowed() {
-                                    let t = js.stamp_ns.saturating_sub(t0.unwrap_or(js.stamp_ns)) as f64 * 1e-9;
-                                    self.tick(&js, t, now, 0, now.saturating_sub(js.stamp_ns))?;
-                                }
+                            // While safe, keep commanding the safe action.
+                            if !self.guard.law_allowed() {
+                                let t = self.t_last;
+                                self.tick(&used, &ans, t, now, 0, now.saturating_sub(ans.stamp_ns), 0)?;
                             }
                         }
                         if stop.is_set() {
-                            return Ok("signal");
+                            return Ok(End::Signal);
                         }
-                        if now - started > wall_limit {
-                            return Ok("wall_duration");
+                        if run_start.is_some_and(|r| now.saturating_sub(r) >= duration_ns) {
+                            return Ok(End::Duration);
                         }
                         // Keep waiting for the sample; the next deadline follows the last one.
-                        if let Some(l) = latest.as_mut() {
-                            l.stamp_ns += period;
+                        if let Some(e) = expect_after.as_mut() {
+                            *e += period;
                         }
                         continue;
                     }
                     let fresh = self.newest_state(now)?;
                     // Lateness in this mode: how long after its stamp the sample woke us.
-                    (now, fresh.map_or(0, |f| now.saturating_sub(f.stamp_ns)), fresh)
+                    (now, fresh.map_or(0, |f| now.saturating_sub(f.0.stamp_ns)), fresh)
                 }
             };
             if stop.is_set() {
-                return Ok("signal");
+                return Ok(End::Signal);
             }
-            self.stale = fresh.is_none() && t0.is_some();
+            self.stale = fresh.is_none() && answer.is_some();
             match fresh {
-                Some(js) => {
-                    latest = Some(js);
+                Some((js, valid)) => {
+                    answer = Some(js);
+                    if valid {
+                        latest = Some(js);
+                        expect_after = Some(js.stamp_ns);
+                    }
                 }
-                None if t0.is_some() => {
+                None if answer.is_some() => {
                     self.stats.stale += 1;
                     self.guard.no_fresh_sample(now);
                 }
                 None => {}
             }
-            let Some(js) = latest else {
+            let Some(ans) = answer else {
                 if now - started > peer_ns {
                     bail!(
                         "no joint state for {:.1} s (is plant-sim-node running on the same --instance?)",
@@ -551,43 +707,48 @@ impl<const N: usize> Controller<N> {
                 }
                 continue;
             };
-            if t0.is_none() && rt.clock == ClockMode::Timer {
+            let used = latest.unwrap_or(ans);
+            if t0.is_none() && latest.is_some() && rt.clock == ClockMode::Timer {
                 // Phase-lock to the plant: tick a fixed time after each state is stamped, so the
                 // state used is fresh (both schedules are absolute on CLOCK_MONOTONIC: no drift).
                 let phase = (s.realtime.phase_after_state_s * 1e9) as u64 % period;
-                let mut next = js.stamp_ns + phase;
+                let mut next = used.stamp_ns + phase;
                 while next <= now {
                     next += period;
                 }
                 sched.rephase(next);
             }
-            // A dead plant never ends a run (the controller stays safe and keeps running so a
-            // restarted plant can rejoin); the wall clock does.
-            if now - started > wall_limit {
-                return Ok("wall_duration");
-            }
+            let run_start = *run_start.get_or_insert(now);
             if let Some(p) = prev_wake {
                 self.stats.period.record(now - p);
             }
             prev_wake = Some(now);
-            // Trajectory time is the state's sample time: q~ = q(t_s) - q_d(t_s) compares the same
-            // instant, and a repeated (stale) state gives dt = 0 to the adaptation.
-            let t0 = *t0.get_or_insert(js.stamp_ns);
-            let t = js.stamp_ns.saturating_sub(t0) as f64 * 1e-9;
-            let age = now.saturating_sub(js.stamp_ns);
-            self.tick(&js, t, now, lateness, age)?;
-            if let Some(pt) = self.io.plant_timing.latest()? {
-                self.plant_timing = Some(pt);
-            }
-            if let Some(pi) = self.io.plant_info.latest()? {
-                self.guard.plant_announced(pi == self.plant_info, now);
-            }
-            if t >= s.duration_s {
-                return Ok("duration");
+            // Trajectory time is the sample time of the state used: q~ = q(t_s) - q_d(t_s)
+            // compares the same instant, and a repeated (stale) state gives dt = 0 to the
+            // adaptation. Validation keeps stamps monotonic and within 1 ms of our clock, so it
+            // never runs ahead of the run's own time.
+            let t = match (latest, t0) {
+                (Some(l), Some(t0)) => l.stamp_ns.saturating_sub(t0) as f64 * 1e-9,
+                (Some(l), None) => {
+                    t0 = Some(l.stamp_ns);
+                    0.0
+                }
+                (None, _) => 0.0,
+            };
+            let age = now.saturating_sub(ans.stamp_ns);
+            self.tick(&used, &ans, t, now, lateness, age, 0)?;
+            self.plant_reports(now)?;
+            if t >= s.duration_s || now.saturating_sub(run_start) >= duration_ns {
+                return Ok(End::Duration);
             }
         }
     }
 }
+
+/// The role every plant's iceoryx2 node has (`<instance>/plant`).
+const PLANT_ROLE: &str = "plant";
+/// How often a lockstep controller waiting for a state checks that the plant still lives.
+const LIVENESS_EVERY: Duration = Duration::from_millis(500);
 
 /// Wait for the plant's announcement and refuse to run against the wrong arm.
 fn handshake(
@@ -614,6 +775,11 @@ fn handshake(
         }
         info.wait(Duration::from_millis(20))?;
     };
+    if p.wire_version == msgs::WIRE_VERSION {
+        if let Err(d) = p.validate() {
+            bail!("refusing to control this plant: its announcement (PlantInfo) is invalid: {d}");
+        }
+    }
     let mut wrong = Vec::new();
     if p.wire_version != msgs::WIRE_VERSION {
         wrong.push(format!(
@@ -736,11 +902,22 @@ mod alloc_tests {
                 last: None,
                 misses: MissLog::with_capacity(16),
                 plant_timing: None,
-                guard: Guard::new(&self.s.safety).unwrap(),
+                guard: Guard::new(
+                    &self.s.safety,
+                    &PlantInfo {
+                        dof: N as u32,
+                        ..Default::default()
+                    }
+                    .with_torque_limits(&self.s.plant.torque_limit),
+                    false,
+                )
+                .unwrap(),
                 t_last: 0.0,
                 clipped: false,
+                safe_cmd: false,
                 stale: false,
                 plant_info: PlantInfo::default(),
+                answered: None,
             };
             let mut js = JointState {
                 dof: N as u32,
@@ -751,7 +928,7 @@ mod alloc_tests {
                 js.seq = k;
                 state_pub.send(js).unwrap();
                 let got = ctl.io.state.latest().unwrap().unwrap();
-                ctl.tick(&got, k as f64 * 1e-3, now_ns(), 1000, 2000).unwrap();
+                ctl.tick(&got, &got, k as f64 * 1e-3, now_ns(), 1000, 2000, 0).unwrap();
             }
             let ticks = 1000u64;
             let (mut recv, mut tick) = (0, 0);
@@ -761,7 +938,7 @@ mod alloc_tests {
                 state_pub.send(js).unwrap();
                 let (got, a) = counted(|| ctl.io.state.latest().unwrap().unwrap());
                 recv += a;
-                let (_, a) = counted(|| ctl.tick(&got, k as f64 * 1e-3, now_ns(), 1000, 2000).unwrap());
+                let (_, a) = counted(|| ctl.tick(&got, &got, k as f64 * 1e-3, now_ns(), 1000, 2000, 0).unwrap());
                 tick += a;
             }
             // The same tick without any publish: law, trajectory, statistics and trace only.

@@ -66,8 +66,11 @@ pub struct Summary {
     pub stalls: Option<StallReport>,
     /// Safe-state transitions, rejections, clipping.
     pub safety: SafetyReport,
-    /// Why the run ended: "duration", "end_of_run" (plant said so) or "signal".
+    /// Why the run ended: "duration", "end_of_run" (plant said so), "signal" or "fault".
     pub ended_by: String,
+    /// One line: the fault that ended the run or left it in the safe state (then the process
+    /// exits 1); none for a run that ended normally.
+    pub fault: Option<String>,
 }
 
 impl Summary {

@@ -37,6 +37,15 @@ pub mod state_flags {
     pub const END_OF_RUN: u32 = 1 << 4;
 }
 
+/// `TorqueCommand::flags` bits.
+pub mod command_flags {
+    /// The command is the controller's safe action (it is in its safe state).
+    pub const SAFE: u32 = 1 << 0;
+    /// The controller is ending its run on purpose: this is its last command, and the plant's
+    /// watchdog engaging after it is expected, not a fault.
+    pub const FINAL: u32 = 1 << 1;
+}
+
 /// `ControllerStatus::flags` bits.
 pub mod status_flags {
     /// No fresh joint state arrived for this tick; the command was computed on the previous one.

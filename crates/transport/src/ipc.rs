@@ -331,3 +331,36 @@ pub fn leftovers(instance: &str) -> Result<Leftovers> {
     out.nodes.sort();
     Ok(out)
 }
+
+/// What became of a peer's iceoryx2 node `<instance>/<role>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PeerState {
+    Alive,
+    /// Its process died without removing it (killed, crashed).
+    Dead,
+    /// No such node: never started, or ended cleanly.
+    Absent,
+}
+
+/// The state of the node `<instance>/<role>` (a directory listing: not for the hot path).
+pub fn peer_state(instance: &str, role: &str) -> Result<PeerState> {
+    let config = Config::default();
+    let want = format!("{instance}/{role}");
+    let mut found = PeerState::Absent;
+    Node::<Svc>::list(&config, |state| {
+        let (s, name) = match &state {
+            NodeState::Alive(v) => (PeerState::Alive, v.details().as_ref().map(|d| d.name().to_string())),
+            NodeState::Dead(v) => (PeerState::Dead, v.details().as_ref().map(|d| d.name().to_string())),
+            _ => return CallbackProgression::Continue,
+        };
+        if name.as_deref() == Some(want.as_str()) {
+            // One alive node of that name wins over dead ones a crash left behind.
+            if found != PeerState::Alive {
+                found = s;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
+    Ok(found)
+}
