@@ -700,10 +700,10 @@ impl<const N: usize> Controller<N> {
             }
             let Some(ans) = answer else {
                 if now - started > peer_ns {
-                    bail!(
-                        "no joint state for {:.1} s (is plant-sim-node running on the same --instance?)",
+                    return Ok(End::Fault(format!(
+                        "the plant announced itself but sent no joint state for {:.1} s (see --peer-timeout)",
                         peer_timeout.as_secs_f64()
-                    );
+                    )));
                 }
                 continue;
             };
