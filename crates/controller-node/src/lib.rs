@@ -11,6 +11,9 @@ pub mod run;
 mod summary;
 mod timing;
 
+pub use recorder::{trace_flags, trim_partial_row, HANDOFF_EVERY};
+pub use summary::{recover as recover_summary, write_atomic, Recovered, RunFacts};
+
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;

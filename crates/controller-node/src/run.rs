@@ -347,6 +347,8 @@ impl<const N: usize> Controller<N> {
             lateness_ns,
             compute_ns,
             state_age_ns,
+            // trace_flags bits (SAFE, STALE, CLIPPED, SATURATED, REJECTED): filled by the lead.
+            flags: 0,
         });
         self.last = Some((*js, out, input));
         if self.stats.ticks.is_multiple_of(self.status_every) {
@@ -788,6 +790,7 @@ mod alloc_tests {
                         lateness_ns: 0,
                         compute_ns: 0,
                         state_age_ns: 0,
+                        flags: 0,
                     });
                 }
             });
