@@ -39,6 +39,26 @@ pub struct RunArgs {
     /// controller is the same in every case; udp and skeleton run in real time only.
     #[arg(long, default_value = "sim", value_parser = ["sim", "udp", "skeleton"])]
     pub plant: String,
+    /// The controller gives up (lockstep: ends with an error and its summary) after this long
+    /// without a joint state, s [default: the controller's, 30].
+    #[arg(long, value_parser = transport::process::positive_seconds)]
+    pub peer_timeout: Option<f64>,
+}
+
+/// After the plant died: how long past the controller's own deadline (its duration in real
+/// time, its peer timeout in lockstep) armctl waits before stopping it.
+const CONTROLLER_GRACE: Duration = Duration::from_secs(5);
+/// The controller's default `--peer-timeout`, s.
+const DEFAULT_PEER_TIMEOUT_S: f64 = 30.0;
+
+/// How a process ended, in words: "killed by signal 9", "exited with code 1".
+fn ended(st: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (st.code(), st.signal()) {
+        (Some(c), _) => format!("exited with code {c}"),
+        (None, Some(sig)) => format!("killed by signal {sig}"),
+        _ => format!("ended ({st})"),
+    }
 }
 
 /// Two free loopback UDP ports (bound, then released for the child processes).
@@ -176,6 +196,9 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     if let Some(c) = &a.clock {
         ctl_args.extend(["--clock".into(), c.clone()]);
     }
+    if let Some(p) = a.peer_timeout {
+        ctl_args.extend(["--peer-timeout".into(), p.to_string()]);
+    }
     if let Some(d) = a.duration {
         ctl_args.extend(["--duration".into(), d.to_string()]);
         if a.lockstep {
@@ -252,7 +275,13 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     }
 
     let ctl = plants;
+    let planned_s = a.duration.unwrap_or(scenario.duration_s);
+    let peer_timeout = Duration::from_secs_f64(a.peer_timeout.unwrap_or(DEFAULT_PEER_TIMEOUT_S));
+    let t_start = Instant::now();
     let mut controller_done_at: Option<Instant> = None;
+    // Set when a plant ended while the controller runs: the controller must notice (safe state),
+    // record it and end by itself; armctl stops it only after this deadline.
+    let mut controller_deadline: Option<Instant> = None;
     loop {
         for p in procs.iter_mut() {
             p.poll();
@@ -278,12 +307,32 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
                     p.terminate();
                 }
             }
-        } else if let Some(p) = procs[..plants]
-            .iter()
-            .find(|p| !p.running() && !p.status.is_some_and(|s| s.success()))
-        {
-            eprintln!("armctl: {} failed; stopping the controller", p.name);
-            procs[ctl].terminate();
+        } else if let Some(p) = procs[..plants].iter().find(|p| !p.running()) {
+            let deadline = *controller_deadline.get_or_insert_with(|| {
+                // Real time: the controller goes safe on stale states and ends at its wall-clock
+                // duration. Lockstep: it ends with an error after its peer timeout. Either way
+                // it writes its summary; stopping it earlier would lose the fault's record.
+                let own = if a.lockstep {
+                    Instant::now() + peer_timeout
+                } else {
+                    t_start + Duration::from_secs_f64(planned_s)
+                };
+                let deadline = own.max(Instant::now()) + CONTROLLER_GRACE;
+                let end_ok = a.lockstep && p.status.is_some_and(|s| s.success());
+                if !end_ok {
+                    eprintln!(
+                        "armctl: {} {}; the controller records the fault and ends by itself (armctl stops it in {:.0} s otherwise)",
+                        p.name,
+                        ended(p.status.expect("not running")),
+                        deadline.saturating_duration_since(Instant::now()).as_secs_f64()
+                    );
+                }
+                deadline
+            });
+            if Instant::now() >= deadline && procs[ctl].term_sent.is_none() {
+                eprintln!("armctl: {} did not end by itself; stopping it", procs[ctl].name);
+                procs[ctl].terminate();
+            }
         }
         for p in procs.iter_mut() {
             p.escalate(Duration::from_secs(5));
@@ -293,35 +342,75 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    let wall_time_s = t_start.elapsed().as_secs_f64();
 
-    let mut ok = true;
+    let mut reasons = Vec::new();
     for p in &procs {
         let st = p.status.expect("all exited");
         if !st.success() {
-            ok = false;
-            eprintln!("armctl: {} exited with {st}", p.name);
+            eprintln!("armctl: {} {}", p.name, ended(st));
+            reasons.push(format!("{} {}", p.name, ended(st)));
+        }
+    }
+    // Every run ends with a summary: a controller that died without writing its own (kill -9,
+    // a crash, an error before the end) gets one from the trace it left.
+    let summary_ok = report::load_and_render(&out).is_ok();
+    if !summary_ok {
+        let st = procs[ctl].status.expect("all exited");
+        let facts = controller_node::RunFacts {
+            instance: instance.clone(),
+            lockstep: a.lockstep,
+            ended_by: format!("controller {}", ended(st)),
+            wall_time_s,
+            clock: if a.lockstep {
+                "lockstep".into()
+            } else {
+                a.clock
+                    .clone()
+                    .unwrap_or_else(|| scenario.realtime.clock.name().to_string())
+            },
+            wait: a.wait.clone(),
+            planned_s,
+        };
+        let written = controller_node::recover_summary(&out, &scenario, &facts)
+            .and_then(|r| Ok(serde_json::to_string_pretty(&r)? + "\n"))
+            .and_then(|text| Ok(controller_node::write_atomic(&out.join("summary.json"), &text)?));
+        match written {
+            Ok(()) => {
+                eprintln!(
+                    "armctl: {} left no summary.json: armctl wrote one from trace.csv",
+                    procs[ctl].name
+                );
+                reasons.push("summary.json recovered by armctl".into());
+            }
+            Err(e) => reasons.push(format!("no summary: {e:#}")),
         }
     }
     match report::load_and_render(&out) {
         Ok(text) => print!("{text}"),
         Err(e) => {
-            ok = false;
-            eprintln!("armctl: no summary: {e:#}");
+            reasons.push(format!("no summary: {e:#}"));
         }
     }
     // Every process has exited: nothing of this instance may remain in shared memory.
     match transport::ipc::leftovers(&instance) {
         Ok(l) if l.is_clean() => println!("shared memory: clean (no service or node of instance {instance} left)"),
         Ok(l) => {
-            ok = false;
             eprintln!(
                 "armctl: instance {instance} left shared memory behind: services {:?}, nodes {:?}",
                 l.services, l.nodes
             );
+            reasons.push(format!("instance {instance} left shared memory behind"));
         }
         Err(e) => eprintln!("armctl: cannot check for leftover shared memory: {e:#}"),
     }
-    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    if reasons.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        // One line that says why, last, where a person looks first.
+        eprintln!("armctl: run failed: {}", reasons.join("; "));
+        Ok(ExitCode::from(1))
+    }
 }
 
 fn wait_all(procs: &mut [Proc]) {
