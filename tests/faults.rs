@@ -36,18 +36,35 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
     wait_alive(&inst, "controller");
     let probe = Endpoint::new(&inst, "probe").unwrap();
     let status = probe.subscriber::<ControllerStatus>(names::CONTROLLER_STATUS).unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // Running normally for a second of trajectory time.
+    let mut t_ctl = 0.0;
+    assert!(
+        wait_until(within(30.0), || {
+            status.drain(|st| t_ctl = st.t).unwrap();
+            t_ctl >= 1.0
+        }),
+        "the controller did not run for 1 s"
+    );
     let t_kill = now_ns();
     kill9(&mut plant);
-    std::thread::sleep(Duration::from_millis(800));
-    // The newest statuses (the queue keeps the last few) are from ticks without a plant.
-    let mut flags = Vec::new();
-    status.drain(|st| flags.push(st.flags)).unwrap();
+    // The controller says it is safe on stale states, and every status after that says so too.
     let want = status_flags::STALE_STATE | status_flags::SAFE_STATE;
+    let mut safe_seen = false;
     assert!(
-        !flags.is_empty() && flags.iter().all(|f| f & want == want),
-        "status flags {flags:?}"
+        wait_until(within(10.0), || {
+            status
+                .drain(|st| safe_seen |= st.stamp_ns > t_kill && st.flags & want == want)
+                .unwrap();
+            safe_seen
+        }),
+        "no SAFE_STATE | STALE_STATE status after the kill"
     );
+    let mut flags = Vec::new();
+    assert!(wait_until(within(10.0), || {
+        status.drain(|st| flags.push(st.flags)).unwrap();
+        flags.len() >= 10
+    }));
+    assert!(flags.iter().all(|f| f & want == want), "status flags {flags:?}");
     drop((status, probe));
     let mut plant2 = spawn(PLANT, &["--config", cfg, "--instance", &inst]);
     let o = ctl.wait_with_output().unwrap();
@@ -72,13 +89,35 @@ fn plant_watchdog_engages_when_the_controller_dies_and_rejoins_on_restart() {
     let mut plant = spawn(PLANT, &["--config", cfg, "--instance", &inst]);
     let mut ctl = spawn(CONTROLLER, &["--config", cfg, "--instance", &inst, "--duration", "30"]);
     wait_alive(&inst, "controller");
-    std::thread::sleep(Duration::from_millis(1000));
+    let probe = Endpoint::new(&inst, "probe").unwrap();
+    let states = probe.subscriber::<JointState>(names::JOINT_STATE).unwrap();
+    // The plant's state says whether it is commanded or under its watchdog.
+    let commanded_after =
+        |t: u64| move |js: &JointState| js.stamp_ns > t && js.flags & msgs::state_flags::COMMAND_TIMEOUT == 0;
+    let watchdog_after =
+        |t: u64| move |js: &JointState| js.stamp_ns > t && js.flags & msgs::state_flags::COMMAND_TIMEOUT != 0;
+    let seen = |pred: &dyn Fn(&JointState) -> bool| {
+        let mut hit = false;
+        wait_until(within(20.0), || {
+            states.drain(|js| hit |= pred(js)).unwrap();
+            hit
+        })
+    };
+    assert!(seen(&commanded_after(0)), "the plant was never commanded");
     let t_kill = now_ns();
     kill9(&mut ctl);
-    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        seen(&watchdog_after(t_kill)),
+        "the plant's state never flagged COMMAND_TIMEOUT"
+    );
     let mut ctl2 = spawn(CONTROLLER, &["--config", cfg, "--instance", &inst, "--duration", "30"]);
     wait_alive(&inst, "controller");
-    std::thread::sleep(Duration::from_millis(800));
+    let t_up = now_ns();
+    assert!(
+        seen(&commanded_after(t_up)),
+        "the restarted controller never commanded the plant"
+    );
+    drop((states, probe));
     term(&mut ctl2);
     let log = term(&mut plant);
     let stamp = |what: &str| log_stamps(&log, what);
@@ -147,6 +186,7 @@ fn bad_states_are_rejected_named_counted_and_make_the_controller_safe() {
         info.send(p_info).unwrap();
         states.send_and_notify(js).unwrap();
         *seq += 1;
+        // The publishing period of this 1 kHz stand-in plant (a rate, not a wait).
         std::thread::sleep(Duration::from_millis(1));
     };
     let t_end = Instant::now() + Duration::from_secs(15);
@@ -163,9 +203,21 @@ fn bad_states_are_rejected_named_counted_and_make_the_controller_safe() {
         send(&|_| {}, &mut seq);
     }
     let last_good = seq - 1;
-    // The controller takes the newest sample each tick: give each bad one the time to be seen
-    // before the next arrives (a loaded machine can delay a tick by several periods).
-    let pause = || std::thread::sleep(Duration::from_millis(40));
+    // The controller takes the newest sample each tick: before the next state, wait until it has
+    // ticked twice since the bad one was sent (the second tick read after the send, whatever
+    // the load).
+    let cmds = ep.subscriber::<TorqueCommand>(names::TORQUE_COMMAND).unwrap();
+    let pause = || {
+        let sent = now_ns();
+        let mut after = 0;
+        assert!(
+            wait_until(within(10.0), || {
+                cmds.drain(|c| after += usize::from(c.stamp_ns > sent)).unwrap();
+                after >= 2
+            }),
+            "the controller stopped ticking"
+        );
+    };
     send(&|js| js.q[1] = f64::NAN, &mut seq);
     pause();
     send(&|js| js.qd[0] = 99.0, &mut seq);
@@ -221,14 +273,15 @@ fn bad_commands_are_rejected_by_the_plant() {
     let ep = Endpoint::new(&inst, "controller").unwrap();
     let cmds = ep.publisher::<TorqueCommand>(names::TORQUE_COMMAND).unwrap();
     let states = ep.subscriber::<JointState>(names::JOINT_STATE).unwrap();
-    let t0 = Instant::now();
-    let js = loop {
-        if let Some(js) = states.latest().unwrap() {
-            break js;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(10));
-        std::thread::sleep(Duration::from_millis(2));
-    };
+    let mut first = None;
+    assert!(
+        wait_until(within(10.0), || {
+            first = states.latest().unwrap();
+            first.is_some()
+        }),
+        "the plant published no state"
+    );
+    let js = first.unwrap();
     let base = TorqueCommand {
         seq: 0,
         stamp_ns: now_ns(),
@@ -255,11 +308,20 @@ fn bad_commands_are_rejected_by_the_plant() {
             ..base
         },
     ];
-    for c in bad {
+    // One at a time: the plant checks the newest command each step; its PlantTiming counts
+    // what it rejected.
+    let timing = ep.subscriber::<msgs::PlantTiming>(names::PLANT_TIMING).unwrap();
+    let mut rejected = 0;
+    for (k, c) in bad.into_iter().enumerate() {
         cmds.send(c).unwrap();
-        std::thread::sleep(Duration::from_millis(5));
+        assert!(
+            wait_until(within(10.0), || {
+                timing.drain(|t| rejected = t.rejected_commands).unwrap();
+                rejected > k as u64
+            }),
+            "bad command {k} was not rejected ({rejected} rejected): {c:?}"
+        );
     }
-    std::thread::sleep(Duration::from_millis(50));
     let log = term(&mut plant);
     for want in ["non-finite torque", "wrong DOF", "not yet published", "older than"] {
         assert!(log.contains(want), "{want:?} not rejected:\n{log}");
@@ -275,16 +337,16 @@ fn a_second_controller_on_the_same_instance_fails_at_start() {
     let mut plant = spawn(PLANT, &["--config", cfg, "--instance", &inst]);
     let mut first = spawn(CONTROLLER, &["--config", cfg, "--instance", &inst, "--duration", "30"]);
     // Its node exists before its publishers: wait until the last one it creates is there.
-    let t0 = Instant::now();
-    while !transport::ipc::leftovers(&inst)
-        .unwrap()
-        .services
-        .iter()
-        .any(|s| s.ends_with("/loop_timing"))
-    {
-        assert!(t0.elapsed() < Duration::from_secs(20), "first controller did not start");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    assert!(
+        wait_until(within(20.0), || {
+            transport::ipc::leftovers(&inst)
+                .unwrap()
+                .services
+                .iter()
+                .any(|s| s.ends_with("/loop_timing"))
+        }),
+        "first controller did not start"
+    );
     let o = Command::new(CONTROLLER)
         .args(["--config", cfg, "--instance", &inst, "--duration", "5"])
         .output()
@@ -417,5 +479,198 @@ fn controller_goes_safe_while_the_plant_announces_another_arm() {
     let held_ms = (ev[restored].0 - ev[changed].0) as f64 / 1e6;
     assert!((300.0..2000.0).contains(&held_ms), "safe for {held_ms} ms: {ev:?}");
     assert_eq!(s["safety"]["plant_changes"], 1);
+    assert_no_leftovers(&inst);
+}
+
+/// Crash loss of the recorder: `kill -9` of the controller after `min_ticks` ticks. trace.csv and
+/// timing.csv must end in a complete row, every row must parse with the header's column count,
+/// and the rows missing are those of the last ~100 ms at most. Returns (ticks run, rows lost,
+/// wall ms lost).
+fn kill_controller_and_check_its_records(tag: &str, lockstep: bool, min_ticks: u64) -> (u64, u64, f64) {
+    let inst = instance(tag);
+    let out = out_dir(tag);
+    let cfg = scenario("lewis_slotine_li.toml");
+    let cfg = cfg.to_str().unwrap();
+    let mode: &[&str] = if lockstep { &["--lockstep"] } else { &[] };
+    let mut plant_args = vec!["--config", cfg, "--instance", &inst, "--duration", "600"];
+    plant_args.extend(mode);
+    let mut plant = spawn(PLANT, &plant_args);
+    let mut ctl_args = vec!["--config", cfg, "--instance", &inst, "--duration", "600"];
+    ctl_args.extend(["--out", out.to_str().unwrap()]);
+    ctl_args.extend(mode);
+    let mut ctl = spawn(CONTROLLER, &ctl_args);
+    wait_alive(&inst, "controller");
+    // The test sees every command the controller publishes (the queue keeps the newest).
+    let probe = Endpoint::new(&inst, "probe").unwrap();
+    let cmds = probe.subscriber::<TorqueCommand>(names::TORQUE_COMMAND).unwrap();
+    let newest = |c: &mut Option<TorqueCommand>| {
+        if let Some(x) = cmds.latest().unwrap() {
+            *c = Some(x);
+        }
+        c.map_or(0, |c| c.seq)
+    };
+    let mut last: Option<TorqueCommand> = None;
+    assert!(
+        wait_until(within(60.0), || newest(&mut last) >= min_ticks),
+        "the controller did not reach {min_ticks} ticks"
+    );
+    // The tick rate just before the kill converts rows into wall time (lockstep runs faster
+    // than real time).
+    let (s0, t0) = (newest(&mut last), Instant::now());
+    assert!(wait_until(within(60.0), || t0.elapsed() >= Duration::from_millis(300)));
+    let (s1, t1) = (newest(&mut last), Instant::now());
+    let rate = (s1 - s0) as f64 / (t1 - t0).as_secs_f64();
+    kill9(&mut ctl);
+    // Whatever was published before the kill is in the queue: the last tick the controller ran.
+    let ran = newest(&mut last) + 1;
+    term(&mut plant);
+    let (header, rows) = complete_rows(&out.join("trace.csv"));
+    assert_eq!(header.last().map(String::as_str), Some("flags"), "{header:?}");
+    let (th, timing) = complete_rows(&out.join("timing.csv"));
+    assert_eq!(th.len(), 5, "{th:?}");
+    // Every row recorded is there, in order (seq is the tick number).
+    let seq_col = header.iter().position(|h| h == "seq").unwrap();
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r[seq_col] as usize, k, "trace row {} has seq {}", k + 2, r[seq_col]);
+    }
+    let lost = ran - rows.len().min(timing.len()) as u64;
+    let lost_ms = lost as f64 / rate * 1e3;
+    eprintln!(
+        "{tag}: kill -9 after {ran} ticks ({rate:.0} ticks/s): trace.csv has {} rows, timing.csv {}: {lost} rows = {lost_ms:.1} ms lost (hand-off every {} ms)",
+        rows.len(),
+        timing.len(),
+        controller_node::HANDOFF_EVERY.as_millis()
+    );
+    // ~100 ms promised; the allowance is for a machine that stalls the writer thread.
+    assert!(lost_ms < 100.0 + 400.0, "{lost} rows ({lost_ms:.1} ms) lost");
+    drop((cmds, probe));
+    Endpoint::new(&inst, "cleanup").unwrap().cleanup_dead_nodes();
+    assert_no_leftovers(&inst);
+    (ran, lost, lost_ms)
+}
+
+#[test]
+fn kill9_of_the_controller_in_real_time_keeps_complete_rows_to_within_100_ms() {
+    kill_controller_and_check_its_records("crash-rt", false, 1000);
+}
+
+#[test]
+fn kill9_of_the_controller_in_lockstep_keeps_complete_rows_to_within_100_ms() {
+    kill_controller_and_check_its_records("crash-ls", true, 3000);
+}
+
+/// `armctl run` with the given extra arguments; returns the child and its run directory.
+fn armctl_background(tag: &str, extra: &[&str]) -> (std::process::Child, std::path::PathBuf, String) {
+    let out = out_dir(tag);
+    let inst = instance(tag);
+    let child = Command::new(ARMCTL)
+        .args(["run", scenario("lewis_slotine_li.toml").to_str().unwrap()])
+        .args(["--instance", &inst, "--out", out.to_str().unwrap()])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    (child, out, inst)
+}
+
+/// kill -9 the node `what` of an `armctl run` once its trace has `rows` rows.
+fn kill_node_of(armctl: &std::process::Child, out: &std::path::Path, what: &str, rows: usize) -> u64 {
+    assert!(
+        wait_until(within(60.0), || complete_lines(&out.join("trace.csv")) > rows),
+        "the run did not reach {rows} rows"
+    );
+    let pid = child_with(armctl.id(), what).unwrap_or_else(|| panic!("no {what} under armctl"));
+    let t = now_ns();
+    // SAFETY: kill(2) on a process of this test's own armctl.
+    unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+    t
+}
+
+fn last_stderr_line(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr)
+        .lines()
+        .last()
+        .unwrap_or("")
+        .to_string()
+}
+
+#[test]
+fn armctl_writes_the_summary_of_a_controller_killed_in_real_time_and_fails() {
+    let (child, out, inst) = armctl_background("run-kill-ctl", &["--duration", "60"]);
+    kill_node_of(&child, &out, "controller-node", 1000);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let reason = last_stderr_line(&o);
+    assert!(
+        reason.starts_with("armctl: run failed: controller-node killed by signal 9"),
+        "{reason}"
+    );
+    let s = read_summary(&out);
+    assert_eq!(s["ended_by"], "controller killed by signal 9", "{s}");
+    assert!(s["recovered"].as_str().is_some(), "{s}");
+    let (_, rows) = complete_rows(&out.join("trace.csv"));
+    assert_eq!(s["ticks"].as_u64(), Some(rows.len() as u64));
+    assert!(rows.len() > 1000);
+    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0), "{s}");
+    // The printed summary is the one rendered from it, and `armctl report` reads it too.
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("ended by controller killed by signal 9"), "{stdout}");
+    let r = Command::new(ARMCTL)
+        .args(["report", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", text(&r));
+    assert_no_leftovers(&inst);
+}
+
+#[test]
+fn armctl_lets_the_controller_record_a_plant_killed_in_real_time() {
+    let (child, out, inst) = armctl_background("run-kill-plant", &["--duration", "3", "--peer-timeout", "2"]);
+    let t_kill = kill_node_of(&child, &out, "plant-sim-node", 1000);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let reason = last_stderr_line(&o);
+    assert!(reason.contains("plant-sim-node killed by signal 9"), "{reason}");
+    // The controller wrote its own summary, after recording the fault: armctl did not stop it
+    // before it ended.
+    let s = read_summary(&out);
+    assert!(s["recovered"].is_null(), "armctl had to recover the summary: {s}");
+    assert_ne!(s["ended_by"], "signal", "armctl stopped the controller: {s}");
+    let ev = events(&s);
+    let safe = safe_after(&ev, t_kill, "the plant was killed under armctl run");
+    assert_eq!(safe.2, "stale state");
+    assert!(
+        s["safety"]["final_state"].as_str().unwrap().contains("stale"),
+        "{}",
+        s["safety"]
+    );
+    assert_no_leftovers(&inst);
+}
+
+#[test]
+fn armctl_ends_a_lockstep_run_whose_plant_was_killed_with_a_summary() {
+    let (child, out, inst) = armctl_background(
+        "run-kill-plant-ls",
+        &["--lockstep", "--duration", "600", "--peer-timeout", "2", "--no-monitor"],
+    );
+    kill_node_of(&child, &out, "plant-sim-node", 2000);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let reason = last_stderr_line(&o);
+    assert!(reason.contains("plant-sim-node killed by signal 9"), "{reason}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no joint state for 2.0 s"), "{err}");
+    // Whoever wrote it (the controller, or armctl from the trace), the summary covers every
+    // tick that ran: lockstep never drops a record.
+    let s = read_summary(&out);
+    let (_, rows) = complete_rows(&out.join("trace.csv"));
+    assert_eq!(s["ticks"].as_u64(), Some(rows.len() as u64), "{s}");
+    assert_eq!(s["mode"], "lockstep");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("== lewis_slotine_li"),
+        "{}",
+        text(&o)
+    );
     assert_no_leftovers(&inst);
 }

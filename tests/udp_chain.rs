@@ -155,13 +155,25 @@ fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
     let states = observer.subscriber::<JointState>(names::JOINT_STATE).unwrap();
     let mut ctl = spawn(CONTROLLER, &["--config", cfg, "--instance", &inst, "--duration", "30"]);
     wait_alive(&inst, "controller");
-    std::thread::sleep(Duration::from_millis(1000));
+    let t_up = now_ns();
+    // The bridge's state says whether it is commanded or under its watchdog.
+    let seen = |pred: &dyn Fn(&JointState) -> bool| {
+        let mut hit = false;
+        wait_until(within(20.0), || {
+            states.drain(|js| hit |= pred(js)).unwrap();
+            hit
+        })
+    };
+    assert!(
+        seen(&|js| js.stamp_ns > t_up && js.flags & state_flags::COMMAND_TIMEOUT == 0),
+        "the second controller never commanded the bridge"
+    );
     let t_kill = now_ns();
     kill9(&mut ctl);
-    std::thread::sleep(Duration::from_millis(500));
-    let js = states.latest().unwrap().expect("the bridge publishes joint states");
-    assert!(js.stamp_ns > t_kill, "no state since the kill: {js:?}");
-    assert_ne!(js.flags & state_flags::COMMAND_TIMEOUT, 0, "{js:?}");
+    assert!(
+        seen(&|js| js.stamp_ns > t_kill && js.flags & state_flags::COMMAND_TIMEOUT != 0),
+        "no COMMAND_TIMEOUT state from the bridge after the kill"
+    );
     let blog = term_ok(&mut br, "udp-bridge");
     let dlog = term_ok(&mut dev, "udp-sim-device");
     let engaged: Vec<u64> = log_stamps(&blog, "watchdog engaged")
@@ -216,17 +228,37 @@ fn killing_the_device_stops_the_bridge_publishing_and_the_controller_goes_safe()
     let cfg = cfg.as_str();
     let observer = Endpoint::new(&inst, "observer").unwrap();
     let info = observer.subscriber::<msgs::PlantInfo>(names::PLANT_INFO).unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    let states = observer.subscriber::<JointState>(names::JOINT_STATE).unwrap();
+    // The controller has been tracking for a second.
+    assert!(
+        wait_until(within(30.0), || complete_lines(&out.join("trace.csv")) > 1000),
+        "the controller did not run for 1000 ticks"
+    );
     let t_kill = now_ns();
     kill9(&mut dev);
-    std::thread::sleep(Duration::from_millis(300));
+    // With the device silent the bridge stops publishing states (none for 100 ms, 100 periods)...
+    let mut last_state = std::time::Instant::now();
+    assert!(
+        wait_until(within(10.0), || {
+            if states.drain(|_| {}).unwrap() > 0 {
+                last_state = std::time::Instant::now();
+            }
+            last_state.elapsed() > Duration::from_millis(100)
+        }),
+        "the bridge kept publishing states with the device dead"
+    );
+    // ... but still announces itself.
     info.drain(|_| {}).unwrap();
-    std::thread::sleep(Duration::from_millis(500));
-    // With the device silent the bridge publishes no states, but still announces itself.
     let mut announced = 0;
-    info.drain(|_| announced += 1).unwrap();
-    assert!(announced > 0, "no PlantInfo while the device was silent");
-    drop((info, observer));
+    assert!(
+        wait_until(within(10.0), || {
+            info.drain(|_| announced += 1).unwrap();
+            announced > 0
+        }),
+        "no PlantInfo while the device was silent"
+    );
+    assert_eq!(states.drain(|_| {}).unwrap(), 0, "a state while the device was silent");
+    drop((info, states, observer));
     let mut dev2 = device(cfg, dp, bp, &out.join("device2.json"));
     let o = ctl.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
@@ -280,10 +312,14 @@ fn a_stalled_bridge_publishes_the_newest_state_not_the_backlog() {
         mut br,
         ..
     } = chain;
-    std::thread::sleep(Duration::from_millis(1000));
+    assert!(
+        wait_until(within(30.0), || complete_lines(&out.join("trace.csv")) > 1000),
+        "the controller did not run for 1000 ticks"
+    );
     let pid = br.id() as libc::pid_t;
     // SAFETY: kill(2) on our own child.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
+    // The fault itself: the bridge is stopped for 150 ms.
     std::thread::sleep(Duration::from_millis(150));
     // SAFETY: as above.
     unsafe { libc::kill(pid, libc::SIGCONT) };

@@ -228,3 +228,74 @@ pub fn safe_after<'a>(ev: &'a [(u64, String, String)], t_ns: u64, what: &str) ->
         _ => panic!("the controller was not safe after {t_ns}: {ev:?}"),
     }
 }
+
+/// Poll `cond` every 5 ms until it holds (true) or `deadline` passes (false). Tests wait on a
+/// condition with a deadline, never for a fixed time.
+pub fn wait_until(deadline: Instant, mut cond: impl FnMut() -> bool) -> bool {
+    loop {
+        if cond() {
+            return true;
+        }
+        if Instant::now() >= deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A deadline `secs` from now.
+pub fn within(secs: f64) -> Instant {
+    Instant::now() + Duration::from_secs_f64(secs)
+}
+
+/// The pid of a child of `parent` whose command line contains `what` (armctl starts each node as
+/// `armctl <node> ...`).
+pub fn child_with(parent: u32, what: &str) -> Option<u32> {
+    let tasks = std::fs::read_dir(format!("/proc/{parent}/task")).ok()?;
+    for t in tasks.flatten() {
+        let kids = std::fs::read_to_string(t.path().join("children")).unwrap_or_default();
+        for pid in kids.split_whitespace().filter_map(|p| p.parse::<u32>().ok()) {
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            if String::from_utf8_lossy(&cmd).replace('\0', " ").contains(what) {
+                return Some(pid);
+            }
+        }
+    }
+    None
+}
+
+/// Complete lines (ending in '\n') of a file, not counting a partial last one.
+pub fn complete_lines(path: &Path) -> usize {
+    std::fs::read(path)
+        .map(|b| b.iter().filter(|&&c| c == b'\n').count())
+        .unwrap_or(0)
+}
+
+/// The rows of a CSV file left by a killed process, as numbers. Panics unless the file ends in
+/// a complete row and every row has the header's column count and parses.
+pub fn complete_rows(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        text.ends_with('\n'),
+        "{} ends in a partial row: {:?}",
+        path.display(),
+        &text[text.len().saturating_sub(200)..]
+    );
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().expect("a header").split(',').map(String::from).collect();
+    let rows = lines
+        .enumerate()
+        .map(|(n, l)| {
+            let v: Vec<f64> = l
+                .split(',')
+                .map(|x| {
+                    x.parse()
+                        .unwrap_or_else(|e| panic!("{}:{}: {x:?}: {e}", path.display(), n + 2))
+                })
+                .collect();
+            assert_eq!(v.len(), header.len(), "{}:{}: {l}", path.display(), n + 2);
+            v
+        })
+        .collect();
+    (header, rows)
+}
