@@ -33,7 +33,7 @@ fn slotine_li_converges_from_zero_estimates_across_processes() {
     let mut lines = trace.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "t,seq,state_seq,q1,q2,qd1,qd2,q_des1,q_des2,qd_des1,qd_des2,tau1,tau2,theta_m1,theta_m2"
+        "t,seq,state_seq,q1,q2,qd1,qd2,q_des1,q_des2,qd_des1,qd_des2,tau1,tau2,theta_m1,theta_m2,flags"
     );
     assert_eq!(lines.count(), 10001);
     // The run summary went to stdout, and the monitor attached and reported.

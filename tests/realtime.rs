@@ -43,17 +43,39 @@ fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
     );
 }
 
-/// The loop clocked by the plant's samples, with the hybrid wait on both nodes.
+/// The loop clocked by the plant's samples, with the hybrid wait on both nodes: each tick is
+/// woken by a new state, so no tick reuses one (outside the safe state), and the loop ticks on
+/// (nearly) every state the plant published while it ran.
 #[test]
-fn plant_clocked_loop_runs_and_reports() {
-    let (_, s, _) = armctl_run(
+fn plant_clocked_loop_ticks_once_per_state_published() {
+    let (out, s, _) = armctl_run(
         "rt-plant",
         "lewis_slotine_li.toml",
         &["--duration", "2", "--clock", "plant", "--wait", "hybrid"],
     );
     assert_eq!(s["clock"], "plant");
     assert_eq!(s["wait"], "hybrid");
-    assert!(s["ticks"].as_u64().unwrap() > 0);
+    let ticks = s["ticks"].as_u64().unwrap();
+    let safe_ticks = s["safety"]["safe_ticks"].as_u64().unwrap();
+    assert_eq!(s["stale_ticks"], 0, "a plant-clocked tick found no new state");
+    let (header, rows) = complete_rows(&out.join("trace.csv"));
+    assert_eq!(rows.len() as u64, ticks - s["trace_records_dropped"].as_u64().unwrap());
+    let ss = header.iter().position(|h| h == "state_seq").unwrap();
+    let repeats = rows.windows(2).filter(|w| w[1][ss] == w[0][ss]).count() as u64;
+    assert!(
+        repeats <= safe_ticks,
+        "{repeats} ticks reused a state ({safe_ticks} safe ticks)"
+    );
+    // The states the plant published while the controller ran, from the first to the last it
+    // used: the loop ticked on each, except those it counted as missed (late samples).
+    let published = (rows.last().unwrap()[ss] - rows[0][ss]) as u64 + 1;
+    let missed = s["missed_ticks"].as_u64().unwrap();
+    eprintln!("plant clock: {ticks} ticks on {published} states published, {missed} missed, {repeats} repeats");
+    assert!(ticks <= published + safe_ticks, "{ticks} ticks on {published} states");
+    assert!(
+        ticks as f64 >= 0.8 * published as f64,
+        "{ticks} ticks on {published} states: the plant did not pace the loop"
+    );
     assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
 }
 

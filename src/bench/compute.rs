@@ -374,12 +374,77 @@ mod tests {
         for r in &rows {
             assert_eq!(r.ticks, 200, "{}", r.scenario);
             assert!(r.finite, "{}: non-finite torque", r.scenario);
-            assert!(r.batch_mean_ns > 0.0 && r.p50_ns <= r.max_ns, "{}", r.scenario);
+            assert_eq!(r.timer.samples, TIMER_SAMPLES, "{}", r.scenario);
+            // The figures against their same-run baseline (the timer) are numbers, not 0 or NaN.
+            let ratio = r.batch_mean_ns / r.timer.mean_ns;
+            assert!(
+                ratio.is_finite() && ratio > 0.0,
+                "{}: batch / timer = {ratio}",
+                r.scenario
+            );
+            assert!(r.mean_ns.is_finite() && r.mean_ns > 0.0, "{}", r.scenario);
         }
         let text = table(&rows);
         assert!(text.contains("timer overhead"));
         let json = to_json(&rows);
         assert_eq!(json["rows"].as_array().unwrap().len(), rows.len());
         assert!(json["rows"][0]["timer_overhead"]["p50_ns"].is_u64());
+    }
+
+    /// A law that does nothing but count what the bench hands it.
+    struct Counting {
+        calls: u64,
+        zero_dt: u64,
+        nominal_dt: u64,
+        max_err: f64,
+        min_err: f64,
+    }
+
+    impl ControlLaw<2> for Counting {
+        fn id(&self) -> arm_core::law::LawId {
+            arm_core::law::LawId::ALL[0]
+        }
+        fn compute(&mut self, input: &LawInput<2>, dt: f64) -> arm_core::law::LawOutput<2> {
+            self.calls += 1;
+            if dt == 0.0 {
+                self.zero_dt += 1;
+            } else if (dt - 1e-3).abs() < 1e-15 {
+                self.nominal_dt += 1;
+            }
+            let e = (input.q - input.desired.q).amax();
+            self.max_err = self.max_err.max(e);
+            self.min_err = self.min_err.min(e);
+            arm_core::law::LawOutput {
+                tau: input.q - input.desired.q,
+                s: input.qd - input.desired.qd,
+            }
+        }
+    }
+
+    #[test]
+    fn the_bench_times_every_tick_it_says_on_a_state_with_an_error() {
+        // What is measured: warm-up, then `ticks` timed ticks into the histogram, then the
+        // batches; the law always sees the synthetic error (never zero, never above its
+        // amplitude) and dt = 0 only on its first call.
+        let s = scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config/lewis_slotine_li.toml")).unwrap();
+        let traj = s.build_trajectory::<2>();
+        let mut law = Counting {
+            calls: 0,
+            zero_dt: 0,
+            nominal_dt: 0,
+            max_err: 0.0,
+            min_err: f64::INFINITY,
+        };
+        let mut hist = Histogram::new();
+        let ticks = 321;
+        let (batch_mean, finite) = measure::<2>(&mut law, &traj, 1e-3, ticks, &mut hist);
+        assert_eq!(hist.count(), ticks);
+        let total = WARMUP_TICKS + ticks + u64::from(BATCH_REPEATS) * BATCH_TICKS;
+        assert_eq!(law.calls, total);
+        assert_eq!((law.zero_dt, law.nominal_dt), (1, total - 1));
+        assert!(law.max_err <= ERR_AMPLITUDE * (1.0 + 1e-12) && law.max_err > 0.5 * ERR_AMPLITUDE);
+        // Two joints out of phase: the larger |q~| is never zero.
+        assert!(law.min_err > 0.1 * ERR_AMPLITUDE, "{}", law.min_err);
+        assert!(finite && batch_mean.is_finite() && batch_mean > 0.0);
     }
 }

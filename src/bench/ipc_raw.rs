@@ -421,10 +421,20 @@ mod tests {
         for s in ["spin", "block", "hybrid"] {
             let strategy: WaitStrategy = s.parse().unwrap();
             let r = run(strategy, 200).unwrap();
-            assert!(r.round_trips > 0 && r.round_trips <= 200, "{s}: {r:?}");
+            // Every round trip asked for was measured (the budget is 30 s for 200).
+            assert_eq!(r.round_trips, 200, "{s}: {r:?}");
             assert!(r.leftovers.is_empty(), "{s}: left behind {:?}", r.leftovers);
             assert!(leftovers(&r.instance).unwrap().is_clean());
-            assert!(r.min_ns <= r.p50_ns && r.p50_ns <= r.max_ns, "{s}: {r:?}");
+            // The round trips are sequential and inside the measured wall time: their sum
+            // cannot exceed it (a wrong stamp or a wrapped difference would).
+            let sum_s = r.mean_ns * r.round_trips as f64 * 1e-9;
+            assert!(
+                sum_s > 0.0 && sum_s <= r.wall_s,
+                "{s}: {sum_s} s of round trips in {} s",
+                r.wall_s
+            );
+            // Each one-way leg is a part of the round trip.
+            assert!(r.ping_leg_p50_ns > 0 && r.pong_leg_p50_ns > 0, "{s}: {r:?}");
             rows.push(r);
         }
         assert!(rows.iter().all(|r| r.to_json()["strategy"].as_str().is_some()));
