@@ -354,13 +354,16 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     }
     // Every run ends with a summary: a controller that died without writing its own (kill -9,
     // a crash, an error before the end) gets one from the trace it left.
-    let summary_ok = report::load_and_render(&out).is_ok();
+    let ctl_status = procs[ctl].status.expect("all exited");
+    // Exit code 2: the controller refused its input and never ran (e.g. the run directory is
+    // in use by another run, whose files must not be touched).
+    let bad_input = ctl_status.code() == Some(transport::process::EXIT_CONFIG.into());
+    let summary_ok = bad_input || report::load_and_render(&out).is_ok();
     if !summary_ok {
-        let st = procs[ctl].status.expect("all exited");
         let facts = controller_node::RunFacts {
             instance: instance.clone(),
             lockstep: a.lockstep,
-            ended_by: format!("controller {}", ended(st)),
+            ended_by: format!("controller {}", ended(ctl_status)),
             wall_time_s,
             clock: if a.lockstep {
                 "lockstep".into()
@@ -387,9 +390,12 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         }
     }
     match report::load_and_render(&out) {
-        Ok(text) => print!("{text}"),
+        Ok(text) if !bad_input => print!("{text}"),
+        Ok(_) => {}
         Err(e) => {
-            reasons.push(format!("no summary: {e:#}"));
+            if !bad_input {
+                reasons.push(format!("no summary: {e:#}"));
+            }
         }
     }
     // Every process has exited: nothing of this instance may remain in shared memory.
@@ -409,7 +415,11 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     } else {
         // One line that says why, last, where a person looks first.
         eprintln!("armctl: run failed: {}", reasons.join("; "));
-        Ok(ExitCode::from(1))
+        Ok(ExitCode::from(if bad_input {
+            transport::process::EXIT_CONFIG
+        } else {
+            transport::process::EXIT_RUNTIME
+        }))
     }
 }
 
