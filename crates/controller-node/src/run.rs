@@ -417,6 +417,8 @@ impl<const N: usize> Controller<N> {
             lateness_ns,
             compute_ns,
             state_age_ns,
+            // trace_flags bits (SAFE, STALE, CLIPPED, SATURATED, REJECTED): filled by the lead.
+            flags: 0,
         });
         self.answered = Some(*answer);
         self.last = Some((*used, out, input));
@@ -965,6 +967,7 @@ mod alloc_tests {
                         lateness_ns: 0,
                         compute_ns: 0,
                         state_age_ns: 0,
+                        flags: 0,
                     });
                 }
             });
