@@ -158,6 +158,7 @@ impl ModelVisitor for Runner<'_> {
             stale: false,
             plant_info,
             answered: None,
+            rejected: false,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
@@ -238,7 +239,8 @@ impl ModelVisitor for Runner<'_> {
         if let Some(out) = &args.out {
             let path = out.join("summary.json");
             let text = serde_json::to_string_pretty(&summary)?;
-            std::fs::write(&path, text + "\n").map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+            crate::summary::write_atomic(&path, &(text + "\n"))
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         }
         Ok(summary)
     }
@@ -324,6 +326,24 @@ struct Controller<const N: usize> {
     plant_info: PlantInfo,
     /// The newest state received (valid or not): the one the next command answers.
     answered: Option<JointState>,
+    /// The state this tick answers was rejected.
+    rejected: bool,
+}
+
+/// The `trace.csv` flags of a tick.
+#[inline]
+fn trace_bits(safe: bool, stale: bool, clipped: bool, state_flags: u32, rejected: bool) -> u32 {
+    use crate::recorder::trace_flags as f;
+    let saturated = state_flags & msgs::state_flags::TORQUE_SATURATED != 0;
+    [
+        (safe, f::SAFE),
+        (stale, f::STALE),
+        (clipped, f::CLIPPED),
+        (saturated, f::SATURATED),
+        (rejected, f::REJECTED),
+    ]
+    .iter()
+    .fold(0, |acc, (on, bit)| if *on { acc | bit } else { acc })
 }
 
 impl<const N: usize> Controller<N> {
@@ -417,8 +437,7 @@ impl<const N: usize> Controller<N> {
             lateness_ns,
             compute_ns,
             state_age_ns,
-            // trace_flags bits (SAFE, STALE, CLIPPED, SATURATED, REJECTED): filled by the lead.
-            flags: 0,
+            flags: trace_bits(safe, self.stale, clipped, answer.flags, self.rejected),
         });
         self.answered = Some(*answer);
         self.last = Some((*used, out, input));
@@ -572,6 +591,7 @@ impl<const N: usize> Controller<N> {
             } else {
                 self.stats.rejected_states += 1;
             }
+            self.rejected = !valid;
             // A rejected state's stamp is suspect: the trajectory time moves on by at most the
             // one period a lockstep plant steps per state.
             let stamp_s = js.stamp_ns as f64 * 1e-9;
@@ -661,6 +681,7 @@ impl<const N: usize> Controller<N> {
                             self.guard.no_fresh_sample(now);
                             // While safe, keep commanding the safe action.
                             if !self.guard.law_allowed() {
+                                self.rejected = false;
                                 let t = self.t_last;
                                 self.tick(&used, &ans, t, now, 0, now.saturating_sub(ans.stamp_ns), 0)?;
                             }
@@ -686,6 +707,7 @@ impl<const N: usize> Controller<N> {
                 return Ok(End::Signal);
             }
             self.stale = fresh.is_none() && answer.is_some();
+            self.rejected = matches!(fresh, Some((_, false)));
             match fresh {
                 Some((js, valid)) => {
                     answer = Some(js);
@@ -920,6 +942,7 @@ mod alloc_tests {
                 stale: false,
                 plant_info: PlantInfo::default(),
                 answered: None,
+                rejected: false,
             };
             let mut js = JointState {
                 dof: N as u32,
