@@ -5,21 +5,20 @@ use msgs::{PlantInfo, PlantTiming, TorqueCommand};
 use transport::wire::latency_summary as summary;
 
 /// States between two PlantTiming reports (with PlantInfo re-announced): 50 Hz at 1 kHz.
-pub const REPORT_EVERY: u64 = 20;
+pub const REPORT_EVERY: u64 = msgs::ANNOUNCE_EVERY_STATES;
 
 /// What the plant announces: the scenario's arm, rate and command timeout, so a controller can
-/// refuse a plant that is not the arm it was configured for.
+/// refuse a plant that is not the arm it was configured for, and its torque limit
+/// `plant.torque_limit` (the torque at which it saturates; +inf where the scenario gives none).
+/// A simulator has no velocity or position limits: those are announced as none.
 pub fn plant_info(s: &scenario::Scenario, lockstep: bool) -> PlantInfo {
-    PlantInfo {
-        wire_version: msgs::WIRE_VERSION,
-        dof: s.dof() as u32,
-        rate_hz: s.rate_hz,
-        model: msgs::name32(s.arm.name()),
-        command_timeout_ns: (s.plant.command_timeout_s * 1e9) as u64,
-        lockstep: u32::from(lockstep),
-        _reserved: 0,
-        ..Default::default()
-    }
+    PlantInfo::unlimited(
+        s.arm.name(),
+        s.dof(),
+        s.rate_hz,
+        (s.plant.command_timeout_s * 1e9) as u64,
+        lockstep,
+    )
     .with_torque_limits(&s.plant.torque_limit)
 }
 
@@ -78,6 +77,29 @@ impl PlantStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn lewis() -> scenario::Scenario {
+        let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/lewis_pd.toml");
+        scenario::load(&f).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn the_announcement_carries_the_plants_torque_limit_and_validates() {
+        let mut s = lewis();
+        s.plant.torque_limit = vec![100.0, 40.0];
+        let p = plant_info(&s, true);
+        assert_eq!(p.validate(), Ok(()));
+        assert_eq!((p.dof, p.rate_hz, p.model_name(), p.lockstep), (2, 1000.0, "lewis", 1));
+        assert_eq!(p.command_timeout_ns, 5_000_000);
+        assert_eq!(p.tau_max[..3], [100.0, 40.0, 0.0]);
+        assert_eq!(p.qd_max[..3], [f64::INFINITY, f64::INFINITY, 0.0]);
+        assert_eq!(p.q_min[..2], [f64::NEG_INFINITY; 2]);
+        // Without plant.torque_limit the simulator knows no limit: +inf, still valid.
+        s.plant.torque_limit = vec![f64::INFINITY; 2];
+        let p = plant_info(&s, false);
+        assert_eq!(p.validate(), Ok(()));
+        assert_eq!(p.tau_max[..2], [f64::INFINITY; 2]);
+    }
 
     #[test]
     fn a_taken_command_is_counted_and_timed() {

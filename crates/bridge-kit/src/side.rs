@@ -5,7 +5,7 @@ use crate::ports::PlantPorts;
 use crate::report::{plant_info, PlantStats, REPORT_EVERY};
 use crate::watchdog::{Transition, Watchdog};
 use anyhow::Result;
-use msgs::{JointState, PlantInfo, PlantTiming, TorqueCommand};
+use msgs::{command_flags, JointState, PlantInfo, PlantTiming, TorqueCommand, ANNOUNCE_MAX_INTERVAL_NS, MAX_DOF};
 use transport::clock::now_ns;
 
 /// Commands taken per poll; more queued than this (a stalled loop) are dropped and counted.
@@ -45,8 +45,9 @@ impl Commands {
 }
 
 /// Everything the plant side of the contract does, for a loop that publishes one JointState per
-/// period: state seq numbering, the command checks, the watchdog, the handshake and the timing
-/// report every [`REPORT_EVERY`] states.
+/// period: state seq numbering, the command checks, the watchdog, the announced torque limits,
+/// the handshake and the timing report (after every [`REPORT_EVERY`] states and at least every
+/// `msgs::ANNOUNCE_MAX_INTERVAL_NS`, docs/WIRE.md "Handshake").
 ///
 /// Per period: [`poll_commands`](Self::poll_commands), [`take`](Self::take) each valid command
 /// when it is applied, [`update_watchdog`](Self::update_watchdog), then [`publish`](Self::publish).
@@ -59,6 +60,9 @@ pub struct PlantSide {
     /// Commands beyond [`MAX_COMMANDS_PER_POLL`] in one poll.
     pub dropped_commands: u64,
     seq: u64,
+    /// PlantTiming reports sent (their `seq`), and the stamp of the last one.
+    reports: u64,
+    last_report_ns: u64,
 }
 
 impl PlantSide {
@@ -71,6 +75,8 @@ impl PlantSide {
             info,
             dropped_commands: 0,
             seq: 0,
+            reports: 0,
+            last_report_ns: now_ns(),
         }
     }
 
@@ -121,7 +127,17 @@ impl PlantSide {
     #[inline]
     pub fn take(&mut self, c: &TorqueCommand, now_ns: u64) {
         self.watchdog.command(now_ns, &c.tau);
+        if c.flags & command_flags::FINAL != 0 {
+            self.watchdog.final_command();
+        }
         self.stats.command_taken(c, now_ns);
+    }
+
+    /// `tau` clipped at the announced `PlantInfo::tau_max`, and whether it was (set
+    /// `TORQUE_SATURATED` on the next state then). A plant never applies more than it announced.
+    #[inline]
+    pub fn saturate(&self, tau: &[f64; MAX_DOF]) -> ([f64; MAX_DOF], bool) {
+        crate::limits::saturate(tau, &self.info.tau_max, self.info.dof as usize)
     }
 
     /// Once per period, after the commands were taken.
@@ -136,8 +152,9 @@ impl PlantSide {
     }
 
     /// Publish `js` as the next state: its `seq` is set here (+1 per state), commands may answer
-    /// it from now on, and every [`REPORT_EVERY`] states the handshake and the timing report go
-    /// out too. The state is notified: a controller clocked by the plant blocks on it.
+    /// it from now on, and after every [`REPORT_EVERY`] states (or when the last report is
+    /// `ANNOUNCE_MAX_INTERVAL_NS` old: a low rate) the handshake and the timing report go out
+    /// too. The state is notified: a controller clocked by the plant blocks on it.
     #[inline]
     pub fn publish(&mut self, mut js: JointState) -> Result<u64> {
         let seq = self.seq;
@@ -146,12 +163,34 @@ impl PlantSide {
         self.ports.state.send_and_notify(js)?;
         self.seq += 1;
         self.stats.states += 1;
-        if self.seq.is_multiple_of(REPORT_EVERY) {
-            self.ports.info.send(self.info)?;
-            self.ports.timing.send(self.timing(self.seq / REPORT_EVERY))?;
-            self.check.log_new_rejections();
+        // The stamp is CLOCK_MONOTONIC in real time: no clock read per state.
+        if self.seq.is_multiple_of(REPORT_EVERY)
+            || js.stamp_ns.saturating_sub(self.last_report_ns) >= ANNOUNCE_MAX_INTERVAL_NS
+        {
+            self.report(js.stamp_ns)?;
         }
         Ok(seq)
+    }
+
+    /// For a loop that may publish no states for a while (a silent device, a stalled one): the
+    /// handshake and the timing report when the last ones are `ANNOUNCE_MAX_INTERVAL_NS` old, so
+    /// a controller can still attach and monitors see the counters. Returns whether it sent.
+    pub fn report_if_due(&mut self, now_ns: u64) -> Result<bool> {
+        if now_ns.saturating_sub(self.last_report_ns) < ANNOUNCE_MAX_INTERVAL_NS {
+            return Ok(false);
+        }
+        self.report(now_ns)?;
+        Ok(true)
+    }
+
+    /// PlantInfo, then PlantTiming (report number 1, 2, ...); pending rejections are logged.
+    fn report(&mut self, now_ns: u64) -> Result<()> {
+        self.reports += 1;
+        self.last_report_ns = now_ns;
+        self.ports.info.send(self.info)?;
+        self.ports.timing.send(self.timing(self.reports))?;
+        self.check.log_new_rejections();
+        Ok(())
     }
 
     /// The timing report now.

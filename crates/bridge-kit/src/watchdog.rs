@@ -4,6 +4,11 @@
 //! [`Watchdog::braked`] tells the loop to hold rather than apply a torque). After that, a period
 //! that ends more than `timeout` after the last valid command applies the scenario's action
 //! (zero torque, the last command, or damping) until a valid command arrives again.
+//!
+//! A controller that ends its run on purpose flags its last command `command_flags::FINAL`:
+//! when the timeout then passes, that is the expected end, not a fault. The watchdog puts the
+//! brakes on (as before the first command), logs it at INFO, and does not count it as an
+//! engagement; the next valid command releases the brakes again.
 
 use msgs::{state_flags, MAX_DOF};
 use scenario::WatchdogAction;
@@ -17,6 +22,8 @@ pub enum Transition {
     Engaged,
     /// Commands flow again after an engagement.
     Released,
+    /// The timeout passed after a `FINAL` command: the controller ended its run; brakes on.
+    Ended,
 }
 
 #[derive(Debug, Clone)]
@@ -31,6 +38,12 @@ pub struct Watchdog {
     timed_out: bool,
     /// The last commanded torque.
     tau: [f64; MAX_DOF],
+    /// The last valid command was flagged FINAL.
+    ending: bool,
+    /// The brakes hold the arm (see [`Watchdog::braked`]).
+    brakes: bool,
+    /// Runs ended on purpose (FINAL, then the timeout).
+    ended: u64,
     engaged: u64,
     released: u64,
     timeout_periods: u64,
@@ -51,6 +64,9 @@ impl Watchdog {
             last_cmd_ns: None,
             timed_out: true,
             tau: [0.0; MAX_DOF],
+            ending: false,
+            brakes: true,
+            ended: 0,
             engaged: 0,
             released: 0,
             timeout_periods: 0,
@@ -72,6 +88,14 @@ impl Watchdog {
     pub fn command(&mut self, now_ns: u64, tau: &[f64; MAX_DOF]) {
         self.tau = *tau;
         self.last_cmd_ns = Some(now_ns);
+        self.ending = false;
+    }
+
+    /// The command just taken (with [`command`](Self::command)) was flagged `FINAL`: when the
+    /// timeout passes after it, the brakes go on without a fault.
+    #[inline]
+    pub fn final_command(&mut self) {
+        self.ending = true;
     }
 
     /// Evaluate the watchdog at the end of a period (call it once per period: it counts the
@@ -80,12 +104,26 @@ impl Watchdog {
         let stale = self
             .last_cmd_ns
             .is_none_or(|t| now_ns.saturating_sub(t) > self.timeout_ns);
-        self.timeout_periods += u64::from(stale && self.last_cmd_ns.is_some());
+        let t = self.transition(stale, now_ns);
+        // Periods under the watchdog action; braked ones (before the first command, after an
+        // announced end) are not.
+        self.timeout_periods += u64::from(self.timed_out && !self.brakes);
+        t
+    }
+
+    fn transition(&mut self, stale: bool, now_ns: u64) -> Option<Transition> {
         if stale == self.timed_out {
             return None;
         }
         self.timed_out = stale;
-        let t = if stale {
+        let t = if stale && self.ending {
+            // The end the controller announced: brakes on, as before the first command.
+            self.ending = false;
+            self.ended += 1;
+            self.brakes = true;
+            tracing::info!("controller ended its run: brakes on (monotonic_ns={now_ns})");
+            Transition::Ended
+        } else if stale {
             self.engaged += 1;
             tracing::warn!(
                 "watchdog engaged at monotonic_ns={now_ns}: no command for {:.1} ms, applying {:?}",
@@ -95,7 +133,8 @@ impl Watchdog {
             Transition::Engaged
         } else {
             tracing::info!("commands flowing at monotonic_ns={now_ns}: applying the commanded torque");
-            if self.engaged == 0 {
+            if self.brakes {
+                self.brakes = false;
                 Transition::BrakesReleased
             } else {
                 self.released += 1;
@@ -105,10 +144,11 @@ impl Watchdog {
         Some(t)
     }
 
-    /// No valid command yet: the brakes hold the arm.
+    /// The brakes hold the arm: no valid command yet, or the controller ended its run (FINAL)
+    /// and no command came since. Released by the update that sees the next valid command.
     #[inline]
     pub fn braked(&self) -> bool {
-        self.last_cmd_ns.is_none()
+        self.brakes
     }
 
     /// The watchdog action applies (also true while braked).
@@ -168,6 +208,10 @@ impl Watchdog {
     /// Times the watchdog engaged after commands had flowed.
     pub fn engaged_count(&self) -> u64 {
         self.engaged
+    }
+    /// Runs the controller ended on purpose (a FINAL command, then the timeout).
+    pub fn ended_count(&self) -> u64 {
+        self.ended
     }
     /// Times commands resumed after an engagement (the first brake release is not counted).
     pub fn released_count(&self) -> u64 {
@@ -231,6 +275,35 @@ mod tests {
         assert_eq!((w.engaged_count(), w.released_count()), (1, 1));
         assert_eq!(w.update(13 * MS), Some(Transition::Engaged));
         assert_eq!(w.engaged_count(), 2);
+    }
+
+    #[test]
+    fn a_final_command_ends_with_the_brakes_on_not_an_engagement() {
+        let mut w = wd(WatchdogAction::Damping);
+        w.command(0, &pack(&[1.0, 2.0]));
+        assert_eq!(w.update(0), Some(Transition::BrakesReleased));
+        w.command(MS, &pack(&[3.0, 4.0]));
+        w.final_command();
+        assert_eq!(w.update(MS), None);
+        // Until the timeout the final command acts like any other.
+        assert_eq!(w.output(&[0.0, 0.0])[..2], [3.0, 4.0]);
+        assert_eq!(w.update(6 * MS + 1), Some(Transition::Ended));
+        assert!(w.braked() && w.timed_out());
+        assert_eq!(w.state_flags(), state_flags::COMMAND_TIMEOUT);
+        for k in 7..20 {
+            assert_eq!(w.update(k * MS), None);
+        }
+        assert_eq!((w.engaged_count(), w.ended_count(), w.timeout_periods()), (0, 1, 0));
+        // The next controller's first command releases the brakes, as at the start.
+        w.command(30 * MS, &pack(&[0.5, 0.5]));
+        assert_eq!(w.update(30 * MS), Some(Transition::BrakesReleased));
+        assert!(!w.braked() && !w.timed_out());
+        // A command after a FINAL one cancels it: commands stopping then is a fault again.
+        w.final_command();
+        w.command(31 * MS, &pack(&[0.5, 0.5]));
+        assert_eq!(w.update(40 * MS), Some(Transition::Engaged));
+        assert!(!w.braked());
+        assert_eq!((w.engaged_count(), w.ended_count()), (1, 1));
     }
 
     #[test]

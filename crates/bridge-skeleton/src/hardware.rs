@@ -22,8 +22,19 @@ pub trait Hardware<const N: usize> {
     fn write(&mut self, tau: &[f64; N]) -> Result<()>;
     /// Engage (`true`) or release the brakes. Engaged until the first valid command.
     fn brakes(&mut self, on: bool) -> Result<()>;
-    /// The arm's own torque limits, N m: commands beyond them are clipped (and flagged).
+    /// The arm's own torque limits, N m (> 0; `f64::INFINITY` = none): the bridge announces them
+    /// (`PlantInfo::tau_max`) and clips every torque at them (flagging `TORQUE_SATURATED`).
     fn torque_limit(&self) -> [f64; N];
+    /// The arm's joint velocity limits, rad/s (> 0), announced as `PlantInfo::qd_max` so the
+    /// controller can stay within them. Default: none.
+    fn velocity_limit(&self) -> [f64; N] {
+        [f64::INFINITY; N]
+    }
+    /// The arm's joint position limits (min, max), rad, announced as `PlantInfo::q_min` /
+    /// `q_max`. Default: none.
+    fn position_limits(&self) -> ([f64; N], [f64; N]) {
+        ([f64::NEG_INFINITY; N], [f64::INFINITY; N])
+    }
 }
 
 /// Stand-in hardware: a 1-DOF pendulum, I q'' + F q' + mgd sin q = tau (the `link1` arm of

@@ -4,8 +4,9 @@
 //! conformance` against it (docs/BRIDGE.md).
 //!
 //! Per period, on absolute CLOCK_MONOTONIC deadlines: read the arm, take the newest valid
-//! command, let the watchdog decide the torque (brakes before the first command; the safe action
-//! after `command_timeout`), clip it at the arm's limits, write it, and publish the state.
+//! command, let the watchdog decide the torque (brakes before the first command and after a
+//! FINAL one; the safe action after `command_timeout`), clip it at the arm's announced torque
+//! limits, write it, and publish the state.
 
 pub mod hardware;
 
@@ -74,17 +75,10 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
 
 /// The bridge, until `stop` or the duration; the arm is left safe however it ends.
 pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H, stop: &StopFlag) -> Result<u64> {
-    let info = PlantInfo {
-        wire_version: msgs::WIRE_VERSION,
-        dof: N as u32,
-        rate_hz: arm.rate_hz,
-        model: msgs::name32(arm.model),
-        command_timeout_ns: arm.command_timeout_ns,
-        lockstep: 0,
-        _reserved: 0,
-        ..Default::default()
+    let info = announcement(arm, &hw);
+    if let Err(e) = info.validate() {
+        anyhow::bail!("the bridge's own announcement is invalid: {e} (check ArmSpec and the Hardware limits)");
     }
-    .with_torque_limits(&hw.torque_limit());
     let mut side = PlantSide::new(
         PlantPorts::open(&args.instance, "plant")?,
         info,
@@ -103,6 +97,17 @@ pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H
     Ok(states)
 }
 
+/// What the bridge announces: the arm of `arm`, with the limits the hardware reports.
+pub fn announcement<const N: usize, H: Hardware<N>>(arm: &ArmSpec, hw: &H) -> PlantInfo {
+    let mut info = PlantInfo::unlimited(arm.model, N, arm.rate_hz, arm.command_timeout_ns, false);
+    let (q_min, q_max) = hw.position_limits();
+    info.tau_max[..N].copy_from_slice(&hw.torque_limit());
+    info.qd_max[..N].copy_from_slice(&hw.velocity_limit());
+    info.q_min[..N].copy_from_slice(&q_min);
+    info.q_max[..N].copy_from_slice(&q_max);
+    info
+}
+
 fn run_loop<const N: usize, H: Hardware<N>>(
     args: &Args,
     arm: &ArmSpec,
@@ -113,7 +118,6 @@ fn run_loop<const N: usize, H: Hardware<N>>(
     let period = (1e9 / arm.rate_hz) as u64;
     side.announce()?;
     tracing::info!(instance = %args.instance, "bridge up: {} with {N} joints at {} Hz; brakes on until the first command", arm.model, arm.rate_hz);
-    let limit = hw.torque_limit();
     let start = now_ns();
     let end = args.duration.map(|d| start + (d * 1e9) as u64);
     let mut sched = Schedule::starting_at(start + period, period);
@@ -132,16 +136,17 @@ fn run_loop<const N: usize, H: Hardware<N>>(
         }
         match side.update_watchdog(stamp) {
             Some(Transition::BrakesReleased) => hw.brakes(false)?,
+            // The controller ended its run on purpose (FINAL): brakes on until the next one.
+            Some(Transition::Ended) => hw.brakes(true)?,
             Some(Transition::Engaged) | Some(Transition::Released) | None => {}
         }
         let mut tau = [0.0; N];
         let mut saturated = false;
         if !side.watchdog.braked() {
-            let out = side.watchdog.output(&sample.qd);
-            for j in 0..N {
-                tau[j] = out[j].clamp(-limit[j], limit[j]);
-                saturated |= tau[j] != out[j];
-            }
+            // Never beyond the announced tau_max, whatever the controller or the watchdog asks.
+            let (out, clipped) = side.saturate(&side.watchdog.output(&sample.qd));
+            tau.copy_from_slice(&out[..N]);
+            saturated = clipped;
         }
         hw.write(&tau)?;
         let mut flags = side.watchdog.state_flags();
@@ -205,6 +210,16 @@ mod tests {
         fn torque_limit(&self) -> [f64; 1] {
             self.inner.torque_limit()
         }
+    }
+
+    #[test]
+    fn the_announcement_carries_the_hardware_limits() {
+        let info = announcement(&ARM, &SimulatedLink::new(ARM.rate_hz));
+        assert_eq!(info.validate(), Ok(()));
+        assert_eq!((info.model_name(), info.dof), ("link1", 1));
+        assert_eq!(info.tau_max[..2], [100.0, 0.0]);
+        assert_eq!(info.qd_max[0], f64::INFINITY);
+        assert_eq!((info.q_min[0], info.q_max[0]), (f64::NEG_INFINITY, f64::INFINITY));
     }
 
     #[test]

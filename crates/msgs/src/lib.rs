@@ -6,7 +6,12 @@
 //!   are zero. Units: rad, rad/s, N m (revolute joints), joint order as in the arm model.
 //! - `stamp_ns` is `CLOCK_MONOTONIC` in nanoseconds in real-time mode, and simulated time since
 //!   the start of the run (also ns) in lockstep mode.
-//! - `seq` starts at 0 and increases by one per message a publisher sends.
+//! - `seq` starts at 0 and increases with every message a publisher sends (by one; a reader may
+//!   see gaps: dropped samples). A plant restart is a `JointState` seq that goes back to 0 (a seq
+//!   of 0 after a higher one, with a stamp not older than the last one); any other seq that does
+//!   not increase is rejected. A lockstep retransmit repeats a state unchanged.
+//! - docs/WIRE.md is the one description of the contract (timing, cadence, checks); these docs
+//!   and the C and Python bindings only summarise it.
 //! - Any change of a type's layout or meaning bumps [`WIRE_VERSION`].
 
 use iceoryx2::prelude::ZeroCopySend;
@@ -18,6 +23,20 @@ pub const MAX_DOF: usize = 7;
 /// Largest number of parameter estimates `ControllerStatus` carries: a 7-DOF arm has 10 inertial
 /// parameters per link plus one viscous friction per joint (77).
 pub const MAX_PARAMS: usize = 80;
+
+/// A plant sends `PlantInfo` (then `PlantTiming`) after every this many states it publishes
+/// (docs/WIRE.md, "Handshake"), besides at start and with every lockstep retransmit.
+pub const ANNOUNCE_EVERY_STATES: u64 = 20;
+/// ... and never lets more than this pass without one, even while it publishes no states (a low
+/// rate, a silent device), ns. A controller that attaches late waits at most this long.
+pub const ANNOUNCE_MAX_INTERVAL_NS: u64 = 500_000_000;
+/// In real time, a `JointState` stamped more than this ahead of the receiver's
+/// `CLOCK_MONOTONIC` is rejected (it comes from another clock), ns.
+pub const MAX_STAMP_AHEAD_NS: u64 = 1_000_000;
+/// The controller's default tick phase after each state's stamp (timer clock,
+/// `realtime.phase_after_state_us`), ns: a real-time plant's state must be visible on the
+/// service well within it, or the controller's tick finds no new state (a stale tick).
+pub const DEFAULT_PHASE_AFTER_STATE_NS: u64 = 250_000;
 
 pub mod layout;
 pub mod names;
@@ -35,6 +54,17 @@ pub mod state_flags {
     pub const LOCKSTEP: u32 = 1 << 3;
     /// Last sample of a finite run: the publisher stops after this one.
     pub const END_OF_RUN: u32 = 1 << 4;
+}
+
+/// `TorqueCommand::flags` bits, set by the controller. A plant applies a command whatever these
+/// bits are (it must not reject one for them); they tell it what the command means.
+pub mod command_flags {
+    /// This command is the controller's safe action (it is in its safe state).
+    pub const SAFE: u32 = 1 << 0;
+    /// The controller ends its run on purpose after this command: the plant's watchdog engaging
+    /// afterwards is the expected end, not a fault (a plant logs it at INFO and puts the brakes
+    /// on until the next command).
+    pub const FINAL: u32 = 1 << 1;
 }
 
 /// `ControllerStatus::flags` bits.
@@ -83,6 +113,7 @@ pub struct TorqueCommand {
     /// `stamp_ns` of that state, echoed so the plant can measure sensor-to-actuation latency.
     pub state_stamp_ns: u64,
     pub dof: u32,
+    /// [`command_flags`] bits.
     pub flags: u32,
     /// Joint torques, N m.
     pub tau: [f64; MAX_DOF],
@@ -160,9 +191,10 @@ pub struct LoopTiming {
     pub _reserved: u32,
 }
 
-/// What a plant (or bridge) is, re-announced at least once a second (plant-sim-node: every 20
-/// states) so a controller that starts later can check it is talking to the arm its scenario
-/// describes (the handshake).
+/// What a plant (or bridge) is: sent at start, after every [`ANNOUNCE_EVERY_STATES`] states,
+/// at least every [`ANNOUNCE_MAX_INTERVAL_NS`] and with every lockstep retransmit, so a controller
+/// that starts later can check it is talking to the arm its scenario describes (the handshake),
+/// and knows the plant's limits.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("armctl::PlantInfo")]
@@ -189,6 +221,26 @@ pub struct PlantInfo {
 }
 
 impl PlantInfo {
+    /// An announcement without limits (+inf, -inf for the first `dof` joints, 0 past them): set
+    /// the limits the plant knows on the result.
+    pub fn unlimited(model: &str, dof: usize, rate_hz: f64, command_timeout_ns: u64, lockstep: bool) -> Self {
+        let n = dof.min(MAX_DOF);
+        let mut p = PlantInfo {
+            wire_version: WIRE_VERSION,
+            dof: dof as u32,
+            rate_hz,
+            model: name32(model),
+            command_timeout_ns,
+            lockstep: u32::from(lockstep),
+            ..Default::default()
+        };
+        p.tau_max[..n].fill(f64::INFINITY);
+        p.qd_max[..n].fill(f64::INFINITY);
+        p.q_min[..n].fill(f64::NEG_INFINITY);
+        p.q_max[..n].fill(f64::INFINITY);
+        p
+    }
+
     /// The model identifier as text.
     pub fn model_name(&self) -> &str {
         let n = self.model.iter().position(|b| *b == 0).unwrap_or(self.model.len());
@@ -409,14 +461,7 @@ mod tests {
     }
 
     fn good_info() -> PlantInfo {
-        let mut p = PlantInfo {
-            wire_version: WIRE_VERSION,
-            dof: 2,
-            rate_hz: 1000.0,
-            model: name32("lewis"),
-            command_timeout_ns: 50_000_000,
-            ..Default::default()
-        };
+        let mut p = PlantInfo::unlimited("lewis", 2, 1000.0, 50_000_000, false);
         p.tau_max[..2].copy_from_slice(&[100.0, f64::INFINITY]);
         p.qd_max[..2].copy_from_slice(&[f64::INFINITY, 3.0]);
         p.q_min[..2].copy_from_slice(&[-3.0, f64::NEG_INFINITY]);
@@ -451,6 +496,41 @@ mod tests {
         assert_eq!(bad(|p| p.q_min[0] = 4.0), "q_min[1] = 4 is not a valid limit");
         assert_eq!(bad(|p| p.q_max[1] = f64::NAN), "q_max[2] = NaN is not a valid limit");
         assert_eq!(bad(|p| p.tau_max[2] = 5.0), "tau_max[3] = 5 is not a valid limit");
+    }
+
+    #[test]
+    fn an_announcement_without_limits_is_valid_and_says_so() {
+        let p = PlantInfo::unlimited("link1", 1, 1000.0, 5_000_000, false);
+        assert_eq!(p.validate(), Ok(()));
+        assert_eq!(
+            (p.tau_max[0], p.q_min[0], p.q_max[0]),
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY)
+        );
+        assert_eq!(p.tau_max[1..], [0.0; MAX_DOF - 1]);
+        let mut q = PlantInfo::unlimited("lewis", 2, 500.0, 5_000_000, true);
+        assert_eq!((q.lockstep, q.model_name()), (1, "lewis"));
+        q.tau_max[..2].copy_from_slice(&[100.0, 50.0]);
+        assert_eq!(q.validate(), Ok(()));
+        // Padding past dof is part of the check: a 7-joint default would not be a 2-joint arm's.
+        q.qd_max[2] = f64::INFINITY;
+        assert!(q.validate().is_err());
+    }
+
+    #[test]
+    fn flag_bits_are_distinct_within_each_module() {
+        for bits in [
+            &[command_flags::SAFE, command_flags::FINAL][..],
+            &[
+                state_flags::HAS_MEASURED_TORQUE,
+                state_flags::COMMAND_TIMEOUT,
+                state_flags::TORQUE_SATURATED,
+                state_flags::LOCKSTEP,
+                state_flags::END_OF_RUN,
+            ],
+        ] {
+            let all = bits.iter().fold(0, |a, b| a | b);
+            assert_eq!(all.count_ones() as usize, bits.len(), "{bits:?}");
+        }
     }
 
     #[test]

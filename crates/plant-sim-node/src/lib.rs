@@ -4,7 +4,10 @@
 //!
 //! Real-time mode: fixed rate on absolute deadlines; the simulation clock follows the wall
 //! clock (a late wake-up integrates the skipped periods too). Until the first command arrives
-//! the brakes hold the arm at q0; a command older than the timeout means zero torque.
+//! the brakes hold the arm at q0; no valid command for `plant.command_timeout_ms` means the
+//! watchdog action (`plant.watchdog`, zero torque by default), except after a command flagged
+//! FINAL (the controller ended its run), when the brakes go on again. Torques saturate at
+//! `plant.torque_limit`, which the plant announces as `PlantInfo::tau_max`.
 //! Lockstep mode: publish state n, wait for the command answering n, integrate one period.
 
 mod run;

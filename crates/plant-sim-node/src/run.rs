@@ -5,7 +5,7 @@ use anyhow::{bail, Result};
 use arm_core::model::{ArmModel, VecN};
 use arm_core::sim::Plant;
 use arm_core::stats::Histogram;
-use bridge_kit::{plant_info, CommandCheck, PlantPorts, PlantSide, Watchdog, REPORT_EVERY};
+use bridge_kit::{plant_info, CommandCheck, PlantPorts, PlantSide, Transition, Watchdog, REPORT_EVERY};
 use core::time::Duration;
 use msgs::{pack, state_flags, JointState, PlantTiming};
 use scenario::{ModelVisitor, Scenario};
@@ -202,6 +202,8 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 }
             };
             if n.is_multiple_of(REPORT_EVERY) || n == ticks {
+                // The one cadence of docs/WIRE.md: PlantInfo, then PlantTiming, every 20 states.
+                self.side.ports.info.send(self.side.info)?;
                 self.side.check.log_new_rejections();
                 let rt = summary(round_trip.percentiles());
                 self.side.ports.timing.send(PlantTiming {
@@ -282,6 +284,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 // torque (the watchdog's after a timeout) acts, or the brakes hold the arm.
                 let at = c.stamp_ns.clamp(sim_ns, target);
                 if !self.side.watchdog.braked() {
+                    // The plant saturates at plant.torque_limit, which it announces as tau_max.
                     let before = self.output();
                     let (a, s) = self.advance(sim_ns, at, &before, max_step)?;
                     (applied, saturated) = (a, saturated || s);
@@ -289,7 +292,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 sim_ns = at;
                 self.side.take(c, wake.now_ns);
             }
-            self.side.update_watchdog(wake.now_ns);
+            if self.side.update_watchdog(wake.now_ns) == Some(Transition::Ended) {
+                // The controller ended its run (FINAL): the brakes stop the arm where it is.
+                self.plant.qd = VecN::<N>::zeros();
+            }
             if self.side.watchdog.braked() {
                 sim_ns = target; // brakes: the arm holds q0
             } else {
