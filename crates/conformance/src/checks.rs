@@ -4,7 +4,7 @@
 use crate::record::{Malformed, Phase, Record, Send, StateObs};
 use crate::MAX_COMMAND_AGE_NS;
 use crate::WATCHDOG_SLACK_NS;
-use msgs::{state_flags, PlantInfo, MAX_DOF, WIRE_VERSION};
+use msgs::{state_flags, PlantInfo, MAX_DOF};
 use serde::Serialize;
 
 /// One line of the report.
@@ -12,6 +12,8 @@ use serde::Serialize;
 pub struct Check {
     pub name: String,
     pub pass: bool,
+    /// Passes, but something will go wrong with the default controller settings (a WARN line).
+    pub warn: bool,
     pub detail: String,
 }
 
@@ -19,9 +21,26 @@ fn check(name: impl Into<String>, pass: bool, detail: impl Into<String>) -> Chec
     Check {
         name: name.into(),
         pass,
+        warn: false,
         detail: detail.into(),
     }
 }
+
+/// A line that never fails the report: WARN when `ok` is false.
+fn advice(name: impl Into<String>, ok: bool, detail: impl Into<String>) -> Check {
+    Check {
+        name: name.into(),
+        pass: true,
+        warn: !ok,
+        detail: detail.into(),
+    }
+}
+
+/// Measured torque may exceed the announced limit by this fraction (sensor noise) before the
+/// torque-limit check fails.
+pub const MEASURED_TORQUE_SLACK: f64 = 0.02;
+/// More than this fraction of states later than the controller's phase draws a WARN (p99).
+pub const LATE_FRACTION_WARN: f64 = 0.01;
 
 fn timed_out(s: &StateObs) -> bool {
     s.flags & state_flags::COMMAND_TIMEOUT != 0
@@ -69,14 +88,17 @@ impl Timing {
 /// Longest watchdog time the script tests (its phases scale with it).
 pub const MAX_TESTED_TIMEOUT_NS: u64 = 1_000_000_000;
 
-/// Every check, in report order. `info` is the first announcement (the declared contract).
-pub fn all(r: &Record, info: &PlantInfo) -> Vec<Check> {
+/// Every check, in report order. `info` is the first announcement (the declared contract);
+/// `phase_ns` the controller's tick phase after each state's stamp that states must beat.
+pub fn all(r: &Record, info: &PlantInfo, phase_ns: u64) -> Vec<Check> {
     let t = Timing::of(info);
     let mut out = vec![handshake(info), reannounced(r, info)];
     out.push(rate(r, t.period_ns));
     out.push(sequence(r, t.period_ns));
     out.push(stamps(r));
+    out.push(in_time_for_phase(r, phase_ns));
     out.push(content(r, info.dof));
+    out.push(torque_limit(r, info));
     out.push(plant_timing(r));
     if let Some(p) = r.phases.first().filter(|p| p.send == Send::Nothing) {
         out.push(idle_flagged(r, p, t.engage_by_ns));
@@ -147,23 +169,29 @@ impl Engaged {
     }
 }
 
-/// PlantInfo announces a plant this contract can talk to.
+/// A limit array as text: `[100, 40]`, or `none` when every joint is unlimited.
+fn limits(v: &[f64], unlimited: f64) -> String {
+    if v.iter().all(|x| *x == unlimited) {
+        return "none".into();
+    }
+    format!("[{}]", v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", "))
+}
+
+/// PlantInfo announces a plant this contract can talk to: `PlantInfo::validate` (the check the
+/// controller applies, limits included), and what conformance can test: a rate up to 100 kHz,
+/// NUL padding after the model name, a watchdog of one period to 1 s, real time, `_reserved` 0.
 pub fn handshake(p: &PlantInfo) -> Check {
     let mut wrong = Vec::new();
-    if p.wire_version != WIRE_VERSION {
-        wrong.push(format!("wire_version {} (expected {WIRE_VERSION})", p.wire_version));
+    if let Err(e) = p.validate() {
+        wrong.push(format!("PlantInfo::validate: {e}"));
     }
-    if p.dof == 0 || p.dof as usize > MAX_DOF {
-        wrong.push(format!("dof {} (expected 1..={MAX_DOF})", p.dof));
-    }
-    if !(p.rate_hz.is_finite() && p.rate_hz > 0.0 && p.rate_hz <= 100_000.0) {
+    if p.rate_hz > 100_000.0 {
         wrong.push(format!("rate_hz {} (expected 0 < rate <= 100000)", p.rate_hz));
     }
-    let n = p.model.iter().position(|b| *b == 0).unwrap_or(p.model.len());
-    if n == 0 || n == p.model.len() || !p.model[..n].iter().all(|b| b.is_ascii_graphic()) {
-        wrong.push("model must be 1..=31 printable ASCII bytes, NUL-terminated".into());
-    } else if p.model[n..].iter().any(|b| *b != 0) {
-        wrong.push("model must be NUL-padded (bytes after the first NUL must be 0)".into());
+    if let Some(n) = p.model.iter().position(|b| *b == 0) {
+        if p.model[n..].iter().any(|b| *b != 0) {
+            wrong.push("model must be NUL-padded (bytes after the first NUL must be 0)".into());
+        }
     }
     let period = 1e9 / p.rate_hz;
     if !(p.command_timeout_ns as f64 >= period && p.command_timeout_ns <= MAX_TESTED_TIMEOUT_NS) {
@@ -179,18 +207,98 @@ pub fn handshake(p: &PlantInfo) -> Check {
         wrong.push(format!("_reserved {} (must be 0)", p._reserved));
     }
     let detail = if wrong.is_empty() {
+        let n = (p.dof as usize).min(MAX_DOF);
         format!(
-            "wire v{}, {} \"{}\" joints at {} Hz, watchdog {:.3} ms",
+            "wire v{}, {} \"{}\" joints at {} Hz, watchdog {:.3} ms; tau_max {} N m, qd_max {} rad/s, q_min {}, q_max {} rad",
             p.wire_version,
             p.dof,
             p.model_name(),
             p.rate_hz,
-            ms(p.command_timeout_ns)
+            ms(p.command_timeout_ns),
+            limits(&p.tau_max[..n], f64::INFINITY),
+            limits(&p.qd_max[..n], f64::INFINITY),
+            limits(&p.q_min[..n], f64::NEG_INFINITY),
+            limits(&p.q_max[..n], f64::INFINITY),
         )
     } else {
         wrong.join("; ")
     };
     check("handshake (PlantInfo)", wrong.is_empty(), detail)
+}
+
+/// The plant never applies more than the torque limit it announced: every state that carries a
+/// measured (simulators: applied) torque is within `tau_max` (plus a sensor slack). The probe
+/// only sends damping, so this holds the plant to its watchdog action and its own limits.
+pub fn torque_limit(r: &Record, info: &PlantInfo) -> Check {
+    let name = "torque within the announced tau_max";
+    let n = (info.dof as usize).min(MAX_DOF);
+    let lim = &info.tau_max[..n];
+    let measured: Vec<&StateObs> = r
+        .states
+        .iter()
+        .filter(|s| s.flags & state_flags::HAS_MEASURED_TORQUE != 0)
+        .collect();
+    if lim.iter().all(|l| *l == f64::INFINITY) {
+        return check(
+            name,
+            true,
+            "no torque limit announced (tau_max +inf): nothing to hold the plant to",
+        );
+    }
+    if measured.is_empty() {
+        return check(name, true, "not observable: no state carries HAS_MEASURED_TORQUE");
+    }
+    // Worst ratio |tau_j| / tau_max_j over the states (NaN torques are the content check's).
+    let ratio = |s: &StateObs| {
+        (0..n)
+            .map(|j| s.tau_measured[j].abs() / lim[j])
+            .filter(|x| !x.is_nan())
+            .fold(0.0f64, f64::max)
+    };
+    let worst = measured.iter().map(|s| ratio(s)).fold(0.0f64, f64::max);
+    let beyond = measured
+        .iter()
+        .filter(|s| ratio(s) > 1.0 + MEASURED_TORQUE_SLACK)
+        .count();
+    check(
+        name,
+        beyond == 0,
+        format!(
+            "{beyond} of {} states with a measured torque beyond tau_max {} N m (+{:.0} % sensor slack); largest |tau|/tau_max {worst:.3}",
+            measured.len(),
+            limits(lim, f64::INFINITY),
+            100.0 * MEASURED_TORQUE_SLACK
+        ),
+    )
+}
+
+/// The controller (timer clock, the default) ticks `phase` after each state's stamp and takes the
+/// newest state it has: a state that becomes visible later than that is missed, and the tick is
+/// stale. The probe's receipt bounds the visibility from above (it adds the probe's own
+/// wake-up), so this only warns, when more than 1 % of the states (p99) arrive after the phase.
+pub fn in_time_for_phase(r: &Record, phase_ns: u64) -> Check {
+    let name = "states in time for the controller's phase";
+    let mut age: Vec<u64> = r.states.iter().map(|s| s.recv_ns.saturating_sub(s.stamp_ns)).collect();
+    if age.is_empty() {
+        return advice(name, false, "no states received");
+    }
+    age.sort_unstable();
+    let pct = |q: f64| age[((age.len() - 1) as f64 * q).round() as usize];
+    let late = age.iter().filter(|a| **a > phase_ns).count();
+    let frac = late as f64 / age.len() as f64;
+    let ok = frac <= LATE_FRACTION_WARN;
+    let mut detail = format!(
+        "state stamp -> received p50 {:.1} us, p99 {:.1} us; {late} of {} ({:.2} %) later than the controller's phase of {:.0} us",
+        pct(0.5) as f64 / 1e3,
+        pct(0.99) as f64 / 1e3,
+        age.len(),
+        100.0 * frac,
+        phase_ns as f64 / 1e3
+    );
+    if !ok {
+        detail += ": a controller on the default timer clock ticks before such states are visible (stale ticks); publish each state sooner after its stamp, or set realtime.phase_after_state_us above the p99, or realtime.clock = \"plant\"";
+    }
+    advice(name, ok, detail)
 }
 
 /// PlantInfo is re-sent at least once a second and never changes.
@@ -488,7 +596,10 @@ pub fn watchdog(r: &Record, timeout: u64, engage_by: u64, period_ns: u64) -> Che
 #[cfg(test)]
 mod tests {
     use super::*;
-    use msgs::{name32, PlantTiming};
+    use msgs::{name32, pack, PlantTiming, WIRE_VERSION};
+
+    /// The controller's default phase.
+    const PHASE: u64 = msgs::DEFAULT_PHASE_AFTER_STATE_NS;
 
     const P: u64 = 1_000_000;
 
@@ -537,10 +648,11 @@ mod tests {
                     seq,
                     stamp_ns: t,
                     dof: 2,
-                    flags: if flagged { state_flags::COMMAND_TIMEOUT } else { 0 },
+                    flags: state_flags::HAS_MEASURED_TORQUE | if flagged { state_flags::COMMAND_TIMEOUT } else { 0 },
                     finite: true,
                     padding_zero: true,
                     tau_finite: true,
+                    tau_measured: pack(&[if flagged { 0.0 } else { 3.0 }, -40.0]),
                 });
                 match send {
                     Send::Valid => {
@@ -575,7 +687,7 @@ mod tests {
     }
 
     fn failed(r: &Record, i: &PlantInfo) -> Vec<String> {
-        all(r, i)
+        all(r, i, PHASE)
             .into_iter()
             .filter(|c| !c.pass)
             .map(|c| format!("{}: {}", c.name, c.detail))
@@ -586,6 +698,70 @@ mod tests {
     fn a_conforming_trace_passes_every_check() {
         let f = failed(&conforming(), &info());
         assert!(f.is_empty(), "{f:#?}");
+        let warned: Vec<_> = all(&conforming(), &info(), PHASE)
+            .into_iter()
+            .filter(|c| c.warn)
+            .collect();
+        assert!(warned.is_empty(), "{warned:#?}");
+    }
+
+    #[test]
+    fn a_torque_beyond_the_announced_limit_fails() {
+        let i = info();
+        let c = torque_limit(&conforming(), &i);
+        assert!(c.pass && c.detail.contains("largest |tau|/tau_max 0.400"), "{c:?}");
+        // One state 10 % over the limit of joint 2 fails; 1 % over is sensor slack.
+        let mut r = conforming();
+        r.states[300].tau_measured[1] = -110.0;
+        let c = torque_limit(&r, &i);
+        assert!(!c.pass && c.detail.starts_with("1 of"), "{c:?}");
+        r.states[300].tau_measured[1] = -101.0;
+        assert!(torque_limit(&r, &i).pass);
+        // Without a measured torque, or without a finite limit, there is nothing to judge.
+        r.states[300].tau_measured[1] = -1e6;
+        r.states
+            .iter_mut()
+            .for_each(|s| s.flags &= !state_flags::HAS_MEASURED_TORQUE);
+        assert!(torque_limit(&r, &i).detail.starts_with("not observable"));
+        let free = i.with_torque_limits(&[f64::INFINITY; 2]);
+        assert!(torque_limit(&conforming(), &free).detail.starts_with("no torque limit"));
+    }
+
+    #[test]
+    fn states_later_than_the_phase_warn_but_do_not_fail() {
+        let i = info();
+        // 3 % of the states arrive 400 us after their stamp: later than the 250 us phase.
+        let mut r = conforming();
+        r.states
+            .iter_mut()
+            .step_by(33)
+            .for_each(|s| s.recv_ns = s.stamp_ns + 400_000);
+        let c = in_time_for_phase(&r, PHASE);
+        assert!(c.pass && c.warn, "{c:?}");
+        assert!(
+            c.detail.contains("later than the controller's phase of 250 us"),
+            "{c:?}"
+        );
+        assert!(failed(&r, &i).is_empty());
+        // The same states are in time for a controller with a 500 us phase.
+        assert!(!in_time_for_phase(&r, 500_000).warn);
+        // Fewer than 1 % late: no warning (p99 is within the phase).
+        let mut r = conforming();
+        r.states
+            .iter_mut()
+            .step_by(200)
+            .for_each(|s| s.recv_ns = s.stamp_ns + 400_000);
+        assert!(!in_time_for_phase(&r, PHASE).warn);
+    }
+
+    #[test]
+    fn the_default_phase_is_the_scenario_parsers() {
+        let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/lewis_pd.toml");
+        let s = scenario::load(&f).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            (s.realtime.phase_after_state_s * 1e9).round() as u64,
+            msgs::DEFAULT_PHASE_AFTER_STATE_NS
+        );
     }
 
     #[test]
@@ -701,14 +877,25 @@ mod tests {
     fn handshake_rejects_bad_announcements() {
         let ok = info();
         assert!(handshake(&ok).pass);
-        let bad: [fn(&mut PlantInfo); 7] = [
+        assert!(
+            handshake(&ok).detail.contains("tau_max [100, 100] N m, qd_max none"),
+            "{:?}",
+            handshake(&ok)
+        );
+        let bad: [fn(&mut PlantInfo); 13] = [
             |p| p.wire_version += 1,
             |p| p.dof = 0,
             |p| p.dof = MAX_DOF as u32 + 1,
             |p| p.rate_hz = f64::NAN,
+            |p| p.rate_hz = 200_000.0,
             |p| p.model = [0; 32],
+            |p| p.model[10] = b'x',
             |p| p.command_timeout_ns = 0,
             |p| p.lockstep = 1,
+            |p| p.tau_max[0] = f64::NAN,
+            |p| p.qd_max[1] = -1.0,
+            |p| p.q_min[0] = f64::INFINITY,
+            |p| p.tau_max[2] = 1.0,
         ];
         for (k, f) in bad.iter().enumerate() {
             let mut p = ok;

@@ -5,8 +5,9 @@
 //! The script: no commands (the plant must flag COMMAND_TIMEOUT), valid damping commands (must
 //! be applied), each of eight malformed commands (must be rejected: counted, not applied, so the
 //! watchdog engages), then the watchdog trials (commands stop; COMMAND_TIMEOUT must follow
-//! within the declared timeout). Rate, sequence numbers, stamps, content, the re-announced
-//! handshake and the PlantTiming counters are judged over the whole run.
+//! within the declared timeout). Rate, sequence numbers, stamps, content, the announced torque
+//! limit, the re-announced handshake and the PlantTiming counters are judged over the whole run;
+//! states that arrive later than the controller's phase draw a WARN (not a failure).
 
 pub mod checks;
 mod probe;
@@ -38,6 +39,10 @@ pub struct Args {
     /// Damping of the valid commands, tau = -D q' (N m s/rad).
     #[arg(long, default_value_t = 1.0)]
     pub damping: f64,
+    /// The controller's tick phase after each state's stamp that the plant's states should beat
+    /// (`realtime.phase_after_state_us` of the controller's scenario), us.
+    #[arg(long, default_value_t = msgs::DEFAULT_PHASE_AFTER_STATE_NS as f64 / 1e3)]
+    pub phase_after_state_us: f64,
     /// Also write the report as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -57,6 +62,13 @@ struct Report<'a> {
 
 /// Exit code: 0 every check passed, 1 a check failed or the probe could not run, 2 bad usage.
 pub fn run(args: Args) -> ExitCode {
+    if !(args.phase_after_state_us.is_finite() && args.phase_after_state_us >= 0.0) {
+        eprintln!(
+            "armctl conformance: --phase-after-state-us must be finite and >= 0, got {}",
+            args.phase_after_state_us
+        );
+        return ExitCode::from(transport::process::EXIT_CONFIG);
+    }
     if !(args.damping.is_finite() && args.damping >= 0.0) {
         eprintln!(
             "armctl conformance: --damping must be finite and >= 0, got {}",
@@ -102,14 +114,21 @@ fn run_inner(args: &Args) -> anyhow::Result<bool> {
     }
     // Let the last PlantTiming of the script arrive.
     probe.phase(Send::Nothing, 100 * ms, &info, false)?;
-    let results = checks::all(&probe.record, &info);
+    let phase_ns = (args.phase_after_state_us * 1e3) as u64;
+    let results = checks::all(&probe.record, &info, phase_ns);
     let pass = results.iter().all(|c| c.pass);
+    let warnings = results.iter().filter(|c| c.warn).count();
     print!("{}", render(&results));
     println!(
-        "conformance: {} ({} of {} checks passed)",
+        "conformance: {} ({} of {} checks passed{})",
         if pass { "PASS" } else { "FAIL" },
         results.iter().filter(|c| c.pass).count(),
-        results.len()
+        results.len(),
+        match warnings {
+            0 => String::new(),
+            1 => ", 1 warning".into(),
+            n => format!(", {n} warnings"),
+        }
     );
     if let Some(path) = &args.json {
         let report = Report {
@@ -135,7 +154,11 @@ pub fn render(results: &[checks::Check]) -> String {
     for c in results {
         out += &format!(
             "  {}  {:<w$}  {}\n",
-            if c.pass { "PASS" } else { "FAIL" },
+            match (c.pass, c.warn) {
+                (false, _) => "FAIL",
+                (true, true) => "WARN",
+                (true, false) => "PASS",
+            },
             c.name,
             c.detail
         );

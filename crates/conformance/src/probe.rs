@@ -123,7 +123,7 @@ impl Probe {
     }
 
     /// The command the script sends in answer to `s`: damping tau = -D q' (harmless on any
-    /// arm), or one malformed variant of it.
+    /// arm; every other one flagged SAFE, never FINAL), or one malformed variant of it.
     fn command_for(&mut self, send: Send, s: &JointState, info: &PlantInfo) -> Option<TorqueCommand> {
         let dof = info.dof as usize;
         let mut c = TorqueCommand {
@@ -140,6 +140,9 @@ impl Probe {
         }
         match send {
             Send::Nothing => return None,
+            // Every other valid command carries the SAFE flag, as a controller's safe action
+            // does: flags must not make a plant reject a command.
+            Send::Valid if self.seq % 2 == 1 => c.flags = msgs::command_flags::SAFE,
             Send::Valid => {}
             Send::Bad(m) => match m {
                 Malformed::NanTorque => c.tau[0] = f64::NAN,
@@ -174,5 +177,6 @@ fn observe(recv_ns: u64, s: &JointState) -> StateObs {
         finite: s.q[..n].iter().chain(&s.qd[..n]).all(|x| x.is_finite()),
         padding_zero: pad(&s.q) && pad(&s.qd) && pad(&s.tau_measured),
         tau_finite: s.tau_measured[..n].iter().all(|x| x.is_finite()),
+        tau_measured: s.tau_measured,
     }
 }

@@ -1,6 +1,6 @@
 //! What the probe saw and did, with the probe's receive times: the input of every check.
 
-use msgs::{PlantInfo, PlantTiming};
+use msgs::{PlantInfo, PlantTiming, MAX_DOF};
 
 /// One received `JointState`, reduced to what the checks need.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -17,6 +17,8 @@ pub struct StateObs {
     pub padding_zero: bool,
     /// tau_measured finite (a plant that applied a NaN command shows it here).
     pub tau_finite: bool,
+    /// The measured (simulators: applied) torque, N m (meaningful with `HAS_MEASURED_TORQUE`).
+    pub tau_measured: [f64; MAX_DOF],
 }
 
 /// What the probe commands during a phase.

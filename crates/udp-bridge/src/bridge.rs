@@ -10,7 +10,7 @@
 
 use crate::proto::{self, command_flags, DeviceCommand, DeviceState, MalformedCounts, COMMAND_LEN, MAX_LEN};
 use anyhow::{bail, Context, Result};
-use bridge_kit::{PlantSide, REPORT_EVERY};
+use bridge_kit::{PlantSide, Transition};
 use clap::Parser;
 use msgs::{state_flags, JointState};
 use std::io::ErrorKind;
@@ -233,7 +233,8 @@ pub fn run(
         "{}",
         transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
     );
-    let mut last_report = now_ns();
+    // A forwarded command was clipped at the announced tau_max since the last state.
+    let mut clipped_since_state = false;
     // Fetched once: iceoryx2 takes a lock to hand the descriptor out.
     let commands_fd = side.ports.command.notification_fd();
     while !stop.is_set() {
@@ -293,22 +294,28 @@ pub fn run(
                     .record(now.saturating_sub(t).saturating_sub(period_ns));
             }
         }
-        // Commands: forwarded as soon as the bridge sees them, answering the device's seq.
+        // Commands: forwarded as soon as the bridge sees them, answering the device's seq, and
+        // never beyond the torque limit the bridge announced.
         for c in side.poll_commands()?.iter() {
             let (js_seq, dev_seq) = map[(c.state_seq % SEQ_MAP as u64) as usize];
             if js_seq != c.state_seq {
                 sum.commands_unmapped += 1;
                 continue;
             }
-            if dev.send(dev_seq, 0, &c.tau, &mut sum) {
+            let (tau, clipped) = side.saturate(&c.tau);
+            clipped_since_state |= clipped;
+            if dev.send(dev_seq, 0, &tau, &mut sum) {
                 sum.commands_forwarded += 1;
                 side.take(c, now_ns());
             }
         }
         if let Some(ds) = state {
             // One device state = one period of the watchdog.
-            side.update_watchdog(now);
+            let ended = side.update_watchdog(now) == Some(Transition::Ended);
             let mut flags = side.watchdog.state_flags();
+            if std::mem::take(&mut clipped_since_state) {
+                flags |= state_flags::TORQUE_SATURATED;
+            }
             if ds.flags & proto::state_flags::HAS_MEASURED_TORQUE != 0 {
                 flags |= state_flags::HAS_MEASURED_TORQUE;
             }
@@ -335,17 +342,18 @@ pub fn run(
             let seq = side.publish(js)?;
             map[(seq % SEQ_MAP as u64) as usize] = (seq, ds.seq);
             sum.states_published += 1;
-            if side.watchdog.timed_out() && !side.watchdog.braked() {
-                let tau = side.watchdog.safe_torque(&ds.qd[..dof]);
+            if ended {
+                // The controller ended its run (FINAL): the arm gets zero torque at once rather
+                // than its last command until its own timeout.
+                sum.safe_commands += u64::from(dev.send(ds.seq, command_flags::SAFE, &[0.0; msgs::MAX_DOF], &mut sum));
+            } else if side.watchdog.timed_out() && !side.watchdog.braked() {
+                let (tau, _) = side.saturate(&side.watchdog.safe_torque(&ds.qd[..dof]));
                 sum.safe_commands += u64::from(dev.send(ds.seq, command_flags::SAFE, &tau, &mut sum));
             }
-            last_report = now;
-        } else if now.saturating_sub(last_report) > REPORT_EVERY * period_ns {
+        } else {
             // No states to publish (device silent or not up yet): the handshake and the timing
             // report still go out, so a controller can attach and monitors see the counters.
-            side.announce()?;
-            side.ports.timing.send(side.timing(side.next_seq() / REPORT_EVERY))?;
-            last_report = now;
+            side.report_if_due(now)?;
         }
         if state.is_none() && !dev.silent && dev.last.is_some_and(|(_, t)| now.saturating_sub(t) > dev.timeout_ns) {
             // A transition: logged once per silence.
