@@ -109,14 +109,12 @@ fn holds_to_its_limit(plant: &mut Child, ctl: &mut Ctl, dof: usize, asked: f64) 
     assert!(after.len() > 100, "{} states after saturation\n{log}", after.len());
     for s in after {
         assert!(s.flags & state_flags::HAS_MEASURED_TORQUE != 0);
-        for j in 0..dof {
+        for (j, (tau, lim)) in s.tau_measured.iter().zip(&tau_max).enumerate() {
             assert!(
-                s.tau_measured[j].abs() <= tau_max[j],
-                "state {}: joint {} applied {} N m, announced tau_max {}\n{log}",
+                tau.abs() <= *lim,
+                "state {}: joint {} applied {tau} N m, announced tau_max {lim}\n{log}",
                 s.seq,
                 j + 1,
-                s.tau_measured[j],
-                tau_max[j]
             );
         }
     }
