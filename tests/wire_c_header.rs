@@ -54,6 +54,16 @@ fn numeric_constants(types: &[TypeLayout]) -> Vec<(String, u64)> {
         ("ARMCTL_MAX_PARAMS".to_string(), MAX_PARAMS as u64),
         ("ARMCTL_MAX_INSTANCE_LEN".to_string(), names::MAX_INSTANCE_LEN as u64),
         ("ARMCTL_MODEL_NAME_LEN".to_string(), model_len as u64),
+        ("ARMCTL_ANNOUNCE_EVERY_STATES".to_string(), msgs::ANNOUNCE_EVERY_STATES),
+        (
+            "ARMCTL_ANNOUNCE_MAX_INTERVAL_NS".to_string(),
+            msgs::ANNOUNCE_MAX_INTERVAL_NS,
+        ),
+        ("ARMCTL_MAX_STAMP_AHEAD_NS".to_string(), msgs::MAX_STAMP_AHEAD_NS),
+        (
+            "ARMCTL_DEFAULT_PHASE_AFTER_STATE_NS".to_string(),
+            msgs::DEFAULT_PHASE_AFTER_STATE_NS,
+        ),
     ];
     v.extend(flags().iter().map(|f| (f.c_macro(), u64::from(f.value))));
     v
@@ -338,7 +348,7 @@ fn header_declares_exactly_the_rust_fields_in_order() {
 fn header_defines_exactly_the_rust_flags_and_services() {
     let header = read(HEADER);
     let types = all();
-    for prefix in ["ARMCTL_STATE_", "ARMCTL_STATUS_"] {
+    for prefix in ["ARMCTL_STATE_", "ARMCTL_STATUS_", "ARMCTL_COMMAND_"] {
         let mut want: Vec<String> = flags()
             .iter()
             .map(|f| f.c_macro())

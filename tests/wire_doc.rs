@@ -145,7 +145,7 @@ fn flag_tables_match_the_rust_flags() {
     let doc = read(DOC);
     let secs = sections(&doc);
     let all_flags = flags();
-    for module in ["state_flags", "status_flags"] {
+    for module in FLAG_MODULES {
         let heading = format!("Flags: {module}");
         let body = &secs
             .iter()

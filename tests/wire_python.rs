@@ -4,7 +4,7 @@
 //! silently at run time; this test is what catches it.
 
 use msgs::layout::{all, TypeLayout};
-use msgs::{names, state_flags, status_flags};
+use msgs::{command_flags, names, state_flags, status_flags};
 use serde_json::{json, Value};
 use std::path::Path;
 use std::process::Command;
@@ -37,7 +37,16 @@ fn rust_constants() -> Value {
         "MAX_DOF": msgs::MAX_DOF,
         "MAX_PARAMS": msgs::MAX_PARAMS,
         "MAX_INSTANCE_LEN": names::MAX_INSTANCE_LEN,
+        "ANNOUNCE_EVERY_STATES": msgs::ANNOUNCE_EVERY_STATES,
+        "ANNOUNCE_MAX_INTERVAL_NS": msgs::ANNOUNCE_MAX_INTERVAL_NS,
+        "MAX_STAMP_AHEAD_NS": msgs::MAX_STAMP_AHEAD_NS,
+        "DEFAULT_PHASE_AFTER_STATE_NS": msgs::DEFAULT_PHASE_AFTER_STATE_NS,
     })
+}
+
+fn rust_command_flags() -> Value {
+    use command_flags::*;
+    json!({ "SAFE": SAFE, "FINAL": FINAL })
 }
 
 fn rust_state_flags() -> Value {
@@ -137,6 +146,7 @@ fn constant_differences(py: &Value) -> Vec<String> {
         ("constants", rust_constants()),
         ("state_flags", rust_state_flags()),
         ("status_flags", rust_status_flags()),
+        ("command_flags", rust_command_flags()),
         ("names", rust_names()),
     ] {
         if py[key] != rust {
@@ -264,6 +274,8 @@ fn comparison_detects_mutated_tables() {
         "/constants/WIRE_VERSION",
         "/state_flags/END_OF_RUN",
         "/status_flags/SAFE_STATE",
+        "/command_flags/FINAL",
+        "/constants/DEFAULT_PHASE_AFTER_STATE_NS",
     ] {
         let mut p = py.clone();
         *p.pointer_mut(ptr).unwrap() = json!(999);

@@ -18,23 +18,36 @@ same service as the Rust processes.
 
 Rules (see the Rust crate docs): joint vectors are MAX_DOF long, only the first `dof` entries
 are meaningful and the rest are zero; stamp_ns is CLOCK_MONOTONIC ns in real time and simulated
-time since the start of the run in lockstep; seq starts at 0 and increases by one per message.
+time since the start of the run in lockstep; seq starts at 0 and increases by one per message
+(a reader may see gaps); a plant restart is a JointState seq of 0 after a higher one, with a
+stamp not older than the last; any other seq that does not increase is rejected. docs/WIRE.md is
+the one description of timing, cadence and checks; these comments only summarise it.
 """
 
 from __future__ import annotations
 
 import ctypes
 import json
+import math
 import re
 import sys
 from typing import Any
 
 # Version of the contract; bumped on any layout or semantic change (msgs::WIRE_VERSION).
-WIRE_VERSION = 1
+WIRE_VERSION = 2
 # Largest number of joints any message carries.
 MAX_DOF = 7
 # Largest number of parameter estimates ControllerStatus carries.
 MAX_PARAMS = 80
+# PlantInfo (then PlantTiming) after every this many states, at start, with every lockstep
+# retransmit, and never more than ANNOUNCE_MAX_INTERVAL_NS apart.
+ANNOUNCE_EVERY_STATES = 20
+ANNOUNCE_MAX_INTERVAL_NS = 500_000_000
+# Real time: a JointState stamped more than this ahead of the receiver's CLOCK_MONOTONIC is rejected.
+MAX_STAMP_AHEAD_NS = 1_000_000
+# The controller's default tick phase after each state's stamp (timer clock): a real-time plant's
+# state must be visible well within it, or the controller's tick is stale.
+DEFAULT_PHASE_AFTER_STATE_NS = 250_000
 
 
 class state_flags:  # noqa: N801 (mirrors the Rust module name)
@@ -45,6 +58,13 @@ class state_flags:  # noqa: N801 (mirrors the Rust module name)
     TORQUE_SATURATED = 1 << 2
     LOCKSTEP = 1 << 3
     END_OF_RUN = 1 << 4
+
+
+class command_flags:  # noqa: N801
+    """`TorqueCommand.flags` bits, set by the controller; a plant applies a command whatever they are."""
+
+    SAFE = 1 << 0  # the controller's safe action (it is in its safe state)
+    FINAL = 1 << 1  # the controller ends its run: the watchdog timeout after it is the expected end
 
 
 class status_flags:  # noqa: N801
@@ -164,7 +184,9 @@ class TorqueCommand(_Wire):
 
 
 class PlantInfo(_Wire):
-    """What a plant is (the handshake), re-announced with every PlantTiming."""
+    """What a plant is (the handshake) and its limits, re-announced with every PlantTiming.
+
+    Limits: +inf (-inf for q_min) = none; entries past `dof` are 0 (see `unlimited`)."""
 
     _TYPE_NAME = "armctl::PlantInfo"
     _fields_ = [
@@ -175,7 +197,18 @@ class PlantInfo(_Wire):
         ("command_timeout_ns", ctypes.c_uint64),
         ("lockstep", ctypes.c_uint32),
         ("_reserved", ctypes.c_uint32),
+        ("tau_max", F64xDOF),  # |tau_i| the plant applies at most (saturates), N m
+        ("qd_max", F64xDOF),  # |qd_i| limit, rad/s
+        ("q_min", F64xDOF),  # position limits, rad
+        ("q_max", F64xDOF),
     ]
+
+    def set_no_limits(self) -> None:
+        """No limits on the first `dof` joints (+inf, -inf), zero padding past them."""
+        for i in range(MAX_DOF):
+            inside = i < self.dof
+            self.tau_max[i] = self.qd_max[i] = self.q_max[i] = math.inf if inside else 0.0
+            self.q_min[i] = -math.inf if inside else 0.0
 
     def model_name(self) -> str:
         raw = bytes(self.model)
@@ -320,8 +353,13 @@ def layout() -> dict[str, Any]:
             "MAX_DOF": MAX_DOF,
             "MAX_PARAMS": MAX_PARAMS,
             "MAX_INSTANCE_LEN": MAX_INSTANCE_LEN,
+            "ANNOUNCE_EVERY_STATES": ANNOUNCE_EVERY_STATES,
+            "ANNOUNCE_MAX_INTERVAL_NS": ANNOUNCE_MAX_INTERVAL_NS,
+            "MAX_STAMP_AHEAD_NS": MAX_STAMP_AHEAD_NS,
+            "DEFAULT_PHASE_AFTER_STATE_NS": DEFAULT_PHASE_AFTER_STATE_NS,
         },
         "state_flags": flags(state_flags),
+        "command_flags": flags(command_flags),
         "status_flags": flags(status_flags),
         "names": {k: v for k, v in vars(names).items() if k.isupper() and isinstance(v, str)},
         # Full names for one example instance, so the test checks service() too.

@@ -19,7 +19,10 @@ What it does, as crates/plant-sim-node/src/run.rs:
   than plant.max_command_age_ms) and counts rejections without applying them;
 - watchdog: no valid command for plant.command_timeout_ms -> the watchdog torque (zero, hold
   the last one, or damping) and COMMAND_TIMEOUT; commands rejoin when they return;
-- PlantInfo at start and every 20 states, PlantTiming every 20 states.
+- a command flagged FINAL (the controller ends its run), then the timeout: brakes on again,
+  logged as the normal end, not as a watchdog engagement;
+- PlantInfo (with the torque limit plant.torque_limit as tau_max) at start, then with a
+  PlantTiming after every 20 states and at least every 0.5 s (docs/WIRE.md, "Handshake").
 
 Real time: absolute CLOCK_MONOTONIC deadlines slept with clock_nanosleep(TIMER_ABSTIME) through
 ctypes; lateness and missed periods are measured and reported, never hidden.
@@ -55,7 +58,7 @@ DOF = 1
 MODEL = "link1"
 # The Rust side pins iceoryx2 = "=0.10.0"; another version fails with VersionMismatch.
 IOX2_VERSION = "0.10.0"
-TIMING_EVERY = 20  # states between PlantInfo / PlantTiming (50 Hz at 1 kHz)
+TIMING_EVERY = w.ANNOUNCE_EVERY_STATES  # states between PlantInfo / PlantTiming (50 Hz at 1 kHz)
 # Course values of source 001 (arm_core::model::Link1::course), used when plant.theta is absent.
 COURSE_THETA = (0.3, 0.1, 2.943)
 
@@ -466,6 +469,10 @@ class Plant:
             lockstep=1 if lockstep else 0,
             _reserved=0,
         )
+        # The simulated link saturates at plant.torque_limit (+inf: none) and knows no velocity
+        # or position limits.
+        self.info.set_no_limits()
+        self.info.tau_max[0] = c.torque_limit
 
     # -- contract checks -------------------------------------------------------------------
 
@@ -548,6 +555,9 @@ class Plant:
                 for c in self.io.commands():
                     if c.state_seq == n:
                         answer = c
+                    elif c.state_seq > n:
+                        # Answers a state not published yet: rejected and counted (WIRE.md).
+                        self.reject("future", c)
                 if answer is not None:
                     why = self.check(answer)
                     if why is None:
@@ -602,7 +612,9 @@ class Plant:
         applied = 0.0
         last_cmd_ns: Optional[int] = None
         timed_out = True  # brakes on until the first command
-        seq = 0
+        ending = False  # the last command was flagged FINAL
+        seq = reports = 0
+        last_report = now_ns()
         end_ns = None if end_s is None else int(end_s * 1e9)
         self.io.send(self.io.info_pub, self.io.info_ev, self.info)
         log("brakes on: holding q0 until the first command arrives")
@@ -642,12 +654,18 @@ class Plant:
                 sim_ns = at
                 tau = c.tau[0]
                 last_cmd_ns = wake
+                ending = c.flags & w.command_flags.FINAL != 0
                 self.commands += 1
                 self.s2c.record(c.stamp_ns - c.state_stamp_ns)
                 self.s2a.record(wake - c.state_stamp_ns)
             stale = last_cmd_ns is None or wake - last_cmd_ns > self.timeout_ns
             if stale != timed_out:
-                if last_cmd_ns is not None and stale:
+                if last_cmd_ns is not None and stale and ending:
+                    # The end the controller announced: brakes on, as before its first command.
+                    log(f"controller ended its run: brakes on (monotonic_ns={wake})")
+                    last_cmd_ns, ending = None, False
+                    self.link.qd = 0.0
+                elif last_cmd_ns is not None and stale:
                     log(
                         f"watchdog engaged at monotonic_ns={wake}: no command for "
                         f"{self.timeout_ns / 1e6:.1f} ms, applying {self.c.watchdog}"
@@ -673,8 +691,10 @@ class Plant:
             self.publish_state(seq, sim_ns, flags, applied)
             self.compute.record(now_ns() - wake)
             seq += 1
-            if seq % TIMING_EVERY == 0:
-                self.publish_timing(seq // TIMING_EVERY)
+            if seq % TIMING_EVERY == 0 or sim_ns - last_report >= w.ANNOUNCE_MAX_INTERVAL_NS:
+                reports += 1
+                last_report = sim_ns
+                self.publish_timing(reports)
         log(f"sensor-to-actuation (state stamp -> command picked up): {self.s2a.line()}")
         log(f"sensor-to-command (state stamp -> command stamp): {self.s2c.line()}")
         log(f"wake-up lateness: {self.lateness.line()}; {self.missed} periods missed")

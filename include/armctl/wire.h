@@ -12,8 +12,11 @@
  * Conventions (see docs/WIRE.md): joint vectors hold ARMCTL_MAX_DOF entries, only the first `dof`
  * are meaningful and the rest must be zero; units rad, rad/s, N m, joint order of the arm model;
  * `stamp_ns` is CLOCK_MONOTONIC ns in real time, simulated ns since the start in lockstep; `seq`
- * starts at 0 and grows by 1 per message of a publisher. All integers are native-endian (the
- * peers share one machine's memory).
+ * starts at 0 and grows by 1 per message of a publisher (a reader may see gaps); a plant restart
+ * is a JointState seq of 0 after a higher one, with a stamp not older than the last; any other
+ * seq that does not increase is rejected. All integers are native-endian (the peers share one
+ * machine's memory). docs/WIRE.md is the one description of timing, cadence and checks; the
+ * comments here only summarise it.
  */
 #ifndef ARMCTL_WIRE_H
 #define ARMCTL_WIRE_H
@@ -31,13 +34,23 @@ extern "C" {
 #endif
 
 /* Version of the contract; a peer announcing another one is refused (PlantInfo handshake). */
-#define ARMCTL_WIRE_VERSION 1u
+#define ARMCTL_WIRE_VERSION 2u
 /* Largest number of joints any message carries. */
 #define ARMCTL_MAX_DOF 7
 /* Largest number of parameter estimates ControllerStatus carries (7 links x 10 inertial + 7). */
 #define ARMCTL_MAX_PARAMS 80
 /* Bytes of PlantInfo.model (NUL-padded ASCII; at most 31 characters are sent). */
 #define ARMCTL_MODEL_NAME_LEN 32
+/* PlantInfo (then PlantTiming) after every this many states, at start, with every lockstep
+ * retransmit, and never more than ARMCTL_ANNOUNCE_MAX_INTERVAL_NS apart. */
+#define ARMCTL_ANNOUNCE_EVERY_STATES 20
+#define ARMCTL_ANNOUNCE_MAX_INTERVAL_NS 500000000
+/* Real time: a JointState stamped more than this ahead of the receiver's CLOCK_MONOTONIC is
+ * rejected, ns. */
+#define ARMCTL_MAX_STAMP_AHEAD_NS 1000000
+/* The controller's default tick phase after each state's stamp (timer clock), ns: a real-time
+ * plant's state must be visible well within it, or the controller's tick is stale. */
+#define ARMCTL_DEFAULT_PHASE_AFTER_STATE_NS 250000
 
 /* Service names: ARMCTL_SERVICE_PREFIX "<instance>/" <service>, e.g. "armctl/lab1/joint_state". */
 #define ARMCTL_SERVICE_PREFIX "armctl/"
@@ -69,6 +82,11 @@ extern "C" {
 #define ARMCTL_STATE_LOCKSTEP (1u << 3)            /* the plant waits for the answer to this state */
 #define ARMCTL_STATE_END_OF_RUN (1u << 4)          /* last state of a finite run */
 
+/* TorqueCommand.flags bits, set by the controller; a plant applies a command whatever they are. */
+#define ARMCTL_COMMAND_SAFE (1u << 0)  /* the controller's safe action (it is in its safe state) */
+#define ARMCTL_COMMAND_FINAL (1u << 1) /* the controller ends its run: the watchdog timeout after
+                                          it is the expected end (brakes on, logged at INFO) */
+
 /* ControllerStatus.flags bits (unlisted bits are reserved and sent as zero). */
 #define ARMCTL_STATUS_STALE_STATE (1u << 0)    /* no fresh state this tick; previous one used */
 #define ARMCTL_STATUS_LOCKSTEP (1u << 1)       /* the controller runs in lockstep */
@@ -95,12 +113,14 @@ typedef struct armctl_TorqueCommand {
     uint64_t state_seq;      /* seq of the JointState answered */
     uint64_t state_stamp_ns; /* stamp_ns of that state, echoed (latency measurement, age check) */
     uint32_t dof;            /* must equal the plant's dof */
-    uint32_t flags;          /* no bits defined: send 0 */
+    uint32_t flags;          /* ARMCTL_COMMAND_* bits */
     double tau[ARMCTL_MAX_DOF]; /* joint torques, N m; entries >= dof must be 0 */
 } armctl_TorqueCommand;
 
-/* What the plant is (the handshake); published by the plant on "plant_info" at start-up and
- * every 20 states. 64 bytes. */
+/* What the plant is (the handshake) and its limits; published by the plant on "plant_info" at
+ * start-up, after every ARMCTL_ANNOUNCE_EVERY_STATES states, at least every
+ * ARMCTL_ANNOUNCE_MAX_INTERVAL_NS and with every lockstep retransmit. Limits: +inf (-inf for
+ * q_min) = none; entries past dof are 0. 288 bytes. */
 typedef struct armctl_PlantInfo {
     uint32_t wire_version;                /* ARMCTL_WIRE_VERSION */
     uint32_t dof;                         /* joints of the arm */
@@ -109,6 +129,10 @@ typedef struct armctl_PlantInfo {
     uint64_t command_timeout_ns;          /* command watchdog timeout, ns */
     uint32_t lockstep;                    /* 1 in lockstep, 0 in real time */
     uint32_t _reserved;                   /* 0 */
+    double tau_max[ARMCTL_MAX_DOF];       /* |tau_i| the plant applies at most (saturates), N m */
+    double qd_max[ARMCTL_MAX_DOF];        /* |qd_i| limit, rad/s */
+    double q_min[ARMCTL_MAX_DOF];         /* lower position limit, rad */
+    double q_max[ARMCTL_MAX_DOF];         /* upper position limit, rad */
 } armctl_PlantInfo;
 
 /* Distribution of one quantity since the start of the run, ns. 64 bytes. */
@@ -196,7 +220,7 @@ ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, dof, 32);
 ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, flags, 36);
 ARMCTL_ASSERT_OFFSET(armctl_TorqueCommand, tau, 40);
 
-ARMCTL_ASSERT_LAYOUT(armctl_PlantInfo, 64);
+ARMCTL_ASSERT_LAYOUT(armctl_PlantInfo, 288);
 ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, wire_version, 0);
 ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, dof, 4);
 ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, rate_hz, 8);
@@ -204,6 +228,10 @@ ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, model, 16);
 ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, command_timeout_ns, 48);
 ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, lockstep, 56);
 ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, _reserved, 60);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, tau_max, 64);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, qd_max, 120);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, q_min, 176);
+ARMCTL_ASSERT_OFFSET(armctl_PlantInfo, q_max, 232);
 
 ARMCTL_ASSERT_LAYOUT(armctl_LatencySummary, 64);
 ARMCTL_ASSERT_OFFSET(armctl_LatencySummary, count, 0);

@@ -4,7 +4,7 @@
 
 #![allow(dead_code)]
 
-use msgs::{names, state_flags, status_flags};
+use msgs::{command_flags, names, state_flags, status_flags};
 use std::path::{Path, PathBuf};
 
 pub fn repo_file(rel: &str) -> PathBuf {
@@ -35,16 +35,20 @@ pub struct Flag {
 }
 
 impl Flag {
-    /// The C macro: `ARMCTL_STATE_<NAME>` or `ARMCTL_STATUS_<NAME>`.
+    /// The C macro: `ARMCTL_STATE_<NAME>`, `ARMCTL_STATUS_<NAME>` or `ARMCTL_COMMAND_<NAME>`.
     pub fn c_macro(&self) -> String {
         let prefix = match self.module {
             "state_flags" => "STATE",
             "status_flags" => "STATUS",
+            "command_flags" => "COMMAND",
             m => panic!("unknown flag module {m}"),
         };
         format!("ARMCTL_{prefix}_{}", self.name)
     }
 }
+
+/// The flag modules of `msgs`.
+pub const FLAG_MODULES: [&str; 3] = ["state_flags", "status_flags", "command_flags"];
 
 pub fn flags() -> Vec<Flag> {
     macro_rules! f {
@@ -67,10 +71,12 @@ pub fn flags() -> Vec<Flag> {
         f!(status_flags::FINISHED),
         f!(status_flags::SAFE_STATE),
         f!(status_flags::TORQUE_CLIPPED),
+        f!(command_flags::SAFE),
+        f!(command_flags::FINAL),
     ];
     // The list above must name every constant the modules define.
     let src = read("crates/msgs/src/lib.rs");
-    for module in ["state_flags", "status_flags"] {
+    for module in FLAG_MODULES {
         let mut in_src = consts_in_block(&src, &format!("pub mod {module} {{"), "u32");
         let mut listed: Vec<String> = list
             .iter()

@@ -171,9 +171,14 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             let mut waited = Duration::ZERO;
             let tau = loop {
                 let mut answer = None;
+                let check = &mut self.side.check;
                 self.side.ports.command.drain(|c| {
                     if c.state_seq == n {
                         answer = Some(*c);
+                    } else if c.state_seq > n {
+                        // Answers a state not published yet: rejected and counted (WIRE.md);
+                        // answers to earlier states (a re-answer of a retransmit) are ignored.
+                        let _ = check.validate(c);
                     }
                 })?;
                 let answer = answer
