@@ -9,7 +9,8 @@ pub const TORQUE_COMMAND: &str = "torque_command";
 pub const CONTROLLER_STATUS: &str = "controller_status";
 /// Controller -> monitors: `LoopTiming`.
 pub const LOOP_TIMING: &str = "loop_timing";
-/// Plant -> controller: `PlantInfo`, re-sent at least once a second (the handshake).
+/// Plant -> controller: `PlantInfo`, the handshake: at start, after every 20 states, at least
+/// every 500 ms, and with every lockstep retransmit (docs/WIRE.md, "Handshake").
 pub const PLANT_INFO: &str = "plant_info";
 /// Plant -> controller, monitors: `PlantTiming`.
 pub const PLANT_TIMING: &str = "plant_timing";
