@@ -358,8 +358,9 @@ pub fn rate(r: &Record, period_ns: u64) -> Check {
 }
 
 /// seq increases by one per state: never backwards or repeated, and never faster than the
-/// stamps (a skip of k numbers needs at least k + 1 periods between the stamps: skips are samples
-/// the probe's queue dropped, or periods a stalled plant did not publish).
+/// stamps (a skip of k numbers needs more than k periods between the stamps, k + 1 less a
+/// period of stamp jitter: skips are samples the probe's queue dropped, or periods a stalled
+/// plant did not publish).
 pub fn sequence(r: &Record, period_ns: u64) -> Check {
     let (mut back, mut ahead, mut gaps) = (0, 0, 0u64);
     for w in r.states.windows(2) {
@@ -369,7 +370,10 @@ pub fn sequence(r: &Record, period_ns: u64) -> Check {
         }
         let dseq = w[1].seq - w[0].seq;
         gaps += dseq - 1;
-        let periods = (w[1].stamp_ns.saturating_sub(w[0].stamp_ns) as f64 / period_ns as f64).round() as u64;
+        // Stamps jitter by up to a period (a bridge stamps at receipt, a plant wakes late): k + 1
+        // periods are granted from just over k periods apart, so a late state before a dropped
+        // one is not taken for a seq that runs ahead.
+        let periods = (w[1].stamp_ns.saturating_sub(w[0].stamp_ns) as f64 / period_ns as f64 - 0.05).ceil() as u64;
         ahead += u64::from(dseq > periods.max(1));
     }
     check(
@@ -820,6 +824,21 @@ mod tests {
         let mut r = conforming();
         r.info[10].1.rate_hz = 500.0;
         assert!(fails(&r, "handshake re-announced"));
+    }
+
+    #[test]
+    fn a_dropped_sample_after_a_late_stamp_is_not_a_seq_running_ahead() {
+        // State 100 is stamped 0.7 periods late (woke late) and state 101 never reaches the
+        // probe: seq +2 over 1.3 periods of stamps is a drop, not a plant numbering ahead.
+        let mut r = conforming();
+        r.states[100].stamp_ns += 7 * P / 10;
+        r.states.remove(101);
+        let c = sequence(&r, P);
+        assert!(c.pass, "{c:?}");
+        assert!(c.detail.contains("1 skipped"), "{c:?}");
+        // Two numbers per period is still a plant running ahead.
+        r.states.iter_mut().enumerate().for_each(|(i, st)| st.seq = 2 * i as u64);
+        assert!(!sequence(&r, P).pass);
     }
 
     #[test]
