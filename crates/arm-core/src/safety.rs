@@ -332,16 +332,40 @@ impl<const N: usize> OutputLimits<N> {
     }
 }
 
-/// The adaptive estimates must stay finite, inside their box and below a norm.
+/// The adaptive estimates must stay finite, above their physical lower bounds and below a norm.
+///
+/// The default (built from the scenario) derives both from the arm: `lower` is 0 for the
+/// parameters that are physically non-negative (masses, inertias: `ArmModel::nonnegative`, which
+/// the laws' projection also enforces, so a violation means the law itself broke) and -inf
+/// otherwise; `norm_max` is `ESTIMATE_NORM_FACTOR` times the parameter scale (the largest of the
+/// arm's reference theta, the initial/nominal theta and the finite corners of the bounds box).
+/// `check` does not allocate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EstimateGuard {
     pub norm_max: f64,
+    /// Lower bound of estimate i (shorter than the estimates, or -inf: no bound).
+    pub lower: Vec<f64>,
 }
 
+/// k in norm_max = k x scale. Converging runs stay well inside: Slotine-Li from theta^(0) = 0 on
+/// the Lewis arm overshoots to ~20 x the true masses' norm in its first second (Gamma = 10, 1 rad
+/// initial error), while the wind-up under saturation reaches thousands.
+pub const ESTIMATE_NORM_FACTOR: f64 = 100.0;
+
 impl EstimateGuard {
+    /// Only finiteness and the norm (no lower bounds).
+    pub fn norm(norm_max: f64) -> Self {
+        Self {
+            norm_max,
+            lower: Vec::new(),
+        }
+    }
+
     pub fn check(&self, est: &[f64]) -> bool {
         let n2: f64 = est.iter().map(|x| x * x).sum();
-        est.iter().all(|x| x.is_finite()) && n2.sqrt() <= self.norm_max
+        est.iter().all(|x| x.is_finite())
+            && n2.sqrt() <= self.norm_max
+            && est.iter().zip(&self.lower).all(|(x, lo)| x >= lo)
     }
 }
 
@@ -447,8 +471,15 @@ mod tests {
             SafeAction::<2>::Zero.torque(&VecN::<2>::new(1.0, 1.0)),
             VecN::<2>::zeros()
         );
-        let g = EstimateGuard { norm_max: 10.0 };
-        assert!(g.check(&[3.0, 4.0]));
+        let g = EstimateGuard::norm(10.0);
+        assert!(g.check(&[3.0, 4.0]) && g.check(&[-3.0, 4.0]));
         assert!(!g.check(&[f64::INFINITY]) && !g.check(&[8.0, 8.0]));
+        let g = EstimateGuard {
+            norm_max: 10.0,
+            lower: vec![0.0, f64::NEG_INFINITY],
+        };
+        assert!(g.check(&[3.0, -4.0]) && g.check(&[0.0, 1.0]));
+        assert!(!g.check(&[-1e-9, 1.0]), "a negative mass is not physical");
+        assert!(!g.check(&[f64::NAN, 1.0]));
     }
 }

@@ -138,7 +138,9 @@ pub struct SimSample<const N: usize> {
 }
 
 /// Run `law` against `plant` in lockstep at `rate_hz` for `duration` seconds, the same protocol
-/// the two nodes follow across processes (state n -> torque n -> integrate -> state n+1).
+/// the two nodes follow across processes (state n -> torque n -> integrate -> state n+1). After
+/// each step the law learns what the plant applied (`ControlLaw::saturated`: the plant's
+/// `tau_limit` is the only limit here).
 pub fn simulate<const N: usize, const P: usize, M: ArmModel<N, P>>(
     plant: &mut Plant<N, P, M>,
     law: &mut dyn ControlLaw<N>,
@@ -167,7 +169,8 @@ pub fn simulate<const N: usize, const P: usize, M: ArmModel<N, P>>(
             },
             law,
         );
-        plant.step(&out.tau, dt)?;
+        let applied = plant.step(&out.tau, dt)?;
+        law.saturated(&out.tau, &applied.applied, applied.saturated);
     }
     Ok(())
 }

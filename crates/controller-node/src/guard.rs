@@ -136,9 +136,7 @@ impl<const N: usize> Guard<N> {
                 .as_ref()
                 .map_or(SafeAction::Zero, |d| SafeAction::Damping(v(d))),
             out: OutputLimits::new(v(&s.tau_max), v(&s.tau_rate_max)),
-            estimates: EstimateGuard {
-                norm_max: s.estimate_norm_max,
-            },
+            estimates: s.estimate_guard(),
             stale_periods: s.stale_periods,
             stale_run: 0,
             last_seq: None,

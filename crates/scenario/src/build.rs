@@ -5,7 +5,8 @@ use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterC
 use arm_core::law::{
     diag, Adaptation, AdaptiveComputedTorque, AdaptiveGain, AdaptiveInverseDynamics, ComputedTorque,
     ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw, DesiredCompensation, LawId, NeuralNetwork, PdGravity,
-    PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, SlidingMode, SlotineLi, Switching, NN_INPUT_BLOCKS,
+    PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, SaturationGate, SlidingMode, SlotineLi, Switching,
+    NN_INPUT_BLOCKS,
 };
 use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm, VecN};
 use arm_core::rng::SplitMix64;
@@ -154,16 +155,18 @@ impl Scenario {
                 );
                 let half = [c.scalar("rbf_half_width"); NN_INPUT_BLOCKS];
                 macro_rules! nn {
-                    ($l:literal) => {
-                        Box::new(NeuralNetwork::<N, $l>::new(
+                    ($l:literal) => {{
+                        let mut nn = NeuralNetwork::<N, $l>::new(
                             kv,
                             lambda,
                             f,
                             kappa,
                             kz,
                             RbfBasis::symmetric(half, c.rbf_width, true, c.seed),
-                        ))
-                    };
+                        );
+                        nn.gate = SaturationGate::new(c.on_saturation);
+                        Box::new(nn)
+                    }};
                 }
                 // The sizes of NN_HIDDEN, each compiled in (static sizes, no allocation per tick).
                 match c.hidden {
@@ -191,14 +194,9 @@ impl Scenario {
                     gamma: rate,
                     dead_zone: c.scalar("dead_zone"),
                 });
-                Box::new(SlidingMode::new(
-                    model,
-                    jm("kd"),
-                    jm("lambda"),
-                    theta0,
-                    switching,
-                    adaptive,
-                ))
+                let mut smc = SlidingMode::new(model, jm("kd"), jm("lambda"), theta0, switching, adaptive);
+                smc.gate = SaturationGate::new(c.on_saturation);
+                Box::new(smc)
             }
             LawId::RobustPassivity => Box::new(RobustPassivity::new(
                 model,
@@ -224,6 +222,7 @@ impl Scenario {
             a.lower = SVector::<f64, P>::from_column_slice(lo);
             a.upper = SVector::<f64, P>::from_column_slice(hi);
         }
+        a.gate = SaturationGate::new(c.on_saturation);
         a
     }
 

@@ -2,6 +2,7 @@
 //! timing). Parsing rejects unknown keys and bad values with file:line:column, the key and the
 //! reason, before any process starts. The validated [`Scenario`] builds the core objects.
 
+mod adaptive;
 mod build;
 mod error;
 pub mod files;
@@ -13,7 +14,7 @@ pub use table::Row as TableRow;
 pub use build::ModelVisitor;
 pub use error::ConfigError;
 
-use arm_core::law::LawId;
+use arm_core::law::{LawId, OnSaturation};
 use error::Source;
 use raw::{Gain, ParamTable, RawScenario};
 use std::collections::BTreeMap;
@@ -122,6 +123,18 @@ pub struct SafetySpec {
     pub tau_max: Vec<f64>,
     pub tau_rate_max: Vec<f64>,
     pub estimate_norm_max: f64,
+    /// Lower bound of each adaptive estimate (physical consistency; empty = none).
+    pub estimate_lower: Vec<f64>,
+}
+
+impl SafetySpec {
+    /// The controller's guard on the adaptive estimates.
+    pub fn estimate_guard(&self) -> arm_core::safety::EstimateGuard {
+        arm_core::safety::EstimateGuard {
+            norm_max: self.estimate_norm_max,
+            lower: self.estimate_lower.clone(),
+        }
+    }
 }
 
 /// Sizes of the neural-network basis that are compiled in.
@@ -143,8 +156,11 @@ pub struct ControllerSpec {
     pub theta: Vec<f64>,
     /// The numeric keys of the law (see `laws::keys`), defaults filled in.
     pub values: BTreeMap<&'static str, Vec<f64>>,
-    /// Projection box for adaptive estimates.
+    /// Projection box for adaptive estimates: the given `bounds`, with lower bound 0 for every
+    /// physically non-negative parameter not given (adaptive laws only).
     pub bounds: Option<(Vec<f64>, Vec<f64>)>,
+    /// What the adaptation does while the command is clipped (adaptive laws).
+    pub on_saturation: OnSaturation,
     pub switching: SwitchingForm,
     pub fixed_inertia_q: Option<Vec<f64>>,
     pub hidden: usize,
@@ -581,7 +597,9 @@ impl Validator<'_> {
         let trajectory = self.trajectory(raw.trajectory, n)?;
         let realtime = self.realtime(raw.realtime)?;
         let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
-        let safety = self.safety(raw.safety, n)?;
+        let norm_given = raw.safety.estimate_norm_max.is_some();
+        let mut safety = self.safety(raw.safety, n)?;
+        adaptive::guard_defaults(&mut safety, norm_given, &arm, &controller, &plant.torque_limit);
         Ok(Scenario {
             name,
             description: raw.description.unwrap_or_default(),
@@ -782,6 +800,10 @@ impl Validator<'_> {
             }
         }
         let names = arm.param_names();
+        let given_bounds = c
+            .bounds
+            .as_ref()
+            .map(|b| b.get_ref().keys().cloned().collect::<Vec<_>>());
         let bounds = match c.bounds.take() {
             None => None,
             Some(b) if !takes_bounds => {
@@ -827,6 +849,8 @@ impl Validator<'_> {
                 Some((lo, hi))
             }
         };
+        let bounds = self.physical_bounds(law, arm, &theta, bounds, given_bounds.as_deref().unwrap_or(&[]))?;
+        let on_saturation = self.on_saturation(law, c.saturation.take())?;
         let switching = match (c.switching.take(), law) {
             (None, LawId::SlidingMode) => {
                 if values["k_switch"].iter().any(|x| *x > 0.0) {
@@ -904,6 +928,7 @@ impl Validator<'_> {
             theta,
             values,
             bounds,
+            on_saturation,
             switching,
             fixed_inertia_q,
             hidden,
@@ -1308,6 +1333,7 @@ impl Validator<'_> {
             tau_max: inf(r.tau_max, "safety.tau_max")?,
             tau_rate_max: inf(r.tau_rate_max, "safety.tau_rate_max")?,
             estimate_norm_max: self.positive(r.estimate_norm_max, "safety.estimate_norm_max", f64::INFINITY)?,
+            estimate_lower: Vec::new(),
         })
     }
 

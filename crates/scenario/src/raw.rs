@@ -106,6 +106,9 @@ pub struct RawController {
     pub theta_scale: Option<Spanned<f64>>,
     /// Projection box of the adaptive estimates: name = [lower, upper].
     pub bounds: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
+    /// Adaptive laws: "freeze" (an update whose command was clipped is undone; the default) or
+    /// "off" (adapt as if the full command had been applied).
+    pub saturation: Option<Spanned<String>>,
     /// Sliding mode: "parameter" (per-parameter switching) or "joint" (K sat(s / phi)).
     pub switching: Option<Spanned<String>>,
     /// Fixed-inertia computed torque: the configuration M is evaluated at (default q0 = 0).

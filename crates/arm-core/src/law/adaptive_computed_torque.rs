@@ -132,6 +132,16 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Adapti
     fn estimate_names(&self) -> &[&'static str] {
         &self.names
     }
+    fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
+        if self.adapt.command_sent(
+            &mut self.theta_hat,
+            asked.as_slice(),
+            applied.as_slice(),
+            plant_saturated,
+        ) {
+            self.model.set_theta(&self.theta_hat);
+        }
+    }
 }
 
 #[cfg(test)]

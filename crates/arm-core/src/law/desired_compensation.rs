@@ -12,7 +12,7 @@
 //! The update goes through [`Adaptation`] (drift protections off unless configured).
 
 use super::{Adaptation, ControlLaw, LawId, LawInput, LawOutput};
-use crate::model::{ArmModel, MatN};
+use crate::model::{ArmModel, MatN, VecN};
 use crate::trajectory::Desired;
 use nalgebra::{SMatrix, SVector};
 
@@ -84,6 +84,14 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Desire
     }
     fn estimate_names(&self) -> &[&'static str] {
         &self.names
+    }
+    fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
+        self.adapt.command_sent(
+            &mut self.theta_hat,
+            asked.as_slice(),
+            applied.as_slice(),
+            plant_saturated,
+        );
     }
 }
 

@@ -20,7 +20,7 @@ mod sliding_mode;
 mod slotine_li;
 
 pub use accel_estimator::AccelEstimator;
-pub use adaptation::Adaptation;
+pub use adaptation::{Adaptation, OnSaturation, SaturationGate};
 pub use adaptive_computed_torque::AdaptiveComputedTorque;
 pub use adaptive_inverse_dynamics::AdaptiveInverseDynamics;
 pub use computed_torque::ComputedTorque;
@@ -146,6 +146,11 @@ pub trait ControlLaw<const N: usize>: Send {
     fn estimate_names(&self) -> &[&'static str] {
         &[]
     }
+    /// Called once per tick after `compute` with the law's own torque `asked`, the torque
+    /// actually sent after the controller's output limits `applied`, and whether the plant
+    /// reported saturation (TORQUE_SATURATED) in its last state. Adaptive laws use it for the
+    /// next update (see [`SaturationGate`]); the default does nothing. Allocation-free.
+    fn saturated(&mut self, _asked: &VecN<N>, _applied: &VecN<N>, _plant_saturated: bool) {}
 }
 
 /// Diagonal gain matrix from per-joint values.
@@ -157,5 +162,7 @@ pub fn diag<const N: usize>(v: &VecN<N>) -> MatN<N> {
 pub(crate) mod closed_loop;
 #[cfg(test)]
 mod drift_tests;
+#[cfg(test)]
+mod saturation_tests;
 #[cfg(test)]
 pub(crate) mod test_support;

@@ -27,7 +27,7 @@
 //! The weights are integrated by explicit Euler over the real `dt` of each tick, with this tick's
 //! phi and s first (as in Slotine-Li). `compute` does not allocate: everything is fixed-size.
 
-use super::{ControlLaw, LawId, LawInput, LawOutput};
+use super::{ControlLaw, LawId, LawInput, LawOutput, SaturationGate};
 use crate::model::{MatN, VecN};
 use crate::rng::SplitMix64;
 use nalgebra::{SMatrix, SVector};
@@ -108,8 +108,13 @@ pub struct NeuralNetwork<const N: usize, const L: usize> {
     /// Robustifying-term gain k_z in v = k_z ||W^||_F s (0 = off).
     pub kz: f64,
     pub basis: RbfBasis<N, L>,
+    /// Conditional integration of W^ under saturation (the gradient phi s^T integrates a clipped
+    /// s just like a parameter estimate; the e-modification leak is held with it).
+    pub gate: SaturationGate,
     /// W^, L x N: tau_j gets column j of W^ dotted with phi.
     w: SMatrix<f64, L, N>,
+    /// W^ before this tick's step, if one was taken.
+    w_before: Option<SMatrix<f64, L, N>>,
     /// Frobenius norm of each column of W^ (the `estimates`).
     w_norms: [f64; N],
 }
@@ -124,7 +129,9 @@ impl<const N: usize, const L: usize> NeuralNetwork<N, L> {
             kappa,
             kz,
             basis,
+            gate: SaturationGate::default(),
             w: SMatrix::zeros(),
+            w_before: None,
             w_norms: [0.0; N],
         }
     }
@@ -142,6 +149,7 @@ impl<const N: usize, const L: usize> NeuralNetwork<N, L> {
     /// Back to W^ = 0.
     pub fn reset_weights(&mut self) {
         self.w.fill(0.0);
+        self.w_before = None;
         self.w_norms = [0.0; N];
     }
 }
@@ -153,7 +161,9 @@ impl<const N: usize, const L: usize> ControlLaw<N> for NeuralNetwork<N, L> {
     fn compute(&mut self, x: &LawInput<N>, dt: f64) -> LawOutput<N> {
         let s: VecN<N> = x.qd_err() + self.lambda * x.q_err();
         let phi = self.basis.eval(&RbfBasis::<N, L>::input(x));
+        self.w_before = None;
         if dt > 0.0 && self.f_gain != 0.0 {
+            self.w_before = Some(self.w);
             // W^ += dt F (-phi s^T - kappa ||s|| W^), explicit Euler over the real elapsed time.
             let leak = 1.0 - dt * self.f_gain * self.kappa * s.norm();
             let step = dt * self.f_gain;
@@ -177,6 +187,16 @@ impl<const N: usize, const L: usize> ControlLaw<N> for NeuralNetwork<N, L> {
     }
     fn estimate_names(&self) -> &[&'static str] {
         &W_NORM_NAMES[..N]
+    }
+    fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
+        if let Some(b) = self.w_before.take() {
+            if self.gate.discard(asked.as_slice(), applied.as_slice(), plant_saturated) {
+                self.w = b;
+                for (n, wj) in self.w_norms.iter_mut().zip(self.w.as_slice().chunks_exact(L)) {
+                    *n = wj.iter().map(|w| w * w).sum::<f64>().sqrt();
+                }
+            }
+        }
     }
 }
 

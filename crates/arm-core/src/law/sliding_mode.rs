@@ -39,7 +39,7 @@
 //! q2 = 0, i.e. 150 N m s/rad at 1 kHz). A thinner layer chatters like sgn. Adaptive gains raise
 //! alpha^/phi as they grow: size the dead zone so they stop well before that.
 
-use super::{ControlLaw, LawId, LawInput, LawOutput};
+use super::{ControlLaw, LawId, LawInput, LawOutput, SaturationGate};
 use crate::model::{ArmModel, MatN, VecN};
 use nalgebra::SVector;
 
@@ -73,7 +73,12 @@ pub struct SlidingMode<const N: usize, const P: usize, M: ArmModel<N, P>> {
     pub switching: Switching<N, P>,
     /// Adaptive switching gains (parameter form only).
     pub adaptive: Option<AdaptiveGain<P>>,
+    /// Conditional integration of alpha^ under saturation: a clipped command keeps s large, and
+    /// alpha^' = gamma |w| would ratchet the gains up for as long as it lasts.
+    pub gate: SaturationGate,
     alpha_hat: SVector<f64, P>,
+    /// alpha^ before this tick's step, if one was taken.
+    alpha_before: Option<SVector<f64, P>>,
     names: [&'static str; P],
 }
 
@@ -98,7 +103,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlidingMode<N, P, M> {
             theta0,
             switching,
             adaptive,
+            gate: SaturationGate::default(),
             alpha_hat,
+            alpha_before: None,
             names,
         }
     }
@@ -161,7 +168,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slidin
                 let gains = match &self.adaptive {
                     Some(a) => {
                         // Explicit Euler over the real elapsed time, this sample's w first.
+                        self.alpha_before = None;
                         if dt > 0.0 && s.norm() > a.dead_zone {
+                            self.alpha_before = Some(self.alpha_hat);
                             for i in 0..P {
                                 self.alpha_hat[i] += a.gamma[i] * w[i].abs() * dt;
                             }
@@ -198,6 +207,13 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slidin
             &self.names
         } else {
             &[]
+        }
+    }
+    fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
+        if let Some(b) = self.alpha_before.take() {
+            if self.gate.discard(asked.as_slice(), applied.as_slice(), plant_saturated) {
+                self.alpha_hat = b;
+            }
         }
     }
 }

@@ -6,7 +6,7 @@
 //! The update may carry the drift protections of [`Adaptation`] (off by default).
 
 use super::{Adaptation, ControlLaw, LawId, LawInput, LawOutput};
-use crate::model::{ArmModel, MatN};
+use crate::model::{ArmModel, MatN, VecN};
 use nalgebra::{SMatrix, SVector};
 
 #[derive(Debug, Clone)]
@@ -70,5 +70,13 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slotin
     }
     fn estimate_names(&self) -> &[&'static str] {
         &self.names
+    }
+    fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
+        self.adapt.command_sent(
+            &mut self.theta_hat,
+            asked.as_slice(),
+            applied.as_slice(),
+            plant_saturated,
+        );
     }
 }

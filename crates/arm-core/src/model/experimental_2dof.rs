@@ -29,6 +29,10 @@ impl ArmModel<2, 4> for Experimental2Dof {
     fn param_names(&self) -> [&'static str; 4] {
         ["a1", "a2", "a3", "a4"]
     }
+    /// A1, a2 (diagonal of M); a3, a4 coupling terms of either sign.
+    fn nonnegative(&self) -> [bool; 4] {
+        [true, true, false, false]
+    }
     fn theta(&self) -> SVector<f64, 4> {
         SVector::<f64, 4>::from_column_slice(&self.a)
     }

@@ -35,6 +35,10 @@ impl ArmModel<2, 2> for LewisArm {
     fn param_names(&self) -> [&'static str; 2] {
         ["m1", "m2"]
     }
+    /// The two masses.
+    fn nonnegative(&self) -> [bool; 2] {
+        [true, true]
+    }
     fn theta(&self) -> SVector<f64, 2> {
         SVector::<f64, 2>::new(self.m1, self.m2)
     }

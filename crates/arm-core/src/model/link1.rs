@@ -30,6 +30,10 @@ impl ArmModel<1, 3> for Link1 {
     fn param_names(&self) -> [&'static str; 3] {
         ["I", "F", "mgd"]
     }
+    /// I and F; mgd may take either sign.
+    fn nonnegative(&self) -> [bool; 3] {
+        [true, true, false]
+    }
     fn theta(&self) -> SVector<f64, 3> {
         SVector::<f64, 3>::new(self.inertia, self.friction, self.mgd)
     }

@@ -31,6 +31,10 @@ pub trait ArmModel<const N: usize, const P: usize>: Clone + Send + 'static {
     fn kind(&self) -> &'static str;
     /// Names of the entries of theta, in order.
     fn param_names(&self) -> [&'static str; P];
+    /// Which entries of theta are physically non-negative (masses, inertias, friction): the
+    /// diagonal of a positive definite M needs them > 0. Adaptive laws project their estimates
+    /// onto theta_i >= 0 for these by default, and the estimate guard checks it.
+    fn nonnegative(&self) -> [bool; P];
     /// The parameter vector this instance evaluates its dynamics at.
     fn theta(&self) -> SVector<f64, P>;
     /// Evaluate the dynamics at another parameter vector (true values or an estimate).

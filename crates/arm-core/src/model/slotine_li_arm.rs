@@ -33,6 +33,10 @@ impl ArmModel<2, 4> for SlotineLiArm {
     fn param_names(&self) -> [&'static str; 4] {
         ["a1", "a2", "a3", "a4"]
     }
+    /// A1, a2 (inertias); a3, a4 carry cos/sin of the offset angle.
+    fn nonnegative(&self) -> [bool; 4] {
+        [true, true, false, false]
+    }
     fn theta(&self) -> SVector<f64, 4> {
         SVector::<f64, 4>::from_column_slice(&self.a)
     }
