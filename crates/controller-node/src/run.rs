@@ -299,6 +299,10 @@ impl<const N: usize> Controller<N> {
             self.period_ns as f64 * 1e-9,
             wake_ns,
         );
+        if let Some(o) = &law_out {
+            // Saturation-aware adaptation: the law learns what went out (see ControlLaw::saturated).
+            self.law.saturated(&o.tau, &tau, js.flags & msgs::state_flags::TORQUE_SATURATED != 0);
+        }
         self.clipped = clipped;
         let out = LawOutput {
             tau,
