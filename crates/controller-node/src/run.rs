@@ -301,7 +301,8 @@ impl<const N: usize> Controller<N> {
         );
         if let Some(o) = &law_out {
             // Saturation-aware adaptation: the law learns what went out (see ControlLaw::saturated).
-            self.law.saturated(&o.tau, &tau, js.flags & msgs::state_flags::TORQUE_SATURATED != 0);
+            self.law
+                .saturated(&o.tau, &tau, js.flags & msgs::state_flags::TORQUE_SATURATED != 0);
         }
         self.clipped = clipped;
         let out = LawOutput {
