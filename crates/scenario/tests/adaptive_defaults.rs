@@ -105,7 +105,7 @@ impl ModelVisitor for Adapts<'_> {
 }
 
 #[test]
-fn no_shipped_scenario_trips_the_default_estimate_guard() {
+fn the_default_estimate_guard_trips_only_on_the_shipped_wind_up() {
     for path in scenario::files::shipped(&config()).unwrap() {
         let s = scenario::load(&path).unwrap();
         if !s.dispatch(Adapts(&s)) {
@@ -117,6 +117,14 @@ fn no_shipped_scenario_trips_the_default_estimate_guard() {
             path.display(),
             s.controller.law.name()
         );
-        assert!(!tripped, "{}: the default guard tripped", path.display());
+        // The shipped runs without the saturation scheme exist to show the wind-up the guard stops.
+        let winds_up = s.controller.on_saturation == OnSaturation::Off;
+        assert_eq!(
+            tripped,
+            winds_up,
+            "{}: the default guard {} trip",
+            path.display(),
+            if winds_up { "did not" } else { "did" }
+        );
     }
 }
