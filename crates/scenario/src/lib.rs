@@ -6,6 +6,7 @@ mod build;
 mod error;
 pub mod files;
 pub mod laws;
+mod locate;
 mod raw;
 mod table;
 pub use table::Row as TableRow;
@@ -300,21 +301,131 @@ impl Scenario {
 
 /// Read and validate a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+    let bytes = std::fs::read(path).map_err(|e| ConfigError {
         file: path.to_path_buf(),
         line: 0,
         column: 0,
         key: String::new(),
         reason: format!("cannot read scenario file: {e}"),
     })?;
-    parse(path, &text)
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        // Located at the first bad byte, under the key being written there.
+        let good = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default();
+        let bad = bytes[e.valid_up_to()];
+        let src = Source {
+            file: path,
+            text: good,
+            doc: None,
+        };
+        let key = locate::key_at_line(good, good.len());
+        src.error(
+            Some(good.len()..good.len()),
+            &key,
+            format!("invalid UTF-8 (byte 0x{bad:02x}): a scenario file is UTF-8 text"),
+        )
+    })?;
+    parse(path, text)
 }
 
 /// Validate scenario text; `path` is used for messages and the default name.
 pub fn parse(path: &Path, text: &str) -> Result<Scenario, ConfigError> {
-    let src = Source { file: path, text };
-    let raw: RawScenario = toml::from_str(text).map_err(|e| src.error(e.span(), "", e.message().trim().to_string()))?;
+    // The document first, for the span of every key: syntax errors are located from the text,
+    // type errors of the deserializer by their span in the document.
+    let doc = toml::de::DeTable::parse(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let src = Source {
+            file: path,
+            text,
+            doc: None,
+        };
+        src.error(
+            Some(span.clone()),
+            &locate::key_at_line(text, span.start),
+            e.message().trim(),
+        )
+    })?;
+    let src = Source {
+        file: path,
+        text,
+        doc: Some(&doc),
+    };
+    let raw: RawScenario = toml::from_str(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let message = e.message().trim();
+        let mut key = locate::key_at(&doc, &span);
+        // A missing field is reported at its table: name the field in the path.
+        if let Some(field) = message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.strip_suffix('`'))
+        {
+            key = table_key(&doc, &span);
+            key = if key.is_empty() {
+                field.to_string()
+            } else {
+                format!("{key}.{field}")
+            };
+        }
+        src.error(Some(span), &key, message)
+    })?;
     Validator { src }.scenario(raw)
+}
+
+/// The path of the table whose span is exactly `span` (a missing field is reported there), the
+/// root if none is.
+fn table_key(doc: &locate::Doc<'_>, span: &std::ops::Range<usize>) -> String {
+    let key = locate::key_at(doc, span);
+    if locate::span_of(doc, &key) == *span {
+        key
+    } else {
+        String::new()
+    }
+}
+
+/// Longest scenario name, in characters.
+pub const NAME_MAX: usize = 64;
+
+/// Why `name` cannot name a run directory, if it cannot: it must be a plain file name
+/// (`[A-Za-z0-9_.-]`, at most `NAME_MAX` characters, not starting with '.'), so that
+/// `out/<name>-<mode>` stays inside `out/`.
+pub fn name_defect(name: &str) -> Option<String> {
+    let rule = "a name is 1 to 64 of A-Z a-z 0-9 _ . - and does not start with '.'";
+    if name.is_empty() || name.chars().count() > NAME_MAX {
+        return Some(format!("{rule}; got {} characters", name.chars().count()));
+    }
+    if name.starts_with('.') {
+        return Some(format!("{rule}; got {name:?}"));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-')))
+    {
+        return Some(format!("{rule}; got {name:?} (character {c:?})"));
+    }
+    None
+}
+
+/// The name of a scenario without `name`: the file's stem, made a valid name.
+fn default_name(file: &Path) -> String {
+    let stem = file
+        .file_stem()
+        .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+    let clean: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(NAME_MAX)
+        .collect();
+    let clean = clean.trim_start_matches('.');
+    if clean.is_empty() {
+        "scenario".into()
+    } else {
+        clean.to_string()
+    }
 }
 
 struct Validator<'a> {
@@ -474,12 +585,11 @@ impl Validator<'_> {
 
     fn scenario(&self, raw: RawScenario) -> R<Scenario> {
         let name = match raw.name {
-            Some(n) => n,
-            None => self
-                .src
-                .file
-                .file_stem()
-                .map_or("scenario".into(), |s| s.to_string_lossy().into_owned()),
+            Some(n) => match name_defect(n.get_ref()) {
+                None => n.into_inner(),
+                Some(why) => return self.err(Some(n.span()), "name", why),
+            },
+            None => default_name(self.src.file),
         };
         let rate_span = raw.run.rate_hz.as_ref().map(|r| r.span());
         let rate_hz = self.positive(raw.run.rate_hz, "run.rate_hz", 1000.0)?;
@@ -1058,16 +1168,8 @@ impl Validator<'_> {
                     return self.err(None, "trajectory.file", "missing: table needs a CSV file");
                 };
                 let path = self.src.file.parent().unwrap_or(Path::new(".")).join(f.get_ref());
-                let samples = table::read(&path, n).map_err(|e| {
-                    let (line, column) = self.src.line_col(f.span().start);
-                    ConfigError {
-                        file: self.src.file.to_path_buf(),
-                        line,
-                        column,
-                        key: "trajectory.file".into(),
-                        reason: e,
-                    }
-                })?;
+                let samples =
+                    table::read(&path, n).map_err(|e| self.src.error(Some(f.span()), "trajectory.file", e))?;
                 TrajectorySpec::Table { file: path, samples }
             }
             _ => {

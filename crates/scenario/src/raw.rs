@@ -8,7 +8,8 @@ use toml::Spanned;
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawScenario {
-    pub name: Option<String>,
+    /// Names the run directory (`out/<name>-<mode>`): validated as a file name.
+    pub name: Option<Spanned<String>>,
     pub description: Option<String>,
     #[serde(default)]
     pub run: RawRun,
@@ -86,14 +87,43 @@ pub struct RawPlant {
 }
 
 /// A gain or limit: one number for every joint (or parameter), or one per joint.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(
-    untagged,
-    expecting = "a number, or an array of numbers (one per joint or parameter)"
-)]
+#[derive(Debug, Clone)]
 pub enum Gain {
     Scalar(f64),
     PerAxis(Vec<f64>),
+}
+
+const GAIN_EXPECTED: &str = "a number, or an array of numbers (one per joint or parameter)";
+
+/// By hand rather than `untagged`, so that a wrong type is named ("invalid type: map, expected
+/// a number, ...") like every other type error.
+impl<'de> Deserialize<'de> for Gain {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Gain;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(GAIN_EXPECTED)
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Gain, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Gain::PerAxis(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Deserialize)]

@@ -305,3 +305,17 @@ fn safety_and_watchdog_keys_are_validated() {
     let e = err_of(&w("watchdog_damping = 2.0"));
     assert_eq!(e.key, "plant.watchdog_damping", "{e}");
 }
+
+#[test]
+fn a_name_must_be_a_plain_file_name_and_the_default_is_made_one() {
+    for bad in ["../../ESCAPED", ".hidden", "a/b", "a b", "", &"n".repeat(65)] {
+        let e = err_of(&GOOD.replace("name = \"t\"", &format!("name = {bad:?}")));
+        assert_eq!((e.key.as_str(), e.line), ("name", 2), "{bad:?}: {e}");
+    }
+    let ok = parse_str(&GOOD.replace("name = \"t\"", "name = \"lewis_v1.2-b\"")).unwrap();
+    assert_eq!(ok.name, "lewis_v1.2-b");
+    let unnamed = GOOD.replace("name = \"t\"\n", "");
+    let s = parse(Path::new("dir/..my run (2).toml"), &unnamed).unwrap();
+    assert_eq!(s.name, "my_run__2_");
+    assert!(name_defect(&s.name).is_none());
+}

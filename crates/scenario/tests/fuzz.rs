@@ -44,22 +44,27 @@ fn cases(n: u32) -> ProptestConfig {
     }
 }
 
-/// The error, if any, is non-empty and located inside the text; `Display` starts with
-/// `file:line:` when located.
+/// The error, if any, is non-empty and located inside the text: `Display` starts with
+/// `file:line:col: ` and, when a key is named, `key: `; every echoed key is capped.
 fn check_error(path: &Path, text: &str, e: &ConfigError) -> Result<(), TestCaseError> {
-    prop_assert!(!e.key.is_empty() || !e.reason.trim().is_empty(), "empty error: {e:?}");
+    prop_assert!(!e.reason.trim().is_empty(), "empty reason: {e:?}");
     prop_assert_eq!(&e.file, path);
-    if e.line > 0 {
-        let shown = e.to_string();
-        let prefix = format!("{}:{}:", path.display(), e.line);
-        prop_assert!(shown.starts_with(&prefix), "{shown:?} does not start with {prefix:?}");
-        prop_assert!(e.column >= 1, "{e}");
-        prop_assert!(
-            e.line <= text.lines().count() + 1,
-            "line {} past the end of the text: {e}",
-            e.line
-        );
+    prop_assert!(e.line >= 1 && e.column >= 1, "not located: {e}");
+    let shown = e.to_string();
+    let mut prefix = format!("{}:{}:{}: ", path.display(), e.line, e.column);
+    if !e.key.is_empty() {
+        prefix = format!("{prefix}{}: ", e.key);
     }
+    prop_assert!(shown.starts_with(&prefix), "{shown:?} does not start with {prefix:?}");
+    prop_assert!(
+        e.line <= text.lines().count() + 1,
+        "line {} past the end of the text: {e}",
+        e.line
+    );
+    prop_assert!(
+        e.key.split('.').all(|k| k.chars().count() <= 2 + 65),
+        "uncapped key: {e}"
+    );
     Ok(())
 }
 

@@ -80,13 +80,11 @@ kind = "hold"
 q = [0.5, -0.3]
 "#;
 
-/// Where the error must point.
+/// Where the error must point: every error is located, a missing key at the table it belongs in.
 #[derive(Debug, Clone, Copy)]
 enum At {
     /// The (unique) line of the edited text that contains this marker.
     Line(&'static str),
-    /// No location (line 0): a missing key or a cross-key rule.
-    Nowhere,
 }
 
 struct Case {
@@ -120,7 +118,7 @@ const fn case(
     }
 }
 
-use At::{Line, Nowhere};
+use At::Line;
 
 const SINUSOID_BLOCK: &str = "kind = \"sinusoid\"
 amplitude = [1.0, 1.0]
@@ -131,35 +129,44 @@ offset = [0.0, 0.0]
 
 #[rustfmt::skip]
 const CASES: &[Case] = &[
-    // --- TOML syntax and structure (reported by the deserializer: no key, but located) ---
-    case("syntax: unclosed table header", ADAPTIVE, "[plant]", "[plant", "", Line("[plant"), "unclosed table, expected `]`"),
-    case("duplicate key", ADAPTIVE, "rate_hz = 1000", "rate_hz = 1000\nrate_hz = 500 # dup", "", Line("# dup"), "duplicate key"),
+    // --- TOML syntax and structure (reported by the parser or the deserializer, located by key) ---
+    case("syntax: unclosed table header", ADAPTIVE, "[plant]", "[plant", "plant", Line("[plant"), "unclosed table, expected `]`"),
+    case("duplicate key", ADAPTIVE, "rate_hz = 1000", "rate_hz = 1000\nrate_hz = 500 # dup", "run.rate_hz", Line("# dup"), "duplicate key"),
     // --- unknown keys in every section ---
-    case("unknown top-level key", ADAPTIVE, "name = \"base\"", "name = \"base\"\ncolour = \"red\"", "", Line("colour"), "unknown field `colour`"),
-    case("unknown top-level table", ADAPTIVE, "[realtime]", "[realtim]", "", Line("[realtim]"), "unknown field `realtim`"),
-    case("unknown key in [run]", ADAPTIVE, "duration_s = 2", "duration_s = 2\nrate_khz = 1", "", Line("rate_khz"), "unknown field `rate_khz`"),
-    case("unknown key in [arm]", ADAPTIVE, "gravity = 9.8", "gravity = 9.8\na3 = 1.0", "", Line("a3 = 1.0"), "unknown field `a3`"),
-    case("unknown key in [plant]", ADAPTIVE, "substeps = 4", "substeps = 4\nfriction = 0.1", "", Line("friction"), "unknown field `friction`"),
-    case("unknown key in [controller]", ADAPTIVE, "kd = 20.0", "kd = 20.0\nkdd = 1.0", "", Line("kdd"), "unknown field `kdd`"),
-    case("unknown key in [trajectory]", ADAPTIVE, "offset = [0.0, 0.0]", "offset = [0.0, 0.0]\nfrequency = 1.0", "", Line("frequency"), "unknown field `frequency`"),
-    case("unknown key in [realtime]", ADAPTIVE, "clock = \"timer\"", "clock = \"timer\"\npriority = 80", "", Line("priority"), "unknown field `priority`"),
-    case("unknown key in [conditions]", ADAPTIVE, "seed = 7", "seed = 7\nnoise_tau_std = 0.1", "", Line("noise_tau_std"), "unknown field `noise_tau_std`"),
-    case("unknown key in parameter_change", ADAPTIVE, "at_s = 1.0,", "at_s = 1.0, when = 2,", "", Line("when = 2"), "unknown field `when`"),
+    case("unknown top-level key", ADAPTIVE, "name = \"base\"", "name = \"base\"\ncolour = \"red\"", "colour", Line("colour"), "unknown field `colour`"),
+    case("unknown top-level table", ADAPTIVE, "[realtime]", "[realtim]", "realtim", Line("[realtim]"), "unknown field `realtim`"),
+    case("unknown key in [run]", ADAPTIVE, "duration_s = 2", "duration_s = 2\nrate_khz = 1", "run.rate_khz", Line("rate_khz"), "unknown field `rate_khz`"),
+    case("unknown key in [arm]", ADAPTIVE, "gravity = 9.8", "gravity = 9.8\na3 = 1.0", "arm.a3", Line("a3 = 1.0"), "unknown field `a3`"),
+    case("unknown key in [plant]", ADAPTIVE, "substeps = 4", "substeps = 4\nfriction = 0.1", "plant.friction", Line("friction"), "unknown field `friction`"),
+    case("unknown key in [controller]", ADAPTIVE, "kd = 20.0", "kd = 20.0\nkdd = 1.0", "controller.kdd", Line("kdd"), "unknown field `kdd`"),
+    case("unknown key in [trajectory]", ADAPTIVE, "offset = [0.0, 0.0]", "offset = [0.0, 0.0]\nfrequency = 1.0", "trajectory.frequency", Line("frequency"), "unknown field `frequency`"),
+    case("unknown key in [realtime]", ADAPTIVE, "clock = \"timer\"", "clock = \"timer\"\npriority = 80", "realtime.priority", Line("priority"), "unknown field `priority`"),
+    case("unknown key in [conditions]", ADAPTIVE, "seed = 7", "seed = 7\nnoise_tau_std = 0.1", "conditions.noise_tau_std", Line("noise_tau_std"), "unknown field `noise_tau_std`"),
+    case("unknown key in parameter_change", ADAPTIVE, "at_s = 1.0,", "at_s = 1.0, when = 2,", "conditions.parameter_change.when", Line("when = 2"), "unknown field `when`"),
     // --- wrong types ---
-    case("string for a number", ADAPTIVE, "duration_s = 2", "duration_s = \"2\"", "", Line("duration_s"), "invalid type: string"),
-    case("array for a scalar", ADAPTIVE, "rate_hz = 1000", "rate_hz = [1000]", "", Line("rate_hz = [1000]"), "invalid type: sequence"),
-    case("string for an integer", ADAPTIVE, "substeps = 4", "substeps = \"four\"", "", Line("substeps"), "invalid type: string"),
-    case("float for an integer", ADAPTIVE, "substeps = 4", "substeps = 4.5", "", Line("substeps"), "invalid type: floating point"),
-    case("number for the arm name", ADAPTIVE, "model = \"lewis\"", "model = 3", "", Line("model = 3"), "invalid type: integer"),
-    case("string for a gain", ADAPTIVE, "kd = 20.0", "kd = \"20\"", "", Line("kd = \"20\""), "a number, or an array of numbers"),
+    case("string for a number", ADAPTIVE, "duration_s = 2", "duration_s = \"2\"", "run.duration_s", Line("duration_s"), "invalid type: string"),
+    case("array for a scalar", ADAPTIVE, "rate_hz = 1000", "rate_hz = [1000]", "run.rate_hz", Line("rate_hz = [1000]"), "invalid type: sequence"),
+    case("string for an integer", ADAPTIVE, "substeps = 4", "substeps = \"four\"", "plant.substeps", Line("substeps"), "invalid type: string"),
+    case("float for an integer", ADAPTIVE, "substeps = 4", "substeps = 4.5", "plant.substeps", Line("substeps"), "invalid type: floating point"),
+    case("number for the arm name", ADAPTIVE, "model = \"lewis\"", "model = 3", "arm.model", Line("model = 3"), "invalid type: integer"),
+    case("string for a gain", ADAPTIVE, "kd = 20.0", "kd = \"20\"", "controller.kd", Line("kd = \"20\""), "a number, or an array of numbers"),
+    case("inline table for a gain", ADAPTIVE, "kd = 20.0", "kd = { value = 20.0 }", "controller.kd", Line("kd = {"), "invalid type: map, expected a number, or an array of numbers"),
+    case("array for the law", ADAPTIVE, "law = \"slotine_li\"", "law = [\"slotine_li\"]", "controller.law", Line("law = ["), "invalid type: sequence, expected a string"),
+    case("string in a vector", ADAPTIVE, "q0 = [0.0, 0.0]", "q0 = [0.0, \"0\"]", "plant.q0", Line("q0 ="), "invalid type: string"),
+    case("duplicate key in an inline table", ADAPTIVE, "m1 = 0.8, m2 = 2.3", "m1 = 0.8, m1 = 2.3", "plant.theta", Line("m1 = 0.8, m1"), "duplicate key"),
+    case("duplicate table", ADAPTIVE, "[realtime]", "[run] # again", "run", Line("# again"), "duplicate key"),
+    case("bad value syntax", ADAPTIVE, "kd = 20.0", "kd = 20.0.0", "controller.kd", Line("kd = 20.0.0"), "invalid"),
+    case("name escapes out/", ADAPTIVE, "name = \"base\"", "name = \"../../ESCAPED\"", "name", Line("ESCAPED"), "does not start with '.'"),
+    case("name with a slash", ADAPTIVE, "name = \"base\"", "name = \"a/b\"", "name", Line("a/b"), "character '/'"),
+    case("empty name", ADAPTIVE, "name = \"base\"", "name = \"\"", "name", Line("name = \"\""), "got 0 characters"),
     case("array for a scalar-only gain", ADAPTIVE, "gamma = 10.0", "gamma = 10.0\nsigma = [0.1, 0.1]", "controller.sigma", Line("sigma"), "must be a single number"),
     // --- missing required keys ---
-    case("missing arm.model", ADAPTIVE, "model = \"lewis\"\n", "", "", Line("[arm]"), "missing field `model`"),
-    case("missing [arm]", ADAPTIVE, "[arm]\nmodel = \"lewis\"\na1 = 1.0\na2 = 1.0\ngravity = 9.8\n", "", "", Line("name = \"base\""), "missing field `arm`"),
-    case("missing controller.law", ADAPTIVE, "law = \"slotine_li\"\n", "", "", Line("[controller]"), "missing field `law`"),
-    case("missing controller.theta", ADAPTIVE, "theta = { m1 = 0.0, m2 = 0.0 }\n", "", "controller.theta", Nowhere, "missing"),
-    case("missing gain gamma", ADAPTIVE, "gamma = 10.0\n", "", "controller.gamma", Nowhere, "missing: law slotine_li needs gamma"),
-    case("missing gain ki (PID)", PID, "ki = 200.0\n", "", "controller.ki", Nowhere, "missing: law computed_torque_pid needs ki"),
+    case("missing arm.model", ADAPTIVE, "model = \"lewis\"\n", "", "arm.model", Line("[arm]"), "missing field `model`"),
+    case("missing [arm]", ADAPTIVE, "[arm]\nmodel = \"lewis\"\na1 = 1.0\na2 = 1.0\ngravity = 9.8\n", "", "arm", Line("name = \"base\""), "missing field `arm`"),
+    case("missing controller.law", ADAPTIVE, "law = \"slotine_li\"\n", "", "controller.law", Line("[controller]"), "missing field `law`"),
+    case("missing controller.theta", ADAPTIVE, "theta = { m1 = 0.0, m2 = 0.0 }\n", "", "controller.theta", Line("[controller]"), "missing"),
+    case("missing gain gamma", ADAPTIVE, "gamma = 10.0\n", "", "controller.gamma", Line("[controller]"), "missing: law slotine_li needs gamma"),
+    case("missing gain ki (PID)", PID, "ki = 200.0\n", "", "controller.ki", Line("[controller]"), "missing: law computed_torque_pid needs ki"),
     case("missing plant parameter", ADAPTIVE, "theta = { m1 = 0.8, m2 = 2.3 }", "theta = { m1 = 0.8 }", "plant.theta", Line("theta = { m1 = 0.8 }"), "missing parameter(s) m2"),
     // --- gains: positive definite ---
     case("negative kd", ADAPTIVE, "kd = 20.0", "kd = -20.0", "controller.kd", Line("kd = -20.0"), "positive definite"),
@@ -181,7 +188,6 @@ const CASES: &[Case] = &[
     case("rate zero", ADAPTIVE, "rate_hz = 1000", "rate_hz = 0", "run.rate_hz", Line("rate_hz = 0"), "must be a finite number > 0"),
     case("rate too high", ADAPTIVE, "rate_hz = 1000", "rate_hz = 200000", "run.rate_hz", Line("rate_hz = 200000"), "above the supported"),
     case("rate infinite", ADAPTIVE, "rate_hz = 1000", "rate_hz = inf", "run.rate_hz", Line("rate_hz = inf"), "finite number > 0"),
-    // Parser gap: the value has a span but the error is not located (line 0).
     case("status rate above rate", ADAPTIVE, "status_rate_hz = 50", "status_rate_hz = 5000", "run.status_rate_hz", Line("status_rate_hz"), "exceeds run.rate_hz"),
     case("duration zero", ADAPTIVE, "duration_s = 2", "duration_s = 0", "run.duration_s", Line("duration_s"), "> 0"),
     // --- [plant] ---
@@ -204,16 +210,16 @@ const CASES: &[Case] = &[
     case("bounds of one entry", ADAPTIVE, "m1 = [0.0, 5.0]", "m1 = [0.0]", "controller.bounds.m1", Line("bounds"), "[lower, upper]"),
     case("bounds exclude the estimate", ADAPTIVE, "m2 = [0.0, 10.0]", "m2 = [1.0, 10.0]", "controller.bounds.m2", Line("bounds"), "lies outside [1, 10]"),
     case("bounds on a non-adaptive law", PID, "integral_limit = 0.05", "integral_limit = 0.05\nbounds = { m1 = [0.0, 1.0] }", "controller.bounds", Line("bounds"), "does not adapt parameters"),
-    // A cross-key rule: not located (line 0), although it could point at ki.
-    case("PID ki >= kp kd", PID, "ki = 200.0", "ki = 2000.0", "controller.ki", Nowhere, "must be < K_p K_d = 2000"),
+    // A cross-key rule: located at the key the rule names.
+    case("PID ki >= kp kd", PID, "ki = 200.0", "ki = 2000.0", "controller.ki", Line("ki = 2000.0"), "must be < K_p K_d = 2000"),
     // --- [trajectory] ---
     case("unknown trajectory kind", ADAPTIVE, "kind = \"sinusoid\"", "kind = \"zigzag\"", "trajectory.kind", Line("zigzag"), "unknown trajectory \"zigzag\""),
     case("trajectory key not used by the kind", ADAPTIVE, "kind = \"sinusoid\"", "kind = \"hold\"", "trajectory.amplitude", Line("amplitude"), "is not used by trajectory kind hold"),
     case("trajectory vector too short", ADAPTIVE, "amplitude = [1.0, 1.0]", "amplitude = [1.0]", "trajectory.amplitude", Line("amplitude"), "needs 2 entries"),
-    case("minimum_jerk without move_s", ADAPTIVE, SINUSOID_BLOCK, "kind = \"minimum_jerk\"\nq_from = [0.0, 0.0]\nq_to = [1.0, 1.0]\n", "trajectory.move_s", Nowhere, "missing"),
+    case("minimum_jerk without move_s", ADAPTIVE, SINUSOID_BLOCK, "kind = \"minimum_jerk\"\nq_from = [0.0, 0.0]\nq_to = [1.0, 1.0]\n", "trajectory.move_s", Line("[trajectory]"), "missing"),
     case("square_accel period zero", PID, "kind = \"hold\"\nq = [0.5, -0.3]", "kind = \"square_accel\"\namplitude = [1.0, 1.0]\nperiod_s = [2.0, 0.0]", "trajectory.period_s", Line("period_s"), "periods must be > 0"),
     case("table CSV missing file", ADAPTIVE, SINUSOID_BLOCK, "kind = \"table\"\nfile = \"no-such-file.csv\"\n", "trajectory.file", Line("no-such-file.csv"), "cannot read"),
-    case("table without file", ADAPTIVE, SINUSOID_BLOCK, "kind = \"table\"\n", "trajectory.file", Nowhere, "missing: table needs a CSV file"),
+    case("table without file", ADAPTIVE, SINUSOID_BLOCK, "kind = \"table\"\n", "trajectory.file", Line("[trajectory]"), "missing: table needs a CSV file"),
     // --- [realtime] ---
     case("unknown clock", ADAPTIVE, "clock = \"timer\"", "clock = \"wall\"", "realtime.clock", Line("clock"), "unknown clock \"wall\""),
     case("FIFO priority out of range", ADAPTIVE, "clock = \"timer\"", "clock = \"timer\"\nfifo_priority = 100", "realtime.fifo_priority", Line("fifo_priority"), "1..=99"),
@@ -285,7 +291,6 @@ fn malformed_scenarios_give_the_expected_error() {
                     continue;
                 }
             },
-            At::Nowhere => 0,
         };
         let display = e.to_string();
         if std::env::var_os("MALFORMED_PRINT").is_some() {
@@ -304,14 +309,10 @@ fn malformed_scenarios_give_the_expected_error() {
         if e.reason.trim().is_empty() {
             wrong.push("empty reason".into());
         }
-        if e.line > 0 {
-            let prefix = format!("{}:{}:", e.file.display(), e.line);
-            if !display.starts_with(&prefix) || e.column == 0 {
-                wrong.push(format!("Display does not start with {prefix:?} (column {})", e.column));
-            }
-        }
-        if !c.key.is_empty() && !display.contains(c.key) {
-            wrong.push("Display does not name the key".into());
+        // file:line:col: key.path: reason, always.
+        let prefix = format!("{}:{}:{}: {}: ", e.file.display(), e.line, e.column, c.key);
+        if !display.starts_with(&prefix) || e.column == 0 || c.key.is_empty() {
+            wrong.push(format!("Display does not start with {prefix:?}"));
         }
         if !wrong.is_empty() {
             failures.push(format!(
@@ -355,4 +356,52 @@ fn status_rate_error_is_located() {
     let text = ADAPTIVE.replace("status_rate_hz = 50", "status_rate_hz = 5000");
     let e = parse_case(&text).unwrap_err();
     assert_eq!(e.line, line_of(&text, "status_rate_hz").unwrap(), "{e}");
+}
+
+#[test]
+fn invalid_utf8_is_located_at_the_first_bad_byte() {
+    let text = ADAPTIVE.replacen("malformed-scenario base", "caf\u{e9} base", 1);
+    let mut bytes = text.into_bytes();
+    // "café" with its é cut to a lone lead byte, then a stray continuation byte.
+    let at = bytes.windows(2).position(|w| w == [0xc3, 0xa9]).unwrap();
+    bytes[at + 1] = b'!';
+    let path = std::env::temp_dir().join(format!("scenario-utf8-{}.toml", std::process::id()));
+    std::fs::write(&path, &bytes).unwrap();
+    let e = scenario::load(&path).unwrap_err();
+    let _ = std::fs::remove_file(&path);
+    // Line 2 (`description = "caf…`), column of the bad byte in characters.
+    let col = "description = \"caf".chars().count() + 1;
+    assert_eq!((e.line, e.column), (2, col), "{e}");
+    assert_eq!(e.key, "description", "{e}");
+    assert!(e.reason.contains("invalid UTF-8 (byte 0xc3)"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with(&format!("{}:2:{col}: description: ", path.display())),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_huge_key_or_value_is_not_echoed_in_full() {
+    let huge = "k".repeat(1 << 20);
+    for (from, to, key_start) in [
+        ("duration_s = 2", format!("duration_s = 2\n{huge} = 1"), "run.kkk"),
+        ("law = \"slotine_li\"", format!("law = \"{huge}\""), "controller.law"),
+        (
+            "m1 = 0.0, m2 = 0.0",
+            format!("m1 = 0.0, {huge} = 0.0"),
+            "controller.theta.kkk",
+        ),
+        ("name = \"base\"", format!("name = \"{huge}\""), "name"),
+    ] {
+        let e = parse_case(&ADAPTIVE.replacen(from, &to, 1)).unwrap_err();
+        let shown = e.to_string();
+        assert!(shown.len() < 1500, "{} bytes echoed for {key_start}", shown.len());
+        assert!(
+            e.key.starts_with(key_start) && e.line > 0,
+            "{}",
+            &shown[..200.min(shown.len())]
+        );
+        assert!(!shown.contains(&huge[..66]), "echoed beyond 65 characters: {shown}");
+    }
 }
