@@ -11,16 +11,11 @@ pub const EXIT_RUNTIME: u8 = 1;
 /// Exit code for bad input: configuration or command line.
 pub const EXIT_CONFIG: u8 = 2;
 
-/// Log to stderr, `info` by default, overridable with `RUST_LOG`.
+/// Log to stderr as `component` (the tag of every line), `info` by default, overridable with
+/// `RUST_LOG`; colour only on a terminal without `NO_COLOR`; repeated lines collapsed. See
+/// [`crate::logging`].
 pub fn init_logging(component: &'static str) {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .try_init();
-    tracing::debug!(component, "logging initialised");
+    crate::logging::init(component);
 }
 
 /// A flag set by SIGINT, SIGTERM or SIGHUP. The loops poll it; nothing else happens in the
@@ -58,9 +53,23 @@ pub fn positive_seconds(s: &str) -> Result<f64, String> {
     }
 }
 
+/// Command-line parser for `--instance`: a valid instance name (clap reports a bad one with exit
+/// code 2, like every other input error, before anything starts).
+pub fn instance_name(s: &str) -> Result<String, String> {
+    msgs::names::validate_instance(s).map(|()| s.to_string())
+}
+
+/// The exit code for bad input, after `component: why` on stderr.
+pub fn bad_input(component: &str, why: impl std::fmt::Display) -> std::process::ExitCode {
+    crate::logging::flush();
+    eprintln!("{component}: {why}");
+    std::process::ExitCode::from(EXIT_CONFIG)
+}
+
 /// The stop flag, or the exit code for a process that cannot install its signal handler.
 pub fn stop_flag_or_exit(component: &str) -> Result<StopFlag, std::process::ExitCode> {
     StopFlag::install().map_err(|e| {
+        crate::logging::flush();
         eprintln!("{component}: cannot install signal handler: {e}");
         std::process::ExitCode::from(EXIT_RUNTIME)
     })
@@ -74,6 +83,7 @@ pub fn finish<T: std::fmt::Display>(component: &str, result: anyhow::Result<T>) 
             std::process::ExitCode::from(EXIT_OK)
         }
         Err(e) => {
+            crate::logging::flush();
             eprintln!("{component}: {e:#}");
             std::process::ExitCode::from(EXIT_RUNTIME)
         }
@@ -89,6 +99,17 @@ mod tests {
         assert_eq!(positive_seconds("2.5"), Ok(2.5));
         for bad in ["0", "-1", "inf", "NaN", "x"] {
             assert!(positive_seconds(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn instance_names_are_checked_at_parse_time() {
+        assert_eq!(instance_name("lab-1.a_b").as_deref(), Ok("lab-1.a_b"));
+        for bad in ["", "a/b", ".x", "a b", &"x".repeat(65)] {
+            assert!(
+                instance_name(bad).unwrap_err().contains("invalid instance name"),
+                "{bad:?}"
+            );
         }
     }
 }
