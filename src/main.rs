@@ -14,6 +14,8 @@ use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
 #[command(
+    version,
+    propagate_version = true,
     name = "armctl",
     about = "Real-time arm control over shared memory: launcher and tools"
 )]
@@ -39,6 +41,7 @@ enum Cmd {
     /// Validate scenario files without running them.
     Check {
         /// Scenario files (TOML).
+        #[arg(required = true)]
         files: Vec<PathBuf>,
     },
     /// Check a running plant or hardware bridge against the wire contract (docs/WIRE.md); exits
@@ -71,6 +74,9 @@ fn main() -> ExitCode {
         }
     }
     let cli = Cli::parse();
+    if let Err(why) = bad_input(&cli.cmd) {
+        return transport::process::bad_input("armctl", why);
+    }
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
         Cmd::Compare(args) => compare::run(args),
@@ -98,7 +104,7 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            ExitCode::from(if ok { 0 } else { transport_exit_config() })
+            ExitCode::from(if ok { 0 } else { transport::process::EXIT_CONFIG })
         }
         Cmd::Report { dir } => match report::load_and_render(&dir) {
             Ok(text) => {
@@ -110,6 +116,36 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         },
+    }
+}
+
+/// Bad input to a subcommand that its own code would only find after starting processes (and
+/// report as a runtime fault): an instance name, a scenario, a duration. Exit code 2, like a bad
+/// flag.
+fn bad_input(cmd: &Cmd) -> Result<(), String> {
+    let valid = |p: &std::path::Path| scenario::load(p).map(|_| ()).map_err(|e| e.to_string());
+    match cmd {
+        Cmd::Run(a) => match &a.instance {
+            Some(i) => msgs::names::validate_instance(i),
+            None => Ok(()),
+        },
+        Cmd::Soak(a) => {
+            if !(a.minutes.is_finite() && a.minutes > 0.0) {
+                return Err(format!("--minutes must be a finite number > 0, got {}", a.minutes));
+            }
+            valid(&a.scenario)
+        }
+        Cmd::Bench(b) => match b {
+            bench::BenchCmd::Compute { files, .. } => scenario::files::expand(files)?.iter().try_for_each(|f| valid(f)),
+            bench::BenchCmd::Ipc { scenario: s, .. }
+            | bench::BenchCmd::Loop { scenario: s, .. }
+            | bench::BenchCmd::Bridges { scenario: s, .. }
+            | bench::BenchCmd::Lockstep { scenario: s, .. } => valid(s),
+        },
+        Cmd::Report { dir } if !dir.join("summary.json").is_file() => {
+            Err(format!("{}: not a run directory (no summary.json)", dir.display()))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -143,8 +179,4 @@ fn laws_table() -> String {
         out.push_str(&format!("{:<32} {model}; {}{extra}\n", law.name(), list.join(", ")));
     }
     out
-}
-
-fn transport_exit_config() -> u8 {
-    transport::process::EXIT_CONFIG
 }

@@ -1,4 +1,6 @@
-//! Bad input is rejected before anything starts, with the file, line, key and reason, exit 2.
+//! Bad input is rejected before anything starts, with the file, line, key and reason, exit 2;
+//! every executable has the same exit codes, `--version`, and tagged log lines without colour
+//! when not on a terminal.
 
 mod common;
 use common::*;
@@ -50,6 +52,247 @@ fn unknown_key_is_rejected_with_file_and_line() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("bad.toml:") && err.contains("lamda"), "{err}");
+}
+
+const UDP_BRIDGE: &str = env!("CARGO_BIN_EXE_udp-bridge");
+const UDP_DEVICE: &str = env!("CARGO_BIN_EXE_udp-sim-device");
+
+/// An executable: binary, prefix arguments (`armctl <name>`), the other arguments it needs, and
+/// whether it takes `--instance` and `--config`.
+type Exe = (&'static str, Vec<&'static str>, Vec<&'static str>, bool, bool);
+
+/// Every executable, by its own name and as `armctl <name>`.
+fn executables() -> Vec<Exe> {
+    let udp = vec!["--device", "127.0.0.1:9", "--listen", "127.0.0.1:0"];
+    vec![
+        (CONTROLLER, vec![], vec![], true, true),
+        (ARMCTL, vec!["controller-node"], vec![], true, true),
+        (PLANT, vec![], vec![], true, true),
+        (ARMCTL, vec!["plant-sim-node"], vec![], true, true),
+        (MONITOR, vec![], vec![], true, false),
+        (ARMCTL, vec!["monitor"], vec![], true, false),
+        (SKELETON, vec![], vec![], true, false),
+        (ARMCTL, vec!["bridge-skeleton"], vec![], true, false),
+        (UDP_BRIDGE, vec![], udp.clone(), true, true),
+        (ARMCTL, vec!["udp-bridge"], udp, true, true),
+        (
+            UDP_DEVICE,
+            vec![],
+            vec!["--listen", "127.0.0.1:0", "--bridge", "127.0.0.1:9"],
+            false,
+            true,
+        ),
+        (ARMCTL, vec!["conformance"], vec![], true, false),
+    ]
+}
+
+/// One exit-code table (README, "Exit codes"): 0 ok, 1 runtime fault, 2 bad input, whichever
+/// executable gets the bad --instance, the missing scenario or the unknown flag.
+#[test]
+fn every_executable_exits_2_on_bad_input() {
+    let missing = "/nonexistent/scenario.toml";
+    let good = scenario("lewis_slotine_li.toml").to_str().unwrap().to_string();
+    let inst = instance("cli-codes");
+    let run = |bin: &str, args: &[String]| Command::new(bin).args(args).output().unwrap();
+    for (bin, prefix, rest, takes_instance, takes_config) in executables() {
+        let what = format!("{bin} {prefix:?}");
+        let with = |config: Option<&str>, instance: Option<&str>, extra: &[&str]| -> Vec<String> {
+            let mut v: Vec<String> = prefix.iter().chain(&rest).map(|s| s.to_string()).collect();
+            if let (true, Some(c)) = (takes_config, config) {
+                v.extend(["--config".to_string(), c.to_string()]);
+            }
+            if let (true, Some(i)) = (takes_instance, instance) {
+                v.extend(["--instance".to_string(), i.to_string()]);
+            }
+            v.extend(extra.iter().map(|s| s.to_string()));
+            v
+        };
+        if takes_instance {
+            let o = run(bin, &with(Some(&good), Some("a/b"), &[]));
+            assert_eq!(o.status.code(), Some(2), "{what} --instance a/b: {}", text(&o));
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(err.contains("invalid instance name"), "{what}: {}", text(&o));
+        }
+        if takes_config {
+            let o = run(bin, &with(Some(missing), Some(&inst), &[]));
+            assert_eq!(o.status.code(), Some(2), "{what} --config {missing}: {}", text(&o));
+            assert!(
+                String::from_utf8_lossy(&o.stderr).contains(missing),
+                "{what}: {}",
+                text(&o)
+            );
+        }
+        let o = run(bin, &with(Some(&good), Some(&inst), &["--no-such-flag"]));
+        assert_eq!(o.status.code(), Some(2), "{what} --no-such-flag: {}", text(&o));
+    }
+    // armctl's own subcommands.
+    let good = good.as_str();
+    for args in [
+        vec!["run", good, "--instance", "a/b"],
+        vec!["run", missing],
+        vec!["check", missing],
+        vec!["check"],
+        vec!["compare", missing],
+        vec!["soak", "--scenario", missing],
+        vec!["bench", "loop", "--scenario", missing],
+        vec!["report", "/nonexistent/run-dir"],
+        vec!["no-such-command"],
+    ] {
+        let o = Command::new(ARMCTL).args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "armctl {args:?}: {}", text(&o));
+    }
+    assert_no_leftovers(&inst);
+}
+
+#[test]
+fn every_executable_has_version() {
+    let mut names = vec![];
+    for (bin, prefix, _, _, _) in executables() {
+        let o = Command::new(bin).args(&prefix).arg("--version").output().unwrap();
+        assert!(o.status.success(), "{bin} {prefix:?}: {}", text(&o));
+        let out = String::from_utf8_lossy(&o.stdout).trim().to_string();
+        let (name, version) = out.split_once(' ').unwrap_or_else(|| panic!("{bin}: {out:?}"));
+        assert_eq!(version, env!("CARGO_PKG_VERSION"), "{bin} {prefix:?}");
+        names.push(name.to_string());
+    }
+    let o = Command::new(ARMCTL).arg("--version").output().unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).trim(),
+        format!("armctl {}", env!("CARGO_PKG_VERSION"))
+    );
+    assert!(
+        names.contains(&"controller-node".to_string()) && names.contains(&"udp-sim-device".to_string()),
+        "{names:?}"
+    );
+}
+
+/// A run with its stderr in a pipe (as in compare's run.log): every line carries the process it
+/// comes from, and none has a colour code.
+#[test]
+fn log_lines_are_tagged_and_plain_when_not_a_terminal() {
+    let out = out_dir("cli-logs");
+    let inst = instance("cli-logs");
+    let o = Command::new(ARMCTL)
+        .args([
+            "run",
+            scenario("lewis_slotine_li.toml").to_str().unwrap(),
+            "--lockstep",
+            "--duration",
+            "0.2",
+        ])
+        .args(["--no-monitor", "--instance", &inst, "--out", out.to_str().unwrap()])
+        .env_remove("NO_COLOR")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains('\x1b'), "colour codes in a pipe: {err}");
+    let tags = ["controller-node", "plant-sim-node", "monitor", "armctl"];
+    let mut seen = std::collections::BTreeSet::new();
+    for line in err.lines().filter(|l| !l.trim().is_empty()) {
+        // `<time> <LEVEL> <tag>: ...` (tracing) or `<tag>: ...` (a plain error line).
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let tag = tags
+            .iter()
+            .find(|t| words.get(2).is_some_and(|w| *w == format!("{t}:")) || line.starts_with(&format!("{t}: ")));
+        let tag = tag.unwrap_or_else(|| panic!("untagged log line: {line:?}\n{err}"));
+        seen.insert(*tag);
+    }
+    assert!(
+        seen.contains("controller-node") && seen.contains("plant-sim-node"),
+        "{seen:?}\n{err}"
+    );
+    assert_no_leftovers(&inst);
+}
+
+#[test]
+fn type_errors_name_the_key_and_bad_names_are_refused() {
+    // An inline table where a number is expected, and a law given as an array.
+    for (from, to, key, reason) in [
+        (
+            "kd = 20.0",
+            "kd = { value = 20.0 }",
+            "controller.kd",
+            "invalid type: map, expected a number",
+        ),
+        (
+            "law = \"slotine_li\"",
+            "law = [\"slotine_li\"]",
+            "controller.law",
+            "invalid type: sequence, expected a string",
+        ),
+        (
+            "lambda = 5.0",
+            "lambda = 5.0\nlambda = 6.0",
+            "controller.lambda",
+            "duplicate key",
+        ),
+    ] {
+        let p = bad_scenario("cli-types", from, to);
+        let line = std::fs::read_to_string(&p)
+            .unwrap()
+            .lines()
+            .collect::<Vec<_>>()
+            .iter()
+            .rposition(|l| l.starts_with(key.rsplit('.').next().unwrap()))
+            .unwrap()
+            + 1;
+        let o = Command::new(ARMCTL)
+            .args(["check", p.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        let want = format!("bad.toml:{line}:");
+        assert!(
+            err.contains(&want) && err.contains(&format!(": {key}: {reason}")),
+            "want {want} {key}: {reason}\n{err}"
+        );
+    }
+    // A name that would put the run directory outside out/: refused, nothing created.
+    let p = bad_scenario("cli-name", "name = \"lewis_slotine_li\"", "name = \"../../ESCAPED\"");
+    let cwd = out_dir("cli-name-cwd").join("a").join("b");
+    std::fs::create_dir_all(&cwd).unwrap();
+    let o = Command::new(ARMCTL)
+        .current_dir(&cwd)
+        .args([
+            "run",
+            p.to_str().unwrap(),
+            "--lockstep",
+            "--duration",
+            "0.1",
+            "--no-monitor",
+            "--instance",
+            &instance("cli-name"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains(": name: "), "{}", text(&o));
+    let escaped = cwd.join("out/../../ESCAPED-lockstep");
+    assert!(
+        !escaped.exists() && !cwd.join("../ESCAPED-lockstep").exists(),
+        "{}",
+        escaped.display()
+    );
+    // Invalid UTF-8: the line and column of the first bad byte.
+    let good = std::fs::read(scenario("lewis_slotine_li.toml")).unwrap();
+    let at = good.windows(4).position(|w| w == b"kd =").unwrap();
+    let mut bad = good.clone();
+    bad[at + 1] = 0xff;
+    let p = out_dir("cli-utf8").join("bad.toml");
+    std::fs::write(&p, &bad).unwrap();
+    let line = good[..at].iter().filter(|b| **b == b'\n').count() + 1;
+    let o = Command::new(ARMCTL)
+        .args(["check", p.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("bad.toml:{line}:2: ")) && err.contains("invalid UTF-8"),
+        "{err}"
+    );
 }
 
 #[test]

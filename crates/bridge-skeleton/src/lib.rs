@@ -44,10 +44,14 @@ pub const ARM: ArmSpec = ArmSpec {
 };
 
 #[derive(Debug, Parser)]
-#[command(name = "bridge-skeleton", about = "Minimal armctl bridge (simulated 1-DOF link)")]
+#[command(
+    version,
+    name = "bridge-skeleton",
+    about = "Minimal armctl bridge (simulated 1-DOF link)"
+)]
 pub struct Args {
     /// Instance name: services live under armctl/<instance>/.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
     #[arg(long, value_parser = transport::process::positive_seconds)]

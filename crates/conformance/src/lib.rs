@@ -25,9 +25,10 @@ pub const MAX_COMMAND_AGE_NS: u64 = 1_000_000_000;
 pub const WATCHDOG_SLACK_NS: u64 = 5_000_000;
 
 #[derive(Debug, Parser)]
+#[command(version)]
 pub struct Args {
     /// Instance the plant or bridge runs on (services under armctl/<instance>/).
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// How long to wait for the plant's PlantInfo, s.
     #[arg(long, default_value_t = 10.0, value_parser = transport::process::positive_seconds)]

@@ -18,6 +18,7 @@ use transport::process::{init_logging, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
 #[command(
+    version,
     name = "controller-node",
     about = "Real-time arm controller speaking the armctl wire contract"
 )]
@@ -26,7 +27,7 @@ pub struct Args {
     #[arg(long)]
     pub config: PathBuf,
     /// Instance name: services live under armctl/<instance>/.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// Lockstep: compute on each state as it arrives, with simulated time from its stamp.
     #[arg(long)]

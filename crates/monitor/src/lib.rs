@@ -10,16 +10,17 @@ use std::fmt::Write as _;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use transport::ipc::Endpoint;
-use transport::process::{init_logging, StopFlag, EXIT_CONFIG, EXIT_OK, EXIT_RUNTIME};
+use transport::process::{init_logging, StopFlag, EXIT_OK, EXIT_RUNTIME};
 
 #[derive(Debug, Parser)]
 #[command(
+    version,
     name = "monitor",
     about = "Live view of an armctl run: estimates, tracking error, loop timing"
 )]
 pub struct Args {
     /// Instance to attach to.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// Print a line at most this often, ms.
     #[arg(long, default_value_t = 500)]
@@ -38,10 +39,6 @@ pub fn main() -> ExitCode {
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
     init_logging("monitor");
-    if let Err(e) = names::validate_instance(&args.instance) {
-        eprintln!("monitor: {e}");
-        return ExitCode::from(EXIT_CONFIG);
-    }
     let stop = match StopFlag::install() {
         Ok(s) => s,
         Err(e) => {

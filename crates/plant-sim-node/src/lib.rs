@@ -15,13 +15,17 @@ use std::process::ExitCode;
 use transport::process::{init_logging, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
-#[command(name = "plant-sim-node", about = "Simulated arm speaking the armctl wire contract")]
+#[command(
+    version,
+    name = "plant-sim-node",
+    about = "Simulated arm speaking the armctl wire contract"
+)]
 pub struct Args {
     /// Scenario file (TOML).
     #[arg(long)]
     pub config: PathBuf,
     /// Instance name: services live under armctl/<instance>/.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// Lockstep: wait for the command answering each state before integrating.
     #[arg(long)]

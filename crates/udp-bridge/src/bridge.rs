@@ -23,6 +23,7 @@ use transport::process::{init_logging, StopFlag, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
 #[command(
+    version,
     name = "udp-bridge",
     about = "Bridge between the armctl wire contract and an arm speaking UDP"
 )]
@@ -31,7 +32,7 @@ pub struct Args {
     #[arg(long)]
     pub config: PathBuf,
     /// Instance name: services live under armctl/<instance>/.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// The device's address, HOST:PORT (commands go there; datagrams from elsewhere are ignored).
     #[arg(long)]

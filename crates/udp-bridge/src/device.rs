@@ -27,7 +27,11 @@ use transport::clock::{now_ns, Schedule};
 use transport::process::{init_logging, StopFlag, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
-#[command(name = "udp-sim-device", about = "Simulated arm speaking the armctl UDP protocol")]
+#[command(
+    version,
+    name = "udp-sim-device",
+    about = "Simulated arm speaking the armctl UDP protocol"
+)]
 pub struct Args {
     /// Scenario file (TOML): the true arm, its rate and command timeout.
     #[arg(long)]
