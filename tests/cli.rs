@@ -205,6 +205,37 @@ fn log_lines_are_tagged_and_plain_when_not_a_terminal() {
     assert_no_leftovers(&inst);
 }
 
+/// compare's run.log files (each run's nodes write their stderr there): plain and tagged.
+#[test]
+fn compare_run_logs_have_no_colour() {
+    let out = out_dir("cli-compare-log");
+    let o = Command::new(ARMCTL)
+        .args([
+            "compare",
+            scenario("lewis_pd.toml").to_str().unwrap(),
+            "--duration",
+            "0.1",
+            "--jobs",
+            "1",
+        ])
+        .args(["--out", out.to_str().unwrap()])
+        .env_remove("NO_COLOR")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let logs: Vec<_> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .map(|d| d.unwrap().path().join("run.log"))
+        .collect();
+    assert_eq!(logs.len(), 1, "{logs:?}");
+    let log = std::fs::read_to_string(&logs[0]).unwrap();
+    assert!(
+        log.contains(" INFO controller-node: ") && log.contains(" INFO plant-sim-node: "),
+        "{log}"
+    );
+    assert!(!log.contains('\x1b'), "colour codes in {}: {log}", logs[0].display());
+}
+
 #[test]
 fn type_errors_name_the_key_and_bad_names_are_refused() {
     // An inline table where a number is expected, and a law given as an array.
