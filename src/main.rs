@@ -74,6 +74,9 @@ fn main() -> ExitCode {
         }
     }
     let cli = Cli::parse();
+    // armctl's own work (the launcher, conformance's probe, iceoryx2 in this process) logs only
+    // warnings and errors unless RUST_LOG says otherwise; the nodes log for themselves.
+    transport::logging::init("armctl", "warn");
     if let Err(why) = bad_input(&cli.cmd) {
         return transport::process::bad_input("armctl", why);
     }

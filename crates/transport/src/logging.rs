@@ -174,9 +174,9 @@ impl iceoryx2_log::Log for Iceoryx2ToTracing {
 
 static ICEORYX2_LOGGER: Iceoryx2ToTracing = Iceoryx2ToTracing;
 
-/// Log to stderr as `process` (see the module comment); `info` and above by default, `RUST_LOG`
-/// to choose (e.g. `RUST_LOG=debug`, `RUST_LOG=warn`).
-pub fn init(process: &'static str) {
+/// Log to stderr as `process` (see the module comment); `default` (e.g. "info") unless
+/// `RUST_LOG` chooses (e.g. `RUST_LOG=debug`, `RUST_LOG=warn`).
+pub fn init(process: &'static str, default: &str) {
     let stderr = std::io::stderr();
     let ansi = colour(
         std::io::IsTerminal::is_terminal(&stderr),
@@ -184,7 +184,7 @@ pub fn init(process: &'static str) {
     );
     let style = Style { tag: process, ansi };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
     let installed = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

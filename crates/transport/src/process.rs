@@ -15,7 +15,7 @@ pub const EXIT_CONFIG: u8 = 2;
 /// `RUST_LOG`; colour only on a terminal without `NO_COLOR`; repeated lines collapsed. See
 /// [`crate::logging`].
 pub fn init_logging(component: &'static str) {
-    crate::logging::init(component);
+    crate::logging::init(component, "info");
 }
 
 /// A flag set by SIGINT, SIGTERM or SIGHUP. The loops poll it; nothing else happens in the
