@@ -152,6 +152,9 @@ fn render_safety(out: &mut String, v: &Value) {
             );
         }
     }
+    if let Some(note) = v["recovered"].as_str() {
+        let _ = writeln!(out, "  (summary {note})");
+    }
     if let Some(why) = v["fault"].as_str() {
         let _ = writeln!(out, "FAULT: {why}");
     }

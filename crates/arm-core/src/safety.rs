@@ -28,9 +28,10 @@ pub enum Rejection {
         last: u64,
     },
     /// Stamped later than the controller's own clock allows (real time: more than
-    /// [`FUTURE_STAMP_TOLERANCE_NS`] ahead of CLOCK_MONOTONIC).
+    /// `tolerance_ns` ahead of CLOCK_MONOTONIC; the contract's is `msgs::MAX_STAMP_AHEAD_NS`).
     FutureStamp {
         ahead_ns: u64,
+        tolerance_ns: u64,
     },
     /// The stamp went back from the last accepted state's.
     StampBackwards {
@@ -38,11 +39,6 @@ pub enum Rejection {
         last: u64,
     },
 }
-
-/// How far ahead of the controller's CLOCK_MONOTONIC a real-time state may be stamped (the two
-/// read one clock; this allows for a sample taken between the controller's reading of the clock
-/// and its use of the sample, and for no clock skew at all).
-pub const FUTURE_STAMP_TOLERANCE_NS: u64 = 1_000_000;
 
 /// The one restart rule. A restarted plant counts its seq from 0 again, one per period, so its
 /// k-th state is stamped at least k periods after the last state of its former life: a seq lower
@@ -108,11 +104,11 @@ impl std::fmt::Display for Rejection {
                 f,
                 "seq {got} after {last} (replayed or going backwards, and not a restart)"
             ),
-            Rejection::FutureStamp { ahead_ns } => write!(
+            Rejection::FutureStamp { ahead_ns, tolerance_ns } => write!(
                 f,
                 "stamped {:.3} ms ahead of the controller's clock (tolerance {:.3} ms)",
                 ahead_ns as f64 * 1e-6,
-                FUTURE_STAMP_TOLERANCE_NS as f64 * 1e-6
+                tolerance_ns as f64 * 1e-6
             ),
             Rejection::StampBackwards { got, last } => {
                 write!(f, "stamp {got} ns is older than the last accepted {last} ns")

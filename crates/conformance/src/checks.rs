@@ -837,7 +837,10 @@ mod tests {
         assert!(c.pass, "{c:?}");
         assert!(c.detail.contains("1 skipped"), "{c:?}");
         // Two numbers per period is still a plant running ahead.
-        r.states.iter_mut().enumerate().for_each(|(i, st)| st.seq = 2 * i as u64);
+        r.states
+            .iter_mut()
+            .enumerate()
+            .for_each(|(i, st)| st.seq = 2 * i as u64);
         assert!(!sequence(&r, P).pass);
     }
 

@@ -9,7 +9,7 @@ use arm_core::law::LawOutput;
 use arm_core::model::VecN;
 use arm_core::safety::{
     is_restart, EstimateGuard, OutputLimits, Rejection, Resume, SafeAction, SafeReason, StateLimits, Supervisor,
-    Transition, FUTURE_STAMP_TOLERANCE_NS,
+    Transition,
 };
 use msgs::{InfoDefect, JointState, PlantInfo};
 use scenario::SafetySpec;
@@ -344,7 +344,7 @@ impl<const N: usize> Guard<N> {
 
     /// Validate a sample received at `now`. The seq must increase, except for a plant restart
     /// ([`arm_core::safety::is_restart`]: accepted and logged); the stamp may not go back, nor (real time) run more than
-    /// [`FUTURE_STAMP_TOLERANCE_NS`] ahead of our clock; DOF, finiteness and limits as
+    /// [`msgs::MAX_STAMP_AHEAD_NS`] ahead of our clock; DOF, finiteness and limits as
     /// [`StateLimits::check`]. A rejected sample is counted and logged and puts the controller
     /// in its safe state.
     #[inline]
@@ -360,9 +360,10 @@ impl<const N: usize> Guard<N> {
         let n = (js.dof as usize).min(msgs::MAX_DOF);
         let mut verdict = self.limits.check(js.dof, js.seq, last, &js.q[..n], &js.qd[..n]);
         if verdict.is_ok() {
-            if self.realtime && js.stamp_ns > now.saturating_add(FUTURE_STAMP_TOLERANCE_NS) {
+            if self.realtime && js.stamp_ns > now.saturating_add(msgs::MAX_STAMP_AHEAD_NS) {
                 verdict = Err(Rejection::FutureStamp {
                     ahead_ns: js.stamp_ns - now,
+                    tolerance_ns: msgs::MAX_STAMP_AHEAD_NS,
                 });
             } else if self.last_seq.is_some() && js.stamp_ns < self.last_stamp {
                 verdict = Err(Rejection::StampBackwards {
@@ -532,6 +533,7 @@ mod tests {
             tau_max: vec![tau_max; 2],
             tau_rate_max: vec![f64::INFINITY; 2],
             estimate_norm_max: f64::INFINITY,
+            estimate_lower: Vec::new(),
         }
     }
 

@@ -163,6 +163,8 @@ pub struct Recovered {
     /// Counters from the trace's `flags` column; no events (the controller kept them).
     pub safety: SafetyReport,
     pub ended_by: String,
+    /// The controller died: the one-line reason (as [`Summary::fault`]).
+    pub fault: Option<String>,
     /// Who wrote this file and from what.
     pub recovered: String,
     /// Bytes of a partial last row cut off trace.csv / timing.csv (a write cut by the kill).
@@ -288,6 +290,7 @@ pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) 
         wait: facts.wait.clone(),
         safety,
         ended_by: facts.ended_by.clone(),
+        fault: Some(facts.ended_by.clone()),
         recovered:
             "written by armctl run from trace.csv and timing.csv: the controller ended without writing summary.json"
                 .into(),

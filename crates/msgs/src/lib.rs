@@ -7,9 +7,9 @@
 //! - `stamp_ns` is `CLOCK_MONOTONIC` in nanoseconds in real-time mode, and simulated time since
 //!   the start of the run (also ns) in lockstep mode.
 //! - `seq` starts at 0 and increases with every message a publisher sends (by one; a reader may
-//!   see gaps: dropped samples). A plant restart is a `JointState` seq that goes back to 0 (a seq
-//!   of 0 after a higher one, with a stamp not older than the last one); any other seq that does
-//!   not increase is rejected. A lockstep retransmit repeats a state unchanged.
+//!   see gaps: dropped samples). A plant restart counts its `JointState` seq from 0 again, one per
+//!   period: a seq lower than the last accepted one, stamped later than it by at least seq
+//!   periods, is a restart; any other seq that does not increase is rejected. A lockstep retransmit repeats a state unchanged.
 //! - docs/WIRE.md is the one description of the contract (timing, cadence, checks); these docs
 //!   and the C and Python bindings only summarise it.
 //! - Any change of a type's layout or meaning bumps [`WIRE_VERSION`].

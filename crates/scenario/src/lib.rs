@@ -1466,7 +1466,7 @@ impl Validator<'_> {
             }
         };
         let phase_after_state_s = match r.phase_after_state_us {
-            None => 250e-6,
+            None => msgs::DEFAULT_PHASE_AFTER_STATE_NS as f64 * 1e-9,
             Some(p) if p.get_ref().is_finite() && *p.get_ref() >= 0.0 => *p.get_ref() * 1e-6,
             Some(p) => {
                 return self.err(

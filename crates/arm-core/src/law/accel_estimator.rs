@@ -1,5 +1,5 @@
 //! Joint-acceleration estimate for the inverse-dynamics adaptive laws, whose regressor
-//! Y(q, q', q'') needs q'' (control-equations.md, "Adaptive computed torque": "Needs
+//! Y(q, q', q'') needs q'' (docs/EQUATIONS.md, "Adaptive computed torque": "Needs
 //! measured/estimated q''").
 //!
 //! Filtered differentiation of the measured velocity:

@@ -1,5 +1,5 @@
 //! The parameter update shared by every adaptive law, with the standard protections against
-//! parameter drift (control-equations.md, "Keeping adaptation honest"):
+//! parameter drift (docs/EQUATIONS.md, "Keeping adaptation honest"):
 //!
 //!   theta^' = -Gamma (g + sigma theta^ + e ||s|| theta^)   while ||s|| > dead_zone, else 0,
 //!

@@ -1,5 +1,5 @@
 //! Adaptive computed torque (Craig-Hsu-Sastry; Spong-Ortega; source 000 eqs. (6)-(18);
-//! control-equations.md, "Adaptive computed torque"):
+//! docs/EQUATIONS.md, "Adaptive computed torque"):
 //!
 //!   tau = M^ v + C^ q' + F^ q' + g^   (the model at theta^),   v = q''_d - K_d q~' - K_p q~,
 //!

@@ -1,5 +1,5 @@
 //! Adaptive inverse dynamics with a fixed nominal model (the "new adaptive inverse dynamics
-//! scheme" of source 000, eqs. (20)-(25); control-equations.md, "Adaptive inverse dynamics with
+//! scheme" of source 000, eqs. (20)-(25); docs/EQUATIONS.md, "Adaptive inverse dynamics with
 //! fixed nominal M0"):
 //!
 //!   tau = M0 (v + dv) + C0 q' + F0 q' + g0,   v = q''_d - K_d q~' - K_p q~,

@@ -1,6 +1,6 @@
 //! Parameter drift: under measurement noise and disturbance, on a set point that does not excite
 //! the parameters (the horizontal Slotine-Li arm has no gravity to anchor them), the plain gradient law lets theta^ wander without bound; each standard
-//! protection keeps it bounded (control-equations.md, "Keeping adaptation honest").
+//! protection keeps it bounded (docs/EQUATIONS.md, "Keeping adaptation honest").
 
 use super::*;
 use crate::conditions::{Conditions, Disturbance, MeasurementNoise};

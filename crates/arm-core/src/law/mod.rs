@@ -1,5 +1,5 @@
 //! Control laws behind one trait. Each law is one file; equations follow
-//! `shared/reference/control-equations.md`: q~ = q - q_d, q'_r = q'_d - Lambda q~,
+//! `docs/EQUATIONS.md`: q~ = q - q_d, q'_r = q'_d - Lambda q~,
 //! q''_r = q''_d - Lambda q~', s = q~' + Lambda q~.
 
 pub mod accel_estimator;

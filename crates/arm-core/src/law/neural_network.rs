@@ -1,4 +1,4 @@
-//! Neural-network adaptive control (source 004, Lewis; control-equations.md, "Neural-network
+//! Neural-network adaptive control (source 004, Lewis; docs/EQUATIONS.md, "Neural-network
 //! adaptive"), in the project's sign convention q~ = q - q_d, s = q~' + Lambda q~ (Lewis's
 //! r = e' + Lambda e is -s):
 //!

@@ -1,5 +1,5 @@
 //! Robust inverse dynamics / Lewis robust saturation (sources 003 sec. 6.1.4 eqs. (7)-(20) and
-//! 004 "Robust Saturation Controller"; control-equations.md, "Robust inverse dynamics"):
+//! 004 "Robust Saturation Controller"; docs/EQUATIONS.md, "Robust inverse dynamics"):
 //!
 //!   tau = M0 (q''_d - K_d q~' - K_p q~ + da) + C0 q' + F0 q' + g0,   w = B^T P x,
 //!   da  = -rho w / ||w||   if ||w|| > eps,   -(rho / eps) w   otherwise,
@@ -12,7 +12,7 @@
 //! discontinuous unit-vector law (18), which chatters at the sampling rate.
 //!
 //! Source 003 eq. (20) prints the inner branch as -rho B^T P e; the continuous form used here
-//! (and in source 004 and control-equations.md) is -(rho / eps) w, which matches the outer branch at
+//! (and in source 004 and docs/EQUATIONS.md) is -(rho / eps) w, which matches the outer branch at
 //! ||w|| = eps. rho is a constant here (the sources allow rho(e, t)). `s` reports q~'.
 
 use super::{diag, ControlLaw, ErrorLyapunov, LawId, LawInput, LawOutput};

@@ -1,5 +1,5 @@
 //! Robust passivity-based control (Spong; source 003, section 6.1.8, eqs. (9)-(16);
-//! control-equations.md, "Robust passivity-based"):
+//! docs/EQUATIONS.md, "Robust passivity-based"):
 //!
 //!   tau = Y(q, q', q'_r, q''_r) (theta0 + dtheta) - K s,
 //!   dtheta = -rho w / ||w||   if ||w|| > eps,   -(rho / eps) w   otherwise,   w = Y^T s,

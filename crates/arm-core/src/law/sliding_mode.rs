@@ -1,6 +1,6 @@
 //! Variable-structure (sliding-mode) control on the Slotine-Li structure (source 000: "design a
 //! variable structure control by using the controller structure of (*) without estimating the
-//! parameters"; control-equations.md, "Variable structure / sliding mode").
+//! parameters"; docs/EQUATIONS.md, "Variable structure / sliding mode").
 //!
 //! q~ = q - q_d, q'_r = q'_d - Lambda q~, q''_r = q''_d - Lambda q~', s = q~' + Lambda q~,
 //! Y = Y(q, q', q'_r, q''_r) with Y theta = M q''_r + C q'_r + F q'_r + g, so that the plant obeys

@@ -1,4 +1,4 @@
-//! Lewis 2-link planar arm with point masses at the link ends (control-equations.md, "Lewis arm").
+//! Lewis 2-link planar arm with point masses at the link ends (docs/EQUATIONS.md, "Lewis arm").
 //! Joints about +z, gravity along -y, q measured from the horizontal.
 
 use super::{ArmModel, MatN, VecN};

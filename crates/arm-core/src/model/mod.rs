@@ -102,7 +102,7 @@ mod tests {
         });
     }
 
-    // Test vectors of control-equations.md (checked there against Pinocchio and MuJoCo).
+    // Test vectors of docs/EQUATIONS.md (checked there against Pinocchio and MuJoCo).
     const Q: [f64; 2] = [0.3, -0.7];
     const QD: [f64; 2] = [1.0, -2.0];
 

@@ -1,5 +1,5 @@
 //! Slotine-Li 2-link arm in a horizontal plane (no gravity), written in the lumped parameters
-//! a1..a4 (Slotine and Li, Applied Nonlinear Control, example 9.1; control-equations.md).
+//! a1..a4 (Slotine and Li, Applied Nonlinear Control, example 9.1; docs/EQUATIONS.md).
 
 use super::{ArmModel, MatN, VecN};
 use nalgebra::{SMatrix, SVector};
