@@ -250,7 +250,20 @@ fn bad_states_are_rejected_named_counted_and_make_the_controller_safe() {
         assert!(details.iter().any(|d| d.contains(want)), "{want:?} not in {details:?}");
     }
     let ev = events(&s);
-    assert!(ev.iter().any(|e| e.1 == "safe" && e.2 == "rejected state"), "{ev:?}");
+    // The first rejection made the controller safe, or found it safe already (a stall at the
+    // start made it stale): a safe state keeps its first reason.
+    let first = ev.iter().position(|e| e.1 == "rejected").unwrap();
+    let is_transition = |e: &&(u64, String, String)| e.1 == "safe" || e.1 == "resumed";
+    let entered = ev[first..]
+        .iter()
+        .find(is_transition)
+        .is_some_and(|e| e.1 == "safe" && e.2 == "rejected state");
+    let already = ev[..first]
+        .iter()
+        .rev()
+        .find(is_transition)
+        .is_some_and(|e| e.1 == "safe");
+    assert!(entered || already, "{ev:?}");
     assert!(ev.iter().any(|e| e.1 == "resumed"), "{ev:?}");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -660,7 +673,10 @@ fn armctl_ends_a_lockstep_run_whose_plant_was_killed_with_a_summary() {
     let reason = last_stderr_line(&o);
     assert!(reason.contains("plant-sim-node killed by signal 9"), "{reason}");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("no joint state for 2.0 s"), "{err}");
+    assert!(
+        err.contains("the plant is gone before the end of the lockstep run"),
+        "{err}"
+    );
     // Whoever wrote it (the controller, or armctl from the trace), the summary covers every
     // tick that ran: lockstep never drops a record.
     let s = read_summary(&out);

@@ -224,7 +224,10 @@ proptest! {
                     if let Some(t) = t {
                         prop_assert_eq!(t, Transition::EnteredSafe(r));
                         prop_assert!(!latched && before != Some(r));
-                        entered += 1;
+                        // From normal, or a stronger (latching) reason taking over.
+                        let strong = matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque);
+                        prop_assert!(before.is_none() || strong, "{:?} replaced {:?}", r, before);
+                        entered += u64::from(before.is_none());
                     } else {
                         prop_assert_eq!(s.safe(), before);
                     }

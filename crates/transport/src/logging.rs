@@ -162,6 +162,13 @@ impl iceoryx2_log::Log for Iceoryx2ToTracing {
         use iceoryx2_log::LogLevel as L;
         let mut text = String::new();
         let _ = write!(text, "iceoryx2: {message} ({origin})");
+        // Every node uses iceoryx2's built-in defaults on purpose (Endpoint::new): that no config
+        // file was found is expected, not a warning.
+        let level = if text.contains("No config file was loaded") {
+            L::Debug
+        } else {
+            level
+        };
         match level {
             L::Trace => tracing::trace!("{text}"),
             L::Debug => tracing::debug!("{text}"),
