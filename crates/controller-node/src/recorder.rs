@@ -466,6 +466,33 @@ pub struct TraceFile {
     pub state_age: Box<arm_core::stats::Histogram>,
 }
 
+impl TraceFile {
+    /// A trace with no rows.
+    pub fn empty(theta_names: Vec<String>) -> Self {
+        Self {
+            theta_names,
+            rows: 0,
+            seq_gaps: 0,
+            first_t: 0.0,
+            last_t: 0.0,
+            first_theta: Vec::new(),
+            last_theta: Vec::new(),
+            safe_rows: 0,
+            stale_rows: 0,
+            clipped_rows: 0,
+            saturated_rows: 0,
+            rejected_rows: 0,
+            safe_entries: 0,
+            last_flags: 0,
+            missed: 0,
+            tracking: Tracking::default(),
+            lateness: Box::default(),
+            compute: Box::default(),
+            state_age: Box::default(),
+        }
+    }
+}
+
 /// Read back the trace of a run from `dir` (its tracking statistics computed exactly as the
 /// writer does). A line that does not parse, or has the wrong number of columns, is an error
 /// naming it.
@@ -483,27 +510,7 @@ pub fn read_back(dir: &Path, planned_s: f64, period_s: f64) -> Result<TraceFile>
     let n_theta = theta_names.len().min(MAX_PARAMS);
     let flags_col = col("flags");
     let mut acc = TrackingAcc::new(dof, planned_s);
-    let mut tf = TraceFile {
-        theta_names,
-        rows: 0,
-        seq_gaps: 0,
-        first_t: 0.0,
-        last_t: 0.0,
-        first_theta: Vec::new(),
-        last_theta: Vec::new(),
-        safe_rows: 0,
-        stale_rows: 0,
-        clipped_rows: 0,
-        saturated_rows: 0,
-        rejected_rows: 0,
-        safe_entries: 0,
-        last_flags: 0,
-        missed: 0,
-        tracking: Tracking::default(),
-        lateness: Box::default(),
-        compute: Box::default(),
-        state_age: Box::default(),
-    };
+    let mut tf = TraceFile::empty(theta_names);
     let (mut prev_seq, mut prev_t): (Option<u64>, Option<f64>) = (None, None);
     for (n, line) in lines.enumerate() {
         let bad = |why: String| anyhow::anyhow!("{}:{}: {why}", path.display(), n + 2);

@@ -206,27 +206,7 @@ pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) 
         None
     };
     let (model_names, fixed) = s.dispatch(ModelNames);
-    let empty = || crate::recorder::TraceFile {
-        theta_names: Vec::new(),
-        rows: 0,
-        seq_gaps: 0,
-        first_t: 0.0,
-        last_t: 0.0,
-        first_theta: Vec::new(),
-        last_theta: Vec::new(),
-        safe_rows: 0,
-        stale_rows: 0,
-        clipped_rows: 0,
-        saturated_rows: 0,
-        rejected_rows: 0,
-        safe_entries: 0,
-        last_flags: 0,
-        missed: 0,
-        tracking: Tracking::default(),
-        lateness: Box::default(),
-        compute: Box::default(),
-        state_age: Box::default(),
-    };
+    let empty = || crate::recorder::TraceFile::empty(Vec::new());
     let tf = tf.unwrap_or_else(empty);
     let adaptive = !tf.theta_names.is_empty();
     let (names, initial, final_) = if adaptive {
