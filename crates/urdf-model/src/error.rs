@@ -54,6 +54,10 @@ impl<'a> Source<'a> {
         }
     }
 
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
     /// An error at the element reached by `path` (outermost first), or at the deepest step of it
     /// that was found.
     pub fn error(&self, path: &[Step<'_>], context: String, reason: String) -> UrdfError {
@@ -158,7 +162,7 @@ fn element_end(t: &str, start: usize, tag: &str) -> usize {
         .unwrap_or(t.len())
 }
 
-fn line_col(t: &str, pos: usize) -> (usize, usize) {
+pub(crate) fn line_col(t: &str, pos: usize) -> (usize, usize) {
     let before = &t[..pos];
     let line = before.matches('\n').count() + 1;
     let col = before.rfind('\n').map(|n| pos - n).unwrap_or(pos + 1);

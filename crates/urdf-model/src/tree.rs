@@ -165,15 +165,27 @@ impl<'r> Tree<'r> {
         let Some(names) = names else {
             for w in movable.windows(2) {
                 if !self.is_ancestor(w[0], w[1]) {
+                    // Suggest the joints before the branch point.
+                    let before: Vec<String> = movable
+                        .iter()
+                        .filter(|&&a| self.is_ancestor(a, w[0]) && self.is_ancestor(a, w[1]))
+                        .map(|&a| format!("\"{}\"", self.joint(a).name))
+                        .collect();
+                    let hint = if before.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            ", e.g. joints = [{}] (the movable joints before the branch)",
+                            before.join(", ")
+                        )
+                    };
                     return Err(src.plain(
                         "",
                         format!(
                             "the movable joints do not form one chain (\"{}\" and \"{}\" are on \
-                             different branches); name the actuated chain with `joints`, e.g. \
-                             joints = [{}]",
+                             different branches); name the actuated chain with `joints`{hint}",
                             self.joint(w[0]).name,
                             self.joint(w[1]).name,
-                            movable_names()
                         ),
                     ));
                 }

@@ -147,7 +147,14 @@ fn panda_without_a_named_chain_is_refused() {
         s.contains("panda.urdf: the movable joints do not form one chain"),
         "{s}"
     );
-    assert!(s.contains("joints = [\"panda_joint1\""), "{s}");
+    assert!(
+        s.ends_with(
+            "joints = [\"panda_joint1\", \"panda_joint2\", \"panda_joint3\", \"panda_joint4\", \
+             \"panda_joint5\", \"panda_joint6\", \"panda_joint7\"] (the movable joints before \
+             the branch)"
+        ),
+        "{s}"
+    );
 }
 
 #[test]
