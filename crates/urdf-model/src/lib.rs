@@ -96,7 +96,7 @@ pub fn load_arm(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<UrdfArm, U
 /// The serial model of URDF `text`; `file` names it in the messages.
 pub fn load_str(text: &str, file: &Path, opts: &LoadOptions) -> Result<UrdfArm, UrdfError> {
     let src = error::Source::new(file, text);
-    scan::check_numbers(&src)?;
+    scan::check_text(&src)?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| src.plain("", format!("not a valid URDF: {e}")))?;
     build::build(&robot, &src, opts)
 }

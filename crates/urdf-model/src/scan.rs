@@ -1,5 +1,6 @@
-//! The numbers of a URDF, checked in its text before urdf-rs parses it: urdf-rs's messages name
-//! neither the element nor the line ("invalid float literal"), and it reads NaN coordinates.
+//! A URDF checked in its text before urdf-rs parses it: urdf-rs's messages name neither the
+//! element nor the line ("invalid float literal", "missing field `velocity`"), and it reads
+//! NaN coordinates.
 
 use crate::error::{line_col, Source, UrdfError};
 
@@ -73,17 +74,80 @@ fn tags(t: &str) -> impl Iterator<Item = Tag<'_>> {
     })
 }
 
-/// The first number that urdf-rs would refuse or that is not finite, as an error naming its
-/// element and attribute.
-pub(crate) fn check_numbers(src: &Source<'_>) -> Result<(), UrdfError> {
+/// Attributes an element must have (urdf-rs: "missing field `velocity`", no element named).
+/// `<limit velocity>` is optional from URDF 1.2 on.
+fn required_attrs(path: &[&str], v1_2: bool) -> &'static [&'static str] {
+    match path {
+        ["robot", "link"] => &["name"],
+        ["robot", "joint"] => &["name", "type"],
+        ["robot", "joint", "parent" | "child"] => &["link"],
+        ["robot", "joint", "axis"] => &["xyz"],
+        ["robot", "joint", "mimic"] => &["joint"],
+        ["robot", "joint", "limit"] if !v1_2 => &["velocity"],
+        ["robot", "link", "inertial", "mass"] => &["value"],
+        ["robot", "link", "inertial", "inertia"] => &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"],
+        _ => &[],
+    }
+}
+
+/// Elements an element must contain.
+fn required_children(path: &[&str]) -> &'static [&'static str] {
+    match path {
+        ["robot", "joint"] => &["parent", "child"],
+        ["robot", "link", "inertial"] => &["mass", "inertia"],
+        _ => &[],
+    }
+}
+
+const JOINT_TYPES: [&str; 7] = [
+    "revolute",
+    "continuous",
+    "prismatic",
+    "fixed",
+    "floating",
+    "planar",
+    "spherical",
+];
+
+/// An open element that still misses required children.
+struct Needs<'t> {
+    depth: usize,
+    at: usize,
+    context: String,
+    missing: Vec<&'t str>,
+}
+
+/// What urdf-rs would refuse without naming the element, found in the text with its line: a
+/// number that does not parse or is not finite, a missing required attribute or child, an
+/// unknown joint type.
+pub(crate) fn check_text(src: &Source<'_>) -> Result<(), UrdfError> {
     let t = src.text();
-    // Open elements below the enclosing link or joint, and that owner.
+    let err = |at: usize, context: String, reason: String| UrdfError {
+        file: src.file.to_path_buf(),
+        line_col: Some(line_col(t, at)),
+        context,
+        reason,
+    };
+    // Open elements, the enclosing top-level link or joint ("owner") and its depth.
     let mut stack: Vec<&str> = Vec::new();
     let mut owner = String::new();
     let mut owner_depth = 0;
+    let mut needs: Vec<Needs<'_>> = Vec::new();
+    let mut v1_2 = false;
+    // Checks the innermost pending element when it closes at `depth`.
+    let close = |needs: &mut Vec<Needs<'_>>, depth: usize| -> Result<(), UrdfError> {
+        if let Some(n) = needs.last().filter(|n| n.depth == depth) {
+            if let Some(m) = n.missing.first() {
+                return Err(err(n.at, n.context.clone(), format!("missing <{m}>")));
+            }
+            needs.pop();
+        }
+        Ok(())
+    };
     for tag in tags(t) {
         if let Some(closed) = tag.name.strip_prefix('/') {
             if let Some(i) = stack.iter().rposition(|n| *n == closed) {
+                close(&mut needs, i + 1)?;
                 stack.truncate(i);
             }
             if stack.len() < owner_depth {
@@ -91,13 +155,49 @@ pub(crate) fn check_numbers(src: &Source<'_>) -> Result<(), UrdfError> {
             }
             continue;
         }
-        if matches!(tag.name, "link" | "joint") && !tag.empty {
-            let name = tag.attrs.iter().find(|(k, _)| *k == "name").map(|(_, v)| *v);
-            owner = format!("{} \"{}\"", tag.name, name.unwrap_or(""));
-            owner_depth = stack.len() + 1;
+        let attr = |k: &str| tag.attrs.iter().find(|(a, _)| *a == k).map(|(_, v)| *v);
+        let mut path = stack.clone();
+        path.push(tag.name);
+        if path == ["robot"] {
+            let version = attr("version").unwrap_or("1.0");
+            let mut parts = version.trim().split('.').map(|p| p.parse::<u32>().unwrap_or(0));
+            v1_2 = (parts.next().unwrap_or(1), parts.next().unwrap_or(0)) >= (1, 2);
         }
-        for &(attr, value) in &tag.attrs {
-            let Some((count, inf_ok)) = numeric(tag.name, attr) else {
+        let top_level = matches!(path.as_slice(), ["robot", "link" | "joint"]);
+        if top_level {
+            owner = format!("{} \"{}\"", tag.name, attr("name").unwrap_or(""));
+            owner_depth = path.len();
+        }
+        let inner: String = path
+            .iter()
+            .take(path.len() - 1)
+            .skip(owner_depth)
+            .map(|n| format!("<{n}>"))
+            .collect();
+        let prefix = if owner.is_empty() || top_level {
+            String::new()
+        } else {
+            format!("{owner}: ")
+        };
+        let here = |attrs: &str| format!("{prefix}{inner}<{}{attrs}>", tag.name);
+        for &req in required_attrs(&path, v1_2) {
+            if attr(req).is_none() {
+                let ctx = if top_level { owner.clone() } else { here("") };
+                return Err(err(tag.at, ctx, format!("missing attribute {req}")));
+            }
+        }
+        if path == ["robot", "joint"] {
+            let ty = attr("type").unwrap_or("");
+            if !JOINT_TYPES.contains(&ty) {
+                return Err(err(
+                    tag.at,
+                    format!("{owner}: type=\"{ty}\""),
+                    format!("unknown joint type; expected one of {}", JOINT_TYPES.join(", ")),
+                ));
+            }
+        }
+        for &(a, value) in &tag.attrs {
+            let Some((count, inf_ok)) = numeric(tag.name, a) else {
                 continue;
             };
             let words: Vec<&str> = value.split_whitespace().collect();
@@ -120,21 +220,26 @@ pub(crate) fn check_numbers(src: &Source<'_>) -> Result<(), UrdfError> {
                 None
             };
             if let Some(reason) = reason {
-                let inner: String = stack.iter().skip(owner_depth).map(|n| format!("<{n}>")).collect();
-                let prefix = if owner.is_empty() {
-                    String::new()
-                } else {
-                    format!("{owner}: ")
-                };
-                return Err(UrdfError {
-                    file: src.file.to_path_buf(),
-                    line_col: Some(line_col(t, tag.at)),
-                    context: format!("{prefix}{inner}<{} {attr}=\"{value}\">", tag.name),
-                    reason,
-                });
+                return Err(err(tag.at, here(&format!(" {a}=\"{value}\"")), reason));
             }
         }
-        if !tag.empty {
+        // A child satisfies its parent's needs.
+        if let Some(n) = needs.last_mut().filter(|n| n.depth + 1 == path.len()) {
+            n.missing.retain(|m| *m != tag.name);
+        }
+        let children = required_children(&path);
+        if !children.is_empty() {
+            let context = if top_level { owner.clone() } else { here("") };
+            needs.push(Needs {
+                depth: path.len(),
+                at: tag.at,
+                context,
+                missing: children.to_vec(),
+            });
+        }
+        if tag.empty {
+            close(&mut needs, path.len())?;
+        } else {
             stack.push(tag.name);
         }
     }
@@ -147,7 +252,7 @@ mod tests {
     use std::path::Path;
 
     fn check(text: &str) -> Result<(), String> {
-        check_numbers(&Source::new(Path::new("f.urdf"), text)).map_err(|e| e.to_string())
+        check_text(&Source::new(Path::new("f.urdf"), text)).map_err(|e| e.to_string())
     }
 
     #[test]
@@ -162,13 +267,38 @@ mod tests {
             check(t).unwrap_err(),
             r#"f.urdf:2:30: joint "j": <origin xyz="0 1">: expected 3 numbers, found 2"#
         );
-        let t = "<robot><joint name=\"j\"><origin rpy=\"0 nan 0\"/></joint></robot>";
+        let t = "<robot><joint name=\"j\" type=\"fixed\"><origin rpy=\"0 nan 0\"/></joint></robot>";
         assert!(check(t)
             .unwrap_err()
             .ends_with(r#"<origin rpy="0 nan 0">: must be finite"#));
         // Infinite limits mean "none"; comments and other attributes are not looked at.
-        let t = "<robot><!-- <mass value=\"x\"/> --><joint name=\"j\"><limit lower=\"-inf\" \
-                 upper=\"inf\" velocity=\"1\"/><parent link=\"3\"/></joint></robot>";
+        let t = "<robot><!-- <mass value=\"x\"/> --><joint name=\"j\" type=\"revolute\"><limit \
+                 lower=\"-inf\" upper=\"inf\" velocity=\"1\"/><parent link=\"3\"/><child link=\"4\"/>\
+                 </joint></robot>";
         assert_eq!(check(t), Ok(()));
+    }
+
+    #[test]
+    fn structure_is_checked_only_where_urdf_reads_it() {
+        // A transmission's <joint> names a joint; it has no type, parent or child.
+        let t = "<robot><transmission name=\"t\"><joint name=\"j\"><hardwareInterface/></joint>\
+                 </transmission></robot>";
+        assert_eq!(check(t), Ok(()));
+        let t = "<robot>\n<link name=\"a\"><inertial><mass value=\"1\"/></inertial></link></robot>";
+        assert_eq!(
+            check(t).unwrap_err(),
+            r#"f.urdf:2:16: link "a": <inertial>: missing <inertia>"#
+        );
+        // URDF 1.2 limits may leave velocity out; 1.0 ones may not.
+        let j = |v: &str| {
+            format!(
+                "<robot{v}><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/>\
+                 <child link=\"b\"/><limit lower=\"0\" upper=\"1\"/></joint></robot>"
+            )
+        };
+        assert_eq!(check(&j(" version=\"1.2\"")), Ok(()));
+        assert!(check(&j(""))
+            .unwrap_err()
+            .ends_with(r#"joint "j": <limit>: missing attribute velocity"#));
     }
 }

@@ -345,6 +345,25 @@ fn not_xml_or_not_a_urdf() {
 }
 
 #[test]
+fn missing_attributes_and_elements_and_unknown_types() {
+    let t = GOOD.replace(r#" effort="20" velocity="3""#, r#" effort="20""#);
+    assert_eq!(
+        error("velocity", &t, &LoadOptions::default()),
+        r#"bad.urdf:27:5: joint "elbow": <limit>: missing attribute velocity"#
+    );
+    let t = GOOD.replace("    <parent link=\"l1\"/>\n", "");
+    assert_eq!(
+        error("no-parent", &t, &LoadOptions::default()),
+        r#"bad.urdf:22:3: joint "elbow": missing <parent>"#
+    );
+    let t = GOOD.replace(r#""elbow" type="revolute""#, r#""elbow" type="hinge""#);
+    assert_eq!(
+        error("hinge", &t, &LoadOptions::default()),
+        r#"bad.urdf:22:3: joint "elbow": type="hinge": unknown joint type; expected one of revolute, continuous, prismatic, fixed, floating, planar, spherical"#
+    );
+}
+
+#[test]
 fn missing_file() {
     let path = std::env::temp_dir().join("urdf-model-no-such-dir/nope.urdf");
     let e = load(&path, &LoadOptions::default()).unwrap_err();
