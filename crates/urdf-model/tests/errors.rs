@@ -100,6 +100,38 @@ fn the_good_arm_loads() {
 }
 
 #[test]
+fn what_the_loader_does_not_read_is_ignored() {
+    // Namespaces and their attributes, visuals, transmissions and Gazebo tags (whose <joint>
+    // is not a joint), as real robot files have them.
+    let t = GOOD
+        .replace(
+            r#"<robot name="t">"#,
+            r#"<?xml version="1.0"?>
+<robot xmlns:drake="http://drake.mit.edu" name="t">"#,
+        )
+        .replace(
+            r#"<limit lower="-2" upper="2" effort="20" velocity="3"/>"#,
+            r#"<limit drake:acceleration="8.5" lower="-2" upper="2" effort="20" velocity="3"/>"#,
+        )
+        .replace(
+            "  </link>\n  <link name=\"l2\">",
+            r#"    <visual><origin xyz="0 0 0"/><geometry><mesh filename="package://x/l1.obj"/></geometry></visual>
+  </link>
+  <link name="l2">"#,
+        )
+        .replace(
+            "</robot>",
+            r#"  <transmission name="tr"><joint name="elbow"><hardwareInterface>E</hardwareInterface></joint></transmission>
+  <gazebo reference="l1"><mu1>0.2</mu1></gazebo>
+</robot>"#,
+        );
+    let (r, _) = try_load("ignored", &t, &LoadOptions::default());
+    let a = r.unwrap().model;
+    let (b, _) = try_load("plain", GOOD, &LoadOptions::default());
+    assert_eq!(a, b.unwrap().model);
+}
+
+#[test]
 fn zero_axis() {
     let t = GOOD.replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 0 0"/>"#);
     assert_eq!(
