@@ -12,5 +12,7 @@
 //! M(q) q'' + C(q,q') q' + F q' + g(q) = tau.
 
 pub mod model;
+pub mod spatial;
 
 pub use model::{Inertial, Joint, JointKind, Limits, SerialModel, MAX_DOF};
+pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Transform};
