@@ -11,8 +11,27 @@
 //! vector in the base frame. Sign convention of docs/EQUATIONS.md:
 //! M(q) q'' + C(q,q') q' + F q' + g(q) = tau.
 
+// The algorithms index several per-body arrays in step, as Featherstone's tables do.
+#![allow(clippy::needless_range_loop)]
+
+mod aba;
+mod crba;
+mod dh;
+mod energy;
+mod kinematics;
 pub mod model;
+mod rnea;
+pub mod sample;
 pub mod spatial;
+mod workspace;
 
 pub use model::{Inertial, Joint, JointKind, Limits, SerialModel, MAX_DOF};
 pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Transform};
+
+pub use aba::aba;
+pub use crba::{cholesky_in_place, cholesky_solve, crba, forward_dynamics_cholesky, NotPositiveDefinite};
+pub use dh::DhLink;
+pub use energy::{kinetic_energy, potential_energy};
+pub use kinematics::{forward_kinematics, jacobian};
+pub use rnea::{coriolis_matrix, friction, gravity, rnea, rnea_two_velocity};
+pub use workspace::{Jacobian, JointMatrix, Workspace};
