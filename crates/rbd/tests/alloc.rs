@@ -1,0 +1,164 @@
+//! No algorithm allocates once the workspace exists (the 1 kHz hot path must not): every call
+//! runs under a counting global allocator. Counted on this thread only, so that the test
+//! harness's own threads do not disturb the count.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::Vector3;
+use rbd::sample::random_chain;
+use rbd::{Jacobian, JointMatrix, Workspace};
+
+struct Counting;
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; the thread-locals are const-initialised and never
+// allocate.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.with(|a| a.set(a.get() + 1));
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.with(|a| a.set(a.get() + 1));
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted(f: impl FnOnce()) -> u64 {
+    ALLOCS.with(|a| a.set(0));
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCS.with(|a| a.get())
+}
+
+/// Everything a call reads or writes, made before counting.
+struct Bench {
+    model: rbd::SerialModel,
+    ws: Workspace,
+    n: usize,
+    q: [f64; 7],
+    qd: [f64; 7],
+    qdd: [f64; 7],
+    out: [f64; 7],
+    m: JointMatrix,
+    jac: Jacobian,
+    sum: f64,
+}
+
+type Call = fn(&mut Bench);
+
+const CALLS: [(&str, Call); 14] = [
+    ("rnea", |b| {
+        rbd::rnea(
+            &b.model,
+            &mut b.ws,
+            &b.q[..b.n],
+            &b.qd[..b.n],
+            &b.qdd[..b.n],
+            &mut b.out[..b.n],
+        )
+    }),
+    ("rnea_two_velocity", |b| {
+        let n = b.n;
+        rbd::rnea_two_velocity(
+            &b.model,
+            &mut b.ws,
+            &b.q[..n],
+            &b.qd[..n],
+            &b.qdd[..n],
+            &b.qd[..n],
+            &mut b.out[..n],
+        )
+    }),
+    ("gravity", |b| {
+        rbd::gravity(&b.model, &mut b.ws, &b.q[..b.n], &mut b.out[..b.n])
+    }),
+    ("coriolis_matrix", |b| {
+        rbd::coriolis_matrix(&b.model, &mut b.ws, &b.q[..b.n], &b.qd[..b.n], &mut b.m)
+    }),
+    ("crba", |b| rbd::crba(&b.model, &mut b.ws, &b.q[..b.n], &mut b.m)),
+    ("aba", |b| {
+        rbd::aba(
+            &b.model,
+            &mut b.ws,
+            &b.q[..b.n],
+            &b.qd[..b.n],
+            &b.qdd[..b.n],
+            &mut b.out[..b.n],
+        )
+    }),
+    ("forward_dynamics_cholesky", |b| {
+        let n = b.n;
+        rbd::forward_dynamics_cholesky(&b.model, &mut b.ws, &b.q[..n], &b.qd[..n], &b.qdd[..n], &mut b.out[..n])
+            .unwrap()
+    }),
+    ("cholesky", |b| {
+        rbd::crba(&b.model, &mut b.ws, &b.q[..b.n], &mut b.m);
+        rbd::cholesky_in_place(&mut b.m, b.n).unwrap();
+        rbd::cholesky_solve(&b.m, b.n, &mut b.out[..b.n]);
+    }),
+    ("forward_kinematics", |b| {
+        rbd::forward_kinematics(&b.model, &mut b.ws, &b.q[..b.n])
+    }),
+    ("jacobian", |b| {
+        rbd::jacobian(
+            &b.model,
+            &mut b.ws,
+            &b.q[..b.n],
+            b.n - 1,
+            &Vector3::new(0.1, 0.0, 0.2),
+            &mut b.jac,
+        )
+    }),
+    ("kinetic_energy", |b| {
+        b.sum += rbd::kinetic_energy(&b.model, &mut b.ws, &b.q[..b.n], &b.qd[..b.n])
+    }),
+    ("potential_energy", |b| {
+        b.sum += rbd::potential_energy(&b.model, &mut b.ws, &b.q[..b.n])
+    }),
+    ("friction", |b| rbd::friction(&b.model, &b.qd[..b.n], &mut b.out[..b.n])),
+    ("poses", |b| {
+        b.sum += b.ws.body_pose(b.n - 1).pos.x + b.ws.joint_pose(0).pos.y
+    }),
+];
+
+#[test]
+fn no_algorithm_allocates_after_the_workspace() {
+    // The counter counts: a Vec is seen.
+    assert_eq!(counted(|| drop(std::hint::black_box(vec![1.0f64; 4]))), 1);
+    for n in [1, 2, 6, 7] {
+        let model = random_chain(42 + n as u64, n);
+        let ws = Workspace::new(&model);
+        let mut b = Bench {
+            model,
+            ws,
+            n,
+            q: [0.3; 7],
+            qd: [-0.2; 7],
+            qdd: [0.5; 7],
+            out: [0.0; 7],
+            m: JointMatrix::zeros(),
+            jac: Jacobian::zeros(),
+            sum: 0.0,
+        };
+        for (name, call) in CALLS {
+            assert_eq!(counted(|| call(&mut b)), 0, "{name} allocated (n = {n})");
+        }
+        assert!(b.sum.is_finite() && b.out.iter().all(|x| x.is_finite()));
+    }
+}
