@@ -42,7 +42,7 @@ fn check_arm(model: &SerialModel, arm: &Value) {
     let n = model.dof();
     let name = &model.name;
     assert_close(&model.pi(), &f64s(&arm["pi"]), TOL, &format!("{name} pi"));
-    let mut ws = Workspace::new(&model);
+    let mut ws = Workspace::new(model);
     let cases = arm["vectors"].as_array().unwrap();
     assert!(cases.len() >= 4);
     for (k, v) in cases.iter().enumerate() {
