@@ -1,7 +1,7 @@
 //! Scratch space of the algorithms, made once per model: every array is fixed-size, so no
 //! algorithm allocates (Pinocchio's `Data`).
 
-use nalgebra::SMatrix;
+use nalgebra::{Matrix3, SMatrix};
 
 use crate::model::{JointKind, SerialModel, MAX_DOF};
 use crate::spatial::{ArticulatedInertia, Force, Inertia, Motion, Transform};
@@ -25,6 +25,10 @@ pub struct Workspace {
     /// Joint i's motion subspace S_i in body i's frame (constant for 1-DOF joints, §4.4).
     pub(crate) s: [Motion; MAX_DOF],
     pub(crate) kind: [JointKind; MAX_DOF],
+    /// R_p [a]× and R_p [a]×², R_p the placement's rotation: by Rodrigues a revolute joint's
+    /// R_p R(a, q) = R_p + sin q R_p [a]× + (1 - cos q) R_p [a]×² (constant).
+    pub(crate) rot_sin: [Matrix3<f64>; MAX_DOF],
+    pub(crate) rot_vers: [Matrix3<f64>; MAX_DOF],
     /// Pose of body i in body i-1 (the base for i = 0) at the current q: ^{i-1}M_i.
     pub(crate) x: [Transform; MAX_DOF],
     /// Pose of body i in the base frame (forward kinematics): ^0M_i.
@@ -66,6 +70,8 @@ impl Workspace {
             placement: [Transform::IDENTITY; MAX_DOF],
             s: [Motion::ZERO; MAX_DOF],
             kind: [JointKind::Revolute; MAX_DOF],
+            rot_sin: [Matrix3::zeros(); MAX_DOF],
+            rot_vers: [Matrix3::zeros(); MAX_DOF],
             x: [Transform::IDENTITY; MAX_DOF],
             o: [Transform::IDENTITY; MAX_DOF],
             v: [Motion::ZERO; MAX_DOF],
@@ -85,6 +91,9 @@ impl Workspace {
         for (i, j) in model.joints.iter().enumerate() {
             ws.placement[i] = Transform::from_isometry(&j.placement);
             ws.kind[i] = j.kind;
+            let ax = j.axis.cross_matrix();
+            ws.rot_sin[i] = ws.placement[i].rot * ax;
+            ws.rot_vers[i] = ws.placement[i].rot * ax * ax;
             ws.s[i] = match j.kind {
                 JointKind::Revolute => Motion::new(j.axis, nalgebra::Vector3::zeros()),
                 JointKind::Prismatic => Motion::new(nalgebra::Vector3::zeros(), j.axis),
@@ -131,8 +140,8 @@ impl Workspace {
             let pl = &self.placement[i];
             self.x[i] = match self.kind[i] {
                 JointKind::Revolute => {
-                    let rj = Transform::rotation(&self.s[i].ang, q[i]).rot;
-                    Transform::new(pl.rot * rj, pl.pos)
+                    let (s, c) = q[i].sin_cos();
+                    Transform::new(pl.rot + self.rot_sin[i] * s + self.rot_vers[i] * (1.0 - c), pl.pos)
                 }
                 JointKind::Prismatic => Transform::new(pl.rot, pl.pos + pl.rot * (self.s[i].lin * q[i])),
             };
