@@ -10,6 +10,26 @@
 //! parameters about its own frame's origin, in the order of [`Inertial::pi`]. Gravity is a
 //! vector in the base frame. Sign convention of docs/EQUATIONS.md:
 //! M(q) q'' + C(q,q') q' + F q' + g(q) = tau.
+//!
+//! Spatial vectors are Featherstone's, `[angular; linear]` ([`spatial`]); so are the rows of
+//! the [`jacobian`]. Algorithms take `&SerialModel, &mut Workspace`, inputs as slices of
+//! length n and write outputs into `&mut [f64]` of length n or the top-left n x n of a
+//! [`JointMatrix`]:
+//!
+//! | function | computes | Featherstone (2008) |
+//! |---|---|---|
+//! | [`rnea`] | M q'' + C q' + g | RNEA, Table 5.1 |
+//! | [`rnea_two_velocity`] | M zeta + C(q, q') xi + g, Christoffel C | RNEA on two velocities (Niemeyer & Slotine 1991) |
+//! | [`gravity`] | g(q) | RNEA with q' = q'' = 0 |
+//! | [`coriolis_matrix`] | C(q, q'), M' = C + Cᵀ | column j = the two-velocity RNEA on e_j |
+//! | [`crba`] | M(q) | CRBA, Table 6.2 |
+//! | [`aba`] | M⁻¹ (tau - C q' - g) | ABA, Table 7.1 |
+//! | [`forward_dynamics_cholesky`] | the same | CRBA + Cholesky, §6.5 |
+//! | [`forward_kinematics`], [`jacobian`] | ^0M_i, J of a point on a body | §2.8, §4.4 |
+//! | [`kinetic_energy`], [`potential_energy`] | T, U | |
+//! | [`friction`] | F_v q' + F_c sign q' (not in the others) | |
+//!
+//! None allocates once the workspace exists (tests/alloc.rs counts).
 
 // The algorithms index several per-body arrays in step, as Featherstone's tables do.
 #![allow(clippy::needless_range_loop)]

@@ -196,7 +196,7 @@ impl Transform {
         Isometry3::from_parts(self.pos.into(), nalgebra::UnitQuaternion::from_rotation_matrix(&r))
     }
 
-    /// A rotation by `angle` about the unit `axis` (Rodrigues: R = cos θ 1 + sin θ [a]× +
+    /// A rotation by `angle` about the unit `axis` (Rodrigues: R = cos θ 1 + sin θ a× +
     /// (1 - cos θ) a aᵀ).
     #[inline]
     pub fn rotation(axis: &Vector3<f64>, angle: f64) -> Self {
@@ -288,7 +288,7 @@ impl Transform {
     }
 
     /// The rigid-body inertia of a body given in B, expressed in A (ᴬX*_B I ᴮX_A, eq. 2.66):
-    /// h_A = R h + m p, I_A = R I Rᵀ - [h_A' ]×[p]× - [p]×[h_A']× - m [p]×[p]× with h_A' = R h
+    /// h_A = R h + m p, I_A = R I Rᵀ - h'× p× - p× h'× - m p× p× with h' = R h
     /// (the parallel-axis theorem without dividing by m, so massless bodies stay exact).
     #[inline]
     pub fn act_inertia(&self, i: &Inertia) -> Inertia {
@@ -304,8 +304,8 @@ impl Transform {
     }
 
     /// An articulated-body inertia given in B, expressed in A (ᴬX*_B Iᴬ ᴮX_A). Rotated
-    /// blockwise, then shifted by r = p with X = [1 0; -[r]× 1]:
-    /// A' = A + [r]× Bᵀ - B [r]× - [r]× D [r]×, B' = B + [r]× D, D' = D.
+    /// blockwise, then shifted by r = p with X = [1 0; -r× 1]:
+    /// A' = A + r× Bᵀ - B r× - r× D r×, B' = B + r× D, D' = D.
     #[inline]
     pub fn act_articulated(&self, ia: &ArticulatedInertia) -> ArticulatedInertia {
         let r = &self.rot;
@@ -334,7 +334,7 @@ impl Transform {
 }
 
 /// The spatial inertia of a rigid body about its frame's origin (Featherstone eq. 2.63):
-/// I = [I_O  [h]×; [h]×ᵀ  m 1], with mass m, first moment h = m c and the rotational inertia
+/// I = [I_O  h×; h×ᵀ  m 1], with mass m, first moment h = m c and the rotational inertia
 /// I_O about the origin. Built from (and equivalent to) the ten parameters of
 /// [`crate::Inertial`].
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -25,8 +25,8 @@ pub struct Workspace {
     /// Joint i's motion subspace S_i in body i's frame (constant for 1-DOF joints, §4.4).
     pub(crate) s: [Motion; MAX_DOF],
     pub(crate) kind: [JointKind; MAX_DOF],
-    /// R_p [a]× and R_p [a]×², R_p the placement's rotation: by Rodrigues a revolute joint's
-    /// R_p R(a, q) = R_p + sin q R_p [a]× + (1 - cos q) R_p [a]×² (constant).
+    /// R_p a× and R_p a×², R_p the placement's rotation: by Rodrigues a revolute joint's
+    /// R_p R(a, q) = R_p + sin q R_p a× + (1 - cos q) R_p a×² (constant).
     pub(crate) rot_sin: [Matrix3<f64>; MAX_DOF],
     pub(crate) rot_vers: [Matrix3<f64>; MAX_DOF],
     /// Pose of body i in body i-1 (the base for i = 0) at the current q: ^{i-1}M_i.
