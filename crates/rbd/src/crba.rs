@@ -100,6 +100,7 @@ pub fn forward_dynamics_cholesky(
 ) -> Result<(), NotPositiveDefinite> {
     let n = ws.begin(model);
     assert_eq!(tau.len(), n, "tau has {} entries for {n} joints", tau.len());
+    assert_eq!(qdd.len(), n, "qdd has {} entries for {n} joints", qdd.len());
     let zero = [0.0; crate::MAX_DOF];
     let mut bias = [0.0; crate::MAX_DOF];
     rnea(model, ws, q, qd, &zero[..n], &mut bias[..n]);
