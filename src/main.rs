@@ -4,6 +4,7 @@
 
 mod bench;
 mod compare;
+mod dynamics;
 mod launch;
 mod report;
 mod soak;
@@ -47,6 +48,9 @@ enum Cmd {
     /// Check a running plant or hardware bridge against the wire contract (docs/WIRE.md); exits
     /// non-zero if any check fails. Run it with no controller on the instance.
     Conformance(conformance::Args),
+    /// The dynamics of a URDF robot at one state: M, C, g, RNEA and ABA (as Pinocchio would
+    /// print them).
+    Dynamics(dynamics::DynamicsArgs),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -86,6 +90,7 @@ fn main() -> ExitCode {
         Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Soak(args) => soak::run(args),
         Cmd::Conformance(args) => conformance::run(args),
+        Cmd::Dynamics(args) => dynamics::run(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS
