@@ -105,12 +105,15 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
     };
     // A run that a fault ended (or left in the safe state) is summarised like any other, then
     // fails with its one-line reason.
-    let result = run::run(&scenario, &args, &stop).and_then(|s| match &s.fault {
-        Some(why) => {
-            tracing::info!("{}", s.one_line());
-            Err(anyhow::anyhow!("{why}"))
-        }
-        None => Ok(s.one_line()),
+    let result = run::run(&scenario, &args, &stop).and_then(|s| match s {
+        None => Ok("stopped before the plant announced itself: nothing ran".to_string()),
+        Some(s) => match &s.fault {
+            Some(why) => {
+                tracing::info!("{}", s.one_line());
+                Err(anyhow::anyhow!("{why}"))
+            }
+            None => Ok(s.one_line()),
+        },
     });
     transport::process::finish("controller-node", result)
 }

@@ -6,7 +6,7 @@ use core::fmt::Debug;
 use core::time::Duration;
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeView;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -206,10 +206,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
     /// Block until the publisher notifies or `timeout` passes. Wake-ups can be spurious or
     /// coalesced: always check [`Sub::latest`] afterwards.
     pub fn wait(&self, timeout: Duration) -> Result<()> {
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map(|_| ())
-            .context("waiting for a notification")
+        interrupted_is_a_wake_up(self.listener.timed_wait(|_| {}, timeout)).context("waiting for a notification")
     }
 
     /// Wait until a sample is queued or the absolute time `deadline_ns` passes; returns whether
@@ -227,8 +224,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
                 if now >= until {
                     return Ok(false);
                 }
-                self.listener
-                    .timed_wait(|_| {}, Duration::from_nanos(until - now))
+                interrupted_is_a_wake_up(self.listener.timed_wait(|_| {}, Duration::from_nanos(until - now)))
                     .map_err(|e| anyhow!("waiting for a notification: {e:?}"))?;
             }
         };
@@ -285,6 +281,17 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
             }
         }
         self.wait(timeout.saturating_sub(spin_for))
+    }
+}
+
+/// A wait that a signal interrupted (EINTR: SIGINT, SIGTERM, SIGCONT after a SIGSTOP, ...) is
+/// a spurious wake-up, not an error: every caller checks its stop flag and its condition again.
+fn interrupted_is_a_wake_up(
+    r: core::result::Result<u64, ListenerWaitError>,
+) -> core::result::Result<(), ListenerWaitError> {
+    match r {
+        Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+        Err(e) => Err(e),
     }
 }
 
