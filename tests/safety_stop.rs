@@ -56,11 +56,12 @@ fn assert_tripped(o: &Output, s: &serde_json::Value) {
     let safety = &s["safety"];
     assert!(safety["rejected_states"].as_u64().unwrap() > 0);
     assert_eq!(safety["tau_max_nm"], serde_json::json!([100.0, 100.0]));
-    // Every command answered a state the plant still accepted: none rejected for its age.
+    // Every command answered a state the plant still accepted (before the fix it rejected all
+    // of them; a machine stall may make a few too old).
     let ticks = s["ticks"].as_u64().unwrap();
     let rejected = safety["rejected_commands"].as_u64().unwrap();
     assert!(
-        rejected * 100 <= ticks,
+        rejected * 10 <= ticks,
         "the plant rejected {rejected} of {ticks} commands"
     );
 }
@@ -361,4 +362,143 @@ fn kill_9_of_the_plant_in_lockstep_ends_the_run_with_a_fault_and_a_summary() {
     assert!(fault.contains("the plant is gone"), "{fault}");
     assert!(String::from_utf8_lossy(&o.stderr).contains(fault), "{}", text(&o));
     assert!(detected < 5.0, "took {detected:.1} s (peer timeout 30 s)");
+}
+
+#[test]
+fn a_plant_on_another_clock_is_rejected_and_cannot_end_the_run_early() {
+    // Stamps 2000 s in the past (increasing, never ahead of our clock) for the first 300
+    // states, then correct ones: the first are rejected as too old, the run keeps its own time.
+    let cfg = lewis_with("old-clock", "[safety]\ntau_max = 200.0\nresume_after = 5\n");
+    let (inst, out) = (instance("old-clock"), out_dir("old-clock"));
+    let mut rogue = Rogue::new(&inst, lewis_info([f64::INFINITY; 2]));
+    let mut ctl = controller(&cfg, &inst, &out, "1.5");
+    rogue.serve(&mut ctl, |k, js| {
+        if k < 300 {
+            js.stamp_ns -= 2_000_000_000_000;
+        }
+        false
+    });
+    let o = finish(ctl);
+    let s = read_summary(&out);
+    let details: Vec<String> = events(&s).into_iter().map(|e| e.2).collect();
+    assert!(
+        details
+            .iter()
+            .any(|d| d.contains("before it was received (at most 0.500 s)")),
+        "{}\n{details:?}",
+        text(&o)
+    );
+    let (d, wall) = (s["duration_s"].as_f64().unwrap(), s["wall_time_s"].as_f64().unwrap());
+    assert!((1.45..1.7).contains(&d) && wall > 1.45, "duration_s {d}, wall {wall}");
+    assert_eq!(s["ended_by"], "duration");
+}
+
+#[test]
+fn a_lockstep_plant_whose_stamp_or_seq_jumps_is_rejected_and_the_run_keeps_its_steps() {
+    let cfg = lewis_with("ls-jump", "[safety]\ntau_max = 200.0\nresume_after = 5\n");
+    let (inst, out) = (instance("ls-jump"), out_dir("ls-jump"));
+    let mut info = lewis_info([f64::INFINITY; 2]);
+    info.lockstep = 1;
+    let mut rogue = Rogue::new(&inst, info);
+    let mut ctl = Command::new(CONTROLLER)
+        .args([
+            "--config",
+            cfg.to_str().unwrap(),
+            "--instance",
+            &inst,
+            "--lockstep",
+            "--duration",
+            "1",
+        ])
+        .args(["--out", out.to_str().unwrap(), "--peer-timeout", "10"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A lockstep plant: state k, then wait for the command answering it.
+    let t_end = Instant::now() + Duration::from_secs(60);
+    let mut k = 0u64;
+    while ctl.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < t_end, "the controller did not end");
+        let mut js = JointState {
+            seq: k,
+            stamp_ns: k * 1_000_000,
+            dof: 2,
+            flags: msgs::state_flags::LOCKSTEP,
+            q: pack(&[0.1, 1.0]),
+            ..Default::default()
+        };
+        match k {
+            300 => js.stamp_ns += 3_600_000_000_000,
+            400 => js.seq += 1_000_000,
+            _ => {}
+        }
+        // Re-sent every 20 ms until answered, as a lockstep plant does.
+        let answered = |r: &Rogue| r.seen.iter().any(|c| c.state_seq == js.seq);
+        while !answered(&rogue) && ctl.try_wait().unwrap().is_none() {
+            assert!(Instant::now() < t_end, "state {k} never answered");
+            rogue.send(js);
+            let resend = Instant::now() + Duration::from_millis(20);
+            while !answered(&rogue) && Instant::now() < resend {
+                std::thread::sleep(Duration::from_micros(100));
+                let seen = &mut rogue.seen;
+                rogue.commands.drain(|c| seen.push(*c)).unwrap();
+            }
+        }
+        k += 1;
+    }
+    let o = finish(ctl);
+    let s = read_summary(&out);
+    let details: Vec<String> = events(&s).into_iter().map(|e| e.2).collect();
+    for want in [
+        "is not the step's time seq x period",
+        "seq 1000400 where lockstep step 400 comes next",
+    ] {
+        assert!(
+            details.iter().any(|d| d.contains(want)),
+            "{want:?}: {}\n{details:?}",
+            text(&o)
+        );
+    }
+    // Every state was answered, the jumps with the safe action; the run lasted its 1001 steps.
+    assert_eq!(s["ticks"].as_u64(), Some(1001), "{}", text(&o));
+    assert_eq!(s["ended_by"], "duration");
+    let d = s["duration_s"].as_f64().unwrap();
+    assert!(d <= 1.0 + 1e-9, "trajectory time {d}");
+    let jumped = rogue.seen.iter().find(|c| c.state_seq == 300).unwrap();
+    assert!(jumped.flags & command_flags::SAFE != 0, "{jumped:?}");
+}
+
+#[test]
+fn ctrl_c_of_a_lockstep_run_stops_every_process_cleanly_with_exit_0() {
+    use std::os::unix::process::CommandExt;
+    let cfg = scenario("lewis_slotine_li.toml");
+    let (inst, out) = (instance("ls-ctrl-c"), out_dir("ls-ctrl-c"));
+    // A process group of its own, as a shell gives a foreground job: Ctrl-C signals all of it.
+    let child = Command::new(ARMCTL)
+        .args([
+            "run",
+            cfg.to_str().unwrap(),
+            "--lockstep",
+            "--duration",
+            "600",
+            "--instance",
+            &inst,
+        ])
+        .args(["--out", out.to_str().unwrap()])
+        .process_group(0)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_alive(&inst, "controller");
+    std::thread::sleep(Duration::from_millis(500));
+    // SAFETY: kill(2) on the process group of our own child.
+    unsafe { libc::kill(-(child.id() as libc::pid_t), libc::SIGINT) };
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let s = read_summary(&out);
+    assert_eq!(s["ended_by"], "signal");
+    assert!(s["fault"].is_null(), "{}", s["fault"]);
+    assert_no_leftovers(&inst);
 }

@@ -38,6 +38,22 @@ pub enum Rejection {
         got: u64,
         last: u64,
     },
+    /// Real time: stamped longer ago than `max_ns` when received (another clock, or a link that
+    /// delivers old samples).
+    TooOld {
+        age_ns: u64,
+        max_ns: u64,
+    },
+    /// Lockstep: the k-th state a lockstep plant publishes has seq k (every step, in order).
+    SeqSkip {
+        got: u64,
+        want: u64,
+    },
+    /// Lockstep: the stamp is not the step's simulated time seq x period (to half a period).
+    LockstepStamp {
+        got: u64,
+        want: u64,
+    },
 }
 
 /// The one restart rule. A restarted plant counts its seq from 0 again, one per period, so its
@@ -80,6 +96,9 @@ impl Rejection {
             Rejection::Sequence { .. } => (3, 0, 0),
             Rejection::FutureStamp { .. } => (4, 0, 0),
             Rejection::StampBackwards { .. } => (5, 0, 0),
+            Rejection::TooOld { .. } => (6, 0, 0),
+            Rejection::SeqSkip { .. } => (7, 0, 0),
+            Rejection::LockstepStamp { .. } => (8, 0, 0),
         }
     }
 }
@@ -112,6 +131,21 @@ impl std::fmt::Display for Rejection {
             ),
             Rejection::StampBackwards { got, last } => {
                 write!(f, "stamp {got} ns is older than the last accepted {last} ns")
+            }
+            Rejection::TooOld { age_ns, max_ns } => write!(
+                f,
+                "stamped {:.3} s before it was received (at most {:.3} s)",
+                age_ns as f64 * 1e-9,
+                max_ns as f64 * 1e-9
+            ),
+            Rejection::SeqSkip { got, want } => {
+                write!(f, "seq {got} where lockstep step {want} comes next")
+            }
+            Rejection::LockstepStamp { got, want } => {
+                write!(
+                    f,
+                    "lockstep stamp {got} ns is not the step's time seq x period = {want} ns"
+                )
             }
         }
     }

@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 use std::thread::JoinHandle;
 use std::time::Duration;
 use std::time::Instant;
+use transport::clock::now_ns;
 
 /// Something worth a log line, produced on the loop thread.
 #[derive(Debug, Clone, Copy)]
@@ -93,6 +94,11 @@ pub struct SafetyReport {
     pub events_dropped: u64,
     /// "normal" or the reason of the safe state at the end.
     pub final_state: String,
+    /// How long the safe state at the end had lasted, s (0 when normal).
+    pub final_safe_s: f64,
+    /// The safe state at the end would not have ended by itself: a latching fault (estimates,
+    /// non-finite torque), a held one (the plant's announcement), or `resume = "never"`.
+    pub final_safe_latched: bool,
     /// The first events of the run (at most 1000).
     pub events: Vec<LoggedEvent>,
 }
@@ -127,6 +133,11 @@ pub struct Guard<const N: usize> {
     realtime: bool,
     /// The plant's period (from its announced rate), for the restart rule.
     period_ns: u64,
+    /// When the current safe state began (CLOCK_MONOTONIC), if safe.
+    safe_since: Option<u64>,
+    /// Lockstep: states validated so far, and the seq of the first.
+    steps: u64,
+    first_seq: Option<u64>,
     /// Trajectory time of the current tick, for the events.
     t: f64,
     reasons: [u64; 8],
@@ -309,6 +320,9 @@ impl<const N: usize> Guard<N> {
             } else {
                 1_000_000
             },
+            steps: 0,
+            first_seq: None,
+            safe_since: None,
             t: 0.0,
             reasons: [0; 8],
             report,
@@ -335,9 +349,13 @@ impl<const N: usize> Guard<N> {
         match t {
             Some(Transition::EnteredSafe(reason)) => {
                 self.reasons[(reason as usize).min(7)] += 1;
+                self.safe_since.get_or_insert(now);
                 self.event(now, What::Safe(reason))
             }
-            Some(Transition::Resumed) => self.event(now, What::Resumed),
+            Some(Transition::Resumed) => {
+                self.safe_since = None;
+                self.event(now, What::Resumed)
+            }
             None => {}
         }
     }
@@ -352,19 +370,36 @@ impl<const N: usize> Guard<N> {
         let mut last = self.last_seq;
         let mut restart = false;
         if let Some(l) = last {
-            if is_restart(js.seq, js.stamp_ns, l, self.last_stamp, self.period_ns) {
+            if self.realtime && is_restart(js.seq, js.stamp_ns, l, self.last_stamp, self.period_ns) {
                 restart = true;
                 last = None;
             }
         }
         let n = (js.dof as usize).min(msgs::MAX_DOF);
+        // Lockstep: the seq this state must have, counting steps from the first state seen
+        // (each new state is the next step).
+        let step = self.first_seq.get_or_insert(js.seq).saturating_add(self.steps);
+        self.steps += 1;
         let mut verdict = self.limits.check(js.dof, js.seq, last, &js.q[..n], &js.qd[..n]);
         if verdict.is_ok() {
+            let want = js.seq.saturating_mul(self.period_ns);
             if self.realtime && js.stamp_ns > now.saturating_add(msgs::MAX_STAMP_AHEAD_NS) {
                 verdict = Err(Rejection::FutureStamp {
                     ahead_ns: js.stamp_ns - now,
                     tolerance_ns: msgs::MAX_STAMP_AHEAD_NS,
                 });
+            } else if self.realtime && now.saturating_sub(js.stamp_ns) > msgs::MAX_STATE_AGE_NS {
+                verdict = Err(Rejection::TooOld {
+                    age_ns: now - js.stamp_ns,
+                    max_ns: msgs::MAX_STATE_AGE_NS,
+                });
+            } else if !self.realtime && js.seq != step {
+                verdict = Err(Rejection::SeqSkip {
+                    got: js.seq,
+                    want: step,
+                });
+            } else if !self.realtime && js.stamp_ns.abs_diff(want) > self.period_ns / 2 {
+                verdict = Err(Rejection::LockstepStamp { got: js.stamp_ns, want });
             } else if self.last_seq.is_some() && js.stamp_ns < self.last_stamp {
                 verdict = Err(Rejection::StampBackwards {
                     got: js.stamp_ns,
@@ -501,6 +536,14 @@ impl<const N: usize> Guard<N> {
             .supervisor
             .safe()
             .map_or("normal".into(), |s| format!("safe ({})", s.name()));
+        if let Some(reason) = self.supervisor.safe() {
+            r.final_safe_s = self
+                .safe_since
+                .map_or(0.0, |t| now_ns().saturating_sub(t) as f64 * 1e-9);
+            r.final_safe_latched = self.supervisor.held()
+                || self.supervisor.resume == Resume::Never
+                || matches!(reason, SafeReason::Estimates | SafeReason::NonFiniteTorque);
+        }
         let logger = self.logger.take();
         drop(self);
         if let Some(l) = logger {
@@ -605,9 +648,19 @@ mod tests {
             "seq 0 with a newer stamp"
         );
         assert_eq!((g.report.rejected_states, g.report.plant_restarts), (4, 1));
-        // Lockstep: simulated stamps are not compared with the clock.
+        // Lockstep: simulated stamps are not compared with the clock, but each is its step's
+        // time seq x period, and no step is skipped.
         let mut l = Guard::<2>::new(&spec(100.0), &info([100.0; 2]), true).unwrap();
-        assert!(l.validate(&state(0, now * 1000, 0.0), 0));
+        assert!(l.validate(&state(0, 0, 0.0), now));
+        assert!(l.validate(&state(1, 1_000_000, 0.0), now));
+        assert!(
+            !l.validate(&state(2, 3_600_000_000_000, 0.0), now),
+            "stamp jumps an hour"
+        );
+        assert!(!l.validate(&state(1_000_003, 1_000_003_000_000, 0.0), now), "seq skips");
+        assert!(l.validate(&state(4, 4_000_100, 0.0), now), "the 5th state is step 4");
+        // Real time: a state stamped more than 0.5 s before it arrived is from another clock.
+        assert!(!g.validate(&state(8, now - 600_000_000, 0.0), now), "too old");
         let r = g.finish();
         assert_eq!(r.reasons.get("rejected state"), Some(&1));
         assert!(r

@@ -23,7 +23,8 @@ use transport::process::StopFlag;
 use transport::rt::{apply_to_current_thread, RtRequest};
 use transport::stall::{MissLog, StallWatch};
 
-pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<Summary> {
+/// The run's summary, or `None` when a stop request came before the plant announced itself.
+pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<Option<Summary>> {
     s.dispatch(Runner { s, args, stop })
 }
 
@@ -43,7 +44,7 @@ struct Io {
 }
 
 impl ModelVisitor for Runner<'_> {
-    type Output = Result<Summary>;
+    type Output = Result<Option<Summary>>;
     fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _truth: M, model: M) -> Self::Output {
         let (s, args) = (self.s, self.args);
         let model_names: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
@@ -87,14 +88,17 @@ impl ModelVisitor for Runner<'_> {
             plant_timing: ep.subscriber(names::PLANT_TIMING)?,
             plant_info: ep.subscriber(names::PLANT_INFO)?,
         };
-        let plant_info = handshake(
+        let Some(plant_info) = handshake(
             &io.plant_info,
             s,
             N,
             args.lockstep,
             Duration::from_secs_f64(args.peer_timeout),
             self.stop,
-        )?;
+        )?
+        else {
+            return Ok(None);
+        };
         let rt_loop = RtLoop {
             clock: args.clock.unwrap_or(s.realtime.clock),
             wait: args.wait,
@@ -159,6 +163,7 @@ impl ModelVisitor for Runner<'_> {
             plant_info,
             answered: None,
             rejected: false,
+            elapsed_s: 0.0,
         };
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
@@ -184,7 +189,8 @@ impl ModelVisitor for Runner<'_> {
         } else {
             fixed_theta
         };
-        let duration_s = ctl.t_last;
+        // Lockstep: the simulated time covered; real time: the controller's own clock.
+        let duration_s = if args.lockstep { ctl.t_last } else { ctl.elapsed_s };
         let stats = std::mem::take(&mut ctl.stats);
         let (tracking, dropped) = ctl.recorder.finish()?;
         let safety = ctl.guard.finish();
@@ -242,7 +248,7 @@ impl ModelVisitor for Runner<'_> {
             crate::summary::write_atomic(&path, &(text + "\n"))
                 .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
         }
-        Ok(summary)
+        Ok(Some(summary))
     }
 }
 
@@ -274,7 +280,10 @@ impl End {
         if let End::Fault(why) = self {
             return Some(why.clone());
         }
-        if safety.final_state == "normal" {
+        // A safe state at the end is the run's fault when it would not have ended by itself, or
+        // had lasted longer than a machine stall makes one (a stale blip in the last few ms of a
+        // run on a VM is not a fault that ended it).
+        if safety.final_state == "normal" || !(safety.final_safe_latched || safety.final_safe_s >= FAULT_SAFE_S) {
             return None;
         }
         let reason = safety
@@ -328,6 +337,8 @@ struct Controller<const N: usize> {
     answered: Option<JointState>,
     /// The state this tick answers was rejected.
     rejected: bool,
+    /// Real time: the controller's own clock from the first tick to the last, s.
+    elapsed_s: f64,
 }
 
 /// The `trace.csv` flags of a tick.
@@ -542,6 +553,7 @@ impl<const N: usize> Controller<N> {
     fn lockstep(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration, instance: &str) -> Result<End> {
         let ticks = s.ticks();
         let mut answered_seq: Option<u64> = None;
+        let mut answered = 0u64;
         let mut last_cmd: Option<TorqueCommand> = None;
         let mut latest: Option<JointState> = None;
         let mut idle_since: Option<Instant> = None;
@@ -605,9 +617,12 @@ impl<const N: usize> Controller<N> {
             } else {
                 stamp_s.clamp(self.t_last, self.t_last + self.period_ns as f64 * 1e-9)
             };
+            // Each lockstep state is one step: the run is over after ticks + 1 of them (t = 0 to
+            // the duration), counted here, not read from a seq a plant could make jump.
+            answered += 1;
             let end = if js.flags & msgs::state_flags::END_OF_RUN != 0 {
                 Some(End::PlantEnded)
-            } else if js.seq >= ticks {
+            } else if answered > ticks {
                 Some(End::Duration)
             } else {
                 None
@@ -694,8 +709,11 @@ impl<const N: usize> Controller<N> {
                         if stop.is_set() {
                             return Ok(End::Signal);
                         }
-                        if run_start.is_some_and(|r| now.saturating_sub(r) >= duration_ns) {
-                            return Ok(End::Duration);
+                        if let Some(r) = run_start {
+                            self.elapsed_s = now.saturating_sub(r) as f64 * 1e-9;
+                            if now.saturating_sub(r) >= duration_ns {
+                                return Ok(End::Duration);
+                            }
                         }
                         // Keep waiting for the sample; the next deadline follows the last one.
                         if let Some(e) = expect_after.as_mut() {
@@ -767,12 +785,18 @@ impl<const N: usize> Controller<N> {
             let age = now.saturating_sub(ans.stamp_ns);
             self.tick(&used, &ans, t, now, lateness, age, 0)?;
             self.plant_reports(now)?;
-            if t >= s.duration_s || now.saturating_sub(run_start) >= duration_ns {
+            // The run's length is the controller's own clock's, never the plant's stamps'.
+            self.elapsed_s = now.saturating_sub(run_start) as f64 * 1e-9;
+            if now.saturating_sub(run_start) >= duration_ns {
                 return Ok(End::Duration);
             }
         }
     }
 }
+
+/// A safe state that lasts to the end of a run and began this long before it is a fault of the
+/// run (exit 1), even if it would have resumed by itself, s.
+const FAULT_SAFE_S: f64 = 0.25;
 
 /// The role every plant's iceoryx2 node has (`<instance>/plant`).
 const PLANT_ROLE: &str = "plant";
@@ -787,14 +811,14 @@ fn handshake(
     lockstep: bool,
     timeout: Duration,
     stop: &StopFlag,
-) -> Result<PlantInfo> {
+) -> Result<Option<PlantInfo>> {
     let t0 = std::time::Instant::now();
     let p = loop {
         if let Some(p) = info.latest()? {
             break p;
         }
         if stop.is_set() {
-            bail!("stopped while waiting for the plant");
+            return Ok(None);
         }
         if t0.elapsed() > timeout {
             bail!(
@@ -843,7 +867,7 @@ fn handshake(
         p.rate_hz,
         p.wire_version
     );
-    Ok(p)
+    Ok(Some(p))
 }
 
 /// How the real-time loop is paced and waits.
@@ -948,6 +972,7 @@ mod alloc_tests {
                 plant_info: PlantInfo::default(),
                 answered: None,
                 rejected: false,
+                elapsed_s: 0.0,
             };
             let mut js = JointState {
                 dof: N as u32,

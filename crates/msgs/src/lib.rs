@@ -33,6 +33,10 @@ pub const ANNOUNCE_MAX_INTERVAL_NS: u64 = 500_000_000;
 /// In real time, a `JointState` stamped more than this ahead of the receiver's
 /// `CLOCK_MONOTONIC` is rejected (it comes from another clock), ns.
 pub const MAX_STAMP_AHEAD_NS: u64 = 1_000_000;
+/// Real time: a `JointState` stamped longer ago than this when the controller receives it comes
+/// from another clock (or a link that delivers old samples) and is rejected: the trajectory and
+/// the run follow the controller's clock, never a plant's stale one.
+pub const MAX_STATE_AGE_NS: u64 = 500_000_000;
 /// The controller's default tick phase after each state's stamp (timer clock,
 /// `realtime.phase_after_state_us`), ns: a real-time plant's state must be visible on the
 /// service well within it, or the controller's tick finds no new state (a stale tick).
