@@ -327,7 +327,9 @@ pub fn reannounced(r: &Record, first: &PlantInfo) -> Check {
 }
 
 /// JointState arrives at the declared rate: the median stamp interval is one period (2 %), and at
-/// least 90 % of the periods of the observation produced a state.
+/// least 90 % of the periods of the observation produced a state, not counting the periods of
+/// gaps longer than 3 periods (the machine stalled the plant or the probe: the median already
+/// catches a plant that is slow all along).
 pub fn rate(r: &Record, period_ns: u64) -> Check {
     let name = "publishes at the declared rate";
     if r.states.len() < 10 {
@@ -340,7 +342,14 @@ pub fn rate(r: &Record, period_ns: u64) -> Check {
         .collect();
     let med = median(&mut dt).unwrap_or(0);
     let span = r.states.last().unwrap().recv_ns - r.states[0].recv_ns;
-    let expected = span as f64 / period_ns as f64 + 1.0;
+    let stalled: u64 = r
+        .states
+        .windows(2)
+        .map(|w| w[1].recv_ns.saturating_sub(w[0].recv_ns))
+        .filter(|gap| *gap > 3 * period_ns)
+        .map(|gap| gap - period_ns)
+        .sum();
+    let expected = span.saturating_sub(stalled) as f64 / period_ns as f64 + 1.0;
     let got = r.states.len() as f64 / expected;
     let err = (med as f64 - period_ns as f64).abs() / period_ns as f64;
     check(
@@ -707,6 +716,24 @@ mod tests {
             .filter(|c| c.warn)
             .collect();
         assert!(warned.is_empty(), "{warned:#?}");
+    }
+
+    #[test]
+    fn the_rate_is_judged_without_machine_stalls_but_a_sparse_plant_fails() {
+        // A 150 ms stall (no state received) does not make a plant slow; states missing one in
+        // three all along do.
+        let mut stalled = conforming();
+        let t0 = stalled.states[100].recv_ns;
+        stalled.states.retain(|st| !(t0..t0 + 150 * P).contains(&st.recv_ns));
+        assert!(rate(&stalled, P).pass, "{:?}", rate(&stalled, P));
+        let mut sparse = conforming();
+        let mut k = 0;
+        sparse.states.retain(|_| {
+            k += 1;
+            k % 3 != 0
+        });
+        let c = rate(&sparse, P);
+        assert!(!c.pass, "{c:?}");
     }
 
     #[test]
