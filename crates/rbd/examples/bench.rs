@@ -73,6 +73,11 @@ fn bench(model: &SerialModel) {
     run("coriolis", &mut |ws, q, _, m, _| {
         rbd::coriolis_matrix(model, ws, q, &qd[..n], m)
     });
+    let mut y = rbd::Regressor::new(model, rbd::FrictionColumns::None);
+    run("regressor", &mut |ws, q, _, _, _| {
+        rbd::regressor(model, ws, q, &qd[..n], &qd[..n], &qdd[..n], &mut y);
+        black_box(&y);
+    });
     run("jacobian", &mut |ws, q, _, _, j| {
         rbd::jacobian(model, ws, q, n - 1, &point, j)
     });

@@ -28,6 +28,7 @@
 //! | [`forward_kinematics`], [`jacobian`] | ^0M_i, J of a point on a body | §2.8, §4.4 |
 //! | [`kinetic_energy`], [`potential_energy`] | T, U | |
 //! | [`friction`] | F_v q' + F_c sign q' (not in the others) | |
+//! | [`regressor`] | Y(q, q', xi, zeta), Y theta = M zeta + C xi + g (+ F_v xi + F_c sign xi) | recursive (Atkeson et al. 1986; Niemeyer & Slotine 1991) |
 //!
 //! None allocates once the workspace exists (tests/alloc.rs counts).
 
@@ -40,6 +41,7 @@ mod dh;
 mod energy;
 mod kinematics;
 pub mod model;
+mod regressor;
 mod rnea;
 pub mod sample;
 pub mod spatial;
@@ -53,5 +55,8 @@ pub use crba::{cholesky_in_place, cholesky_solve, crba, forward_dynamics_cholesk
 pub use dh::DhLink;
 pub use energy::{kinetic_energy, potential_energy};
 pub use kinematics::{forward_kinematics, jacobian};
+pub use regressor::{
+    regressor, FrictionColumns, Regressor, RegressorMatrix, BODY_PARAMS, BODY_PARAM_NAMES, MAX_PARAMS,
+};
 pub use rnea::{coriolis_matrix, friction, gravity, rnea, rnea_two_velocity};
 pub use workspace::{Jacobian, JointMatrix, Workspace};
