@@ -29,13 +29,16 @@
 //! | [`kinetic_energy`], [`potential_energy`] | T, U | |
 //! | [`friction`] | F_v q' + F_c sign q' (not in the others) | |
 //! | [`regressor`] | Y(q, q', xi, zeta), Y theta = M zeta + C xi + g (+ F_v xi + F_c sign xi) | recursive (Atkeson et al. 1986; Niemeyer & Slotine 1991) |
+//! | [`base_parameters`] | the identifiable combinations theta_b = K theta, Y = Y_b K | QR with pivoting (Gautier 1991) |
 //!
-//! None allocates once the workspace exists (tests/alloc.rs counts).
+//! None allocates once the workspace exists (tests/alloc.rs counts), except [`base_parameters`],
+//! made once at start.
 
 // The algorithms index several per-body arrays in step, as Featherstone's tables do.
 #![allow(clippy::needless_range_loop)]
 
 mod aba;
+pub mod base_params;
 mod crba;
 mod dh;
 mod energy;
@@ -51,6 +54,7 @@ pub use model::{Inertial, Joint, JointKind, Limits, SerialModel, MAX_DOF};
 pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Transform};
 
 pub use aba::aba;
+pub use base_params::{base_parameters, BaseOptions, BaseParameters};
 pub use crba::{cholesky_in_place, cholesky_solve, crba, forward_dynamics_cholesky, NotPositiveDefinite};
 pub use dh::DhLink;
 pub use energy::{kinetic_energy, potential_energy};
