@@ -46,7 +46,7 @@ pub struct BaseParameters {
     pub rank: usize,
     /// The columns of Y that make Y_b, ascending (theta_b's order).
     pub independent: Vec<usize>,
-    /// K, r x p: theta_b = K theta; row k is 1 at independent[k] plus what the dependent
+    /// K, r x p: theta_b = K theta; row k is 1 at `independent[k]` plus what the dependent
     /// columns regroup onto it.
     pub combination: DMatrix<f64>,
     /// |R_kk| in pivoting order, through the first one below the tolerance if any (the gap
@@ -184,6 +184,33 @@ impl BaseParameters {
         );
         for (r, o) in out.iter_mut().enumerate() {
             *o = (0..self.columns).map(|c| self.combination[(r, c)] * theta[c]).sum();
+        }
+    }
+
+    /// A full theta with K theta = theta_b, nearest `reference` in the sense that only the
+    /// independent entries move: theta = reference + E (theta_b - K reference), E putting
+    /// entry k at `independent[k]` (K E = 1). Lets a law that adapts theta_b run the
+    /// algorithms on a model (M, C and g depend on theta only through theta_b). Does not
+    /// allocate.
+    pub fn lift(&self, theta_b: &[f64], reference: &[f64], theta: &mut [f64]) {
+        assert_eq!(
+            theta_b.len(),
+            self.rank,
+            "theta_b has {} entries for rank {}",
+            theta_b.len(),
+            self.rank
+        );
+        assert_eq!(
+            reference.len(),
+            self.columns,
+            "reference has {} entries",
+            reference.len()
+        );
+        assert_eq!(theta.len(), self.columns, "theta has {} entries", theta.len());
+        theta.copy_from_slice(reference);
+        for (r, &c) in self.independent.iter().enumerate() {
+            let k_ref: f64 = (0..self.columns).map(|j| self.combination[(r, j)] * reference[j]).sum();
+            theta[c] += theta_b[r] - k_ref;
         }
     }
 

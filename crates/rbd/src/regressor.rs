@@ -117,7 +117,7 @@ impl Regressor {
 /// F with f = F pi, the two-velocity body force F = A(a') + ½ (v ×* A(w) + w ×* A(v)) with
 /// a' = a - ½ v × w, where I u = A(u) pi, I u = [I_O ω + h × u_l; m u_l - h × ω] for
 /// u = (ω, u_l). Writing v = (ω_v, v_l), w = (ω_w, w_l), a = (α_a, a_l) and expanding the
-/// cross products ([x]×[y]× = y xᵀ - (x·y) 1), each group of columns reduces to
+/// cross products (x× y× = y xᵀ - (x·y) 1), each group of columns reduces to
 /// b = a_l + ω_w × v_l, α = α_a - ½ ω_v × ω_w, d = ω_v · ω_w, p_k = ½ (ω_v,k ω_w + ω_w,k ω_v):
 /// - m: (0, b) (with w = v, the acceleration of the origin a_l + ω × v_l);
 /// - h_k: (e_k × b, α × e_k + p_k - d e_k) (with w = v, the moment h × b and α × h + ω × (ω × h));
@@ -157,7 +157,7 @@ impl BodyRegressor {
 }
 
 /// Y(q, q', xi, zeta) in `out.y` (top-left n x p), such that Y theta =
-/// M(q) zeta + C(q, q') xi + g(q) [+ F_v xi [+ F_c sign(xi)]] with the Christoffel C of
+/// M(q) zeta + C(q, q') xi + g(q) (+ F_v xi (+ F_c sign(xi))) with the Christoffel C of
 /// [`crate::rnea_two_velocity`]. With xi = q' and zeta = q'' it is the inverse-dynamics
 /// regressor Y(q, q', q'') of RNEA (Atkeson et al. 1986). theta's order: [`SerialModel::theta`].
 /// Gravity enters through the base acceleration -g, as in RNEA.

@@ -58,6 +58,7 @@ fn regressor_and_its_uses_do_not_allocate() {
         let mut theta_b = vec![0.0; base.rank];
         let mut yb = RegressorMatrix::zeros();
         let mut yts = vec![0.0; y.columns()];
+        let mut lifted = vec![0.0; y.columns()];
         let (q, qd, xi, zeta, s) = ([0.3; 7], [-0.2; 7], [0.4; 7], [0.5; 7], [0.1; 7]);
         let mut tau = [0.0; 7];
         let mut ok = true;
@@ -67,6 +68,7 @@ fn regressor_and_its_uses_do_not_allocate() {
             y.tr_mul(&s[..n], &mut yts);
             base.base_theta(&theta, &mut theta_b);
             base.select(&y, &mut yb);
+            base.lift(&theta_b, &theta, &mut lifted);
             ok &= rbd::check_bodies(&theta, n).is_ok();
             ok &= model.check_physical().is_ok();
             model.set_theta(&theta, friction);

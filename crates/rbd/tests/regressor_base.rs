@@ -57,6 +57,20 @@ fn assert_base_reproduces(model: &SerialModel, friction: FrictionColumns, base: 
             &format!("{} {friction:?} Y_b theta_b", model.name),
         );
     }
+    // Lifting theta_b back about another body set gives a theta of the same torques.
+    let other = rbd::sample::random_chain(seed, n).theta(friction);
+    let mut lifted = vec![0.0; base.columns];
+    base.lift(&theta_b, &other, &mut lifted);
+    let mut lifted_b = vec![0.0; base.rank];
+    base.base_theta(&lifted, &mut lifted_b);
+    assert_close(&lifted_b, &theta_b, 1e-12, "K lift(theta_b) = theta_b");
+    let mut moved = model.clone();
+    moved.set_theta(&lifted, friction);
+    let [q, qd, xi, zeta] = [3.0, 2.0, 2.0, 2.0].map(|w| vector(&mut rng, n, w));
+    let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+    rbd::rnea_two_velocity(model, &mut ws, &q, &qd, &xi, &zeta, &mut a);
+    rbd::rnea_two_velocity(&moved, &mut ws, &q, &qd, &xi, &zeta, &mut b);
+    assert_close(&b, &a, 1e-9, &format!("{}: the lifted model's torques", model.name));
     // K is the identity on the independent columns.
     for (r, &c) in base.independent.iter().enumerate() {
         for (r2, _) in base.independent.iter().enumerate() {
