@@ -1,6 +1,7 @@
 //! `armctl dynamics ROBOT.urdf --q ...`: the model terms at one state, the quick check users
-//! make with Pinocchio: M(q), C(q, q'), g(q), RNEA tau = M q'' + C q' + g (+ friction), and ABA
-//! run back on that tau.
+//! make with Pinocchio: M(q), C(q, q'), g(q), RNEA tau = M q'' + C q' + g (+ friction), ABA run
+//! back on that tau, the regressor Y(q, q', q'') (Y theta = the rigid-body tau) and the number
+//! of base parameters.
 
 use rbd::{JointMatrix, SerialModel, Workspace};
 use serde_json::json;
@@ -36,6 +37,11 @@ pub struct DynamicsArgs {
 
 /// The terms at one state.
 struct Terms {
+    /// Y(q, q', q'') over the ten parameters per body, n x 10 n.
+    y: Vec<Vec<f64>>,
+    /// Base parameters: their number, and the regrouped expressions.
+    base_rank: usize,
+    base: Vec<String>,
     m: JointMatrix,
     c: JointMatrix,
     g: Vec<f64>,
@@ -60,7 +66,16 @@ fn terms(model: &SerialModel, q: &[f64], qd: &[f64], qdd: &[f64]) -> Terms {
     }
     let rigid: Vec<f64> = rnea.iter().zip(&friction).map(|(r, f)| r - f).collect();
     rbd::aba(model, &mut ws, q, qd, &rigid, &mut aba_qdd);
+    let mut reg = rbd::Regressor::new(model, rbd::FrictionColumns::None);
+    rbd::regressor(model, &mut ws, q, qd, qd, qdd, &mut reg);
+    let p = reg.columns();
+    let y = (0..n).map(|i| (0..p).map(|j| reg.y[(i, j)]).collect()).collect();
+    let bp = rbd::base_parameters(model, rbd::FrictionColumns::None, rbd::BaseOptions::default());
+    let base = bp.expressions(&model.param_names(rbd::FrictionColumns::None));
     Terms {
+        y,
+        base_rank: bp.rank,
+        base,
         m,
         c,
         g,
@@ -133,6 +148,10 @@ pub fn run(a: DynamicsArgs) -> ExitCode {
             "rnea": t.rnea,
             "aba_qdd": t.aba_qdd,
             "pi": model.pi(),
+            "param_names": model.param_names(rbd::FrictionColumns::None),
+            "regressor_Y": t.y,
+            "base_parameter_rank": t.base_rank,
+            "base_parameters": t.base,
         });
         println!("{}", serde_json::to_string_pretty(&v).expect("JSON of numbers"));
     } else {
@@ -174,5 +193,14 @@ fn render(
     let _ = writeln!(o, "tau = M q'' + C q' + g + F (RNEA):");
     let _ = writeln!(o, "      {}", v(&t.rnea));
     let _ = writeln!(o, "ABA on the rigid-body tau gives q'' = {}", v(&t.aba_qdd));
+    let _ = writeln!(
+        o,
+        "regressor Y(q, q', q''): {n} x {} (10 per body; --json prints it), Y theta = the rigid-body tau",
+        t.y.first().map_or(0, Vec::len)
+    );
+    let _ = writeln!(o, "base parameters: {} of {}", t.base_rank, 10 * n);
+    for b in &t.base {
+        let _ = writeln!(o, "      {b}");
+    }
     o
 }

@@ -69,6 +69,9 @@ fn dynamics_of_the_panda_urdf_prints_pinocchios_numbers() {
         assert!(d < 1e-9, "{key}: differs from Pinocchio's by {d:e}");
     }
     assert!(max_diff(&got["aba_qdd"], &v["qdd"]) < 1e-9, "ABA does not invert RNEA");
+    let d = max_diff(&got["regressor_Y"], &v["regressor_Y"]);
+    assert!(d < 1e-9, "regressor differs from Pinocchio's by {d:e}");
+    assert_eq!(got["base_parameter_rank"], arm["base_parameter_rank"]);
     assert_eq!(got["locked"][0][0], "panda_finger_joint1");
 }
 
