@@ -10,6 +10,7 @@ use core::time::Duration;
 use msgs::{pack, state_flags, JointState, PlantTiming};
 use scenario::{ModelVisitor, Scenario};
 use std::fmt;
+use std::time::Instant;
 use transport::clock::{now_ns, Schedule};
 use transport::ipc::WaitStrategy;
 use transport::process::StopFlag;
@@ -97,6 +98,11 @@ impl ModelVisitor for Runner<'_> {
     }
 }
 
+/// Lockstep: an unanswered state is sent again this often (WIRE.md, Lockstep).
+const RESEND_EVERY: Duration = Duration::from_millis(100);
+/// Lockstep: the longest single wait for an answer, so a stop request is seen within it.
+const POLL_EVERY: Duration = Duration::from_millis(20);
+
 struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
     plant: Plant<N, P, M>,
     side: PlantSide,
@@ -147,7 +153,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     /// re-sent if no answer comes (a controller that attached late missed it); its content is
     /// identical, so the run stays deterministic.
     fn lockstep(&mut self, ticks: u64, period_ns: u64, peer_timeout: Duration) -> Result<()> {
-        let resend_every = Duration::from_millis(20);
         let mut applied = VecN::<N>::zeros();
         let mut saturated = false;
         // In lockstep the hand-over round trip (state sent -> its command received) is the
@@ -168,7 +173,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             let sent = now_ns();
             self.side.ports.state.send_and_notify(state)?;
             self.side.stats.states += 1;
-            let mut waited = Duration::ZERO;
+            // Deadlines on the monotonic clock, not a count of waits: a wait can end early
+            // (a signal, a spurious wake-up) or late (SIGSTOP, a stalled machine).
+            let give_up = Instant::now() + peer_timeout;
+            let mut next_resend = Instant::now() + RESEND_EVERY;
             let tau = loop {
                 let mut answer = None;
                 let check = &mut self.side.check;
@@ -191,20 +199,26 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                     }
                     break t;
                 }
+                // A stop request wins over the timeout: SIGINT/SIGTERM is a clean stop.
                 if self.stop.is_set() {
                     return Ok(());
                 }
-                if waited >= peer_timeout {
+                let now = Instant::now();
+                if now >= give_up {
+                    if self.stop_requested_within(POLL_EVERY) {
+                        return Ok(());
+                    }
                     bail!("no controller answered state {n} within {:.1} s (is controller-node running with --lockstep on the same --instance?)", peer_timeout.as_secs_f64());
                 }
-                self.side.ports.command.wait_with(self.wait, resend_every)?;
-                waited += resend_every;
-                if waited.as_millis().is_multiple_of(100) {
+                if now >= next_resend {
                     // Nothing for a while: send the same state (and the announcement) again.
                     self.side.announce()?;
                     self.side.ports.state.send_and_notify(state)?;
                     self.summary.retransmits += 1;
+                    next_resend = now + RESEND_EVERY;
                 }
+                let wake = next_resend.min(give_up).saturating_duration_since(now);
+                self.side.ports.command.wait_with(self.wait, wake.min(POLL_EVERY))?;
             };
             if n.is_multiple_of(REPORT_EVERY) || n == ticks {
                 // The one cadence of docs/WIRE.md: PlantInfo, then PlantTiming, every 20 states.
@@ -236,6 +250,17 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             p.max as f64 / 1e3
         );
         Ok(())
+    }
+
+    /// Whether a stop is requested within `grace`. The signal that ended the last wait (a SIGINT
+    /// pending through a SIGSTOP, say) reaches the flag from ctrlc's thread, a little later:
+    /// without this grace a stop request would be reported as a timeout.
+    fn stop_requested_within(&self, grace: Duration) -> bool {
+        let until = Instant::now() + grace;
+        while !self.stop.is_set() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        self.stop.is_set()
     }
 
     /// Integrate from wall time `from` to `to` (ns) under `tau`, with RK4 steps no longer than
