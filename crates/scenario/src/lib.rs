@@ -9,7 +9,9 @@ pub mod files;
 pub mod laws;
 mod locate;
 mod raw;
+mod read;
 mod table;
+pub use read::MAX_FILE_BYTES;
 pub use table::Row as TableRow;
 
 pub use build::ModelVisitor;
@@ -317,12 +319,15 @@ impl Scenario {
 
 /// Read and validate a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
-    let bytes = std::fs::read(path).map_err(|e| ConfigError {
+    let bytes = read::read_capped(path).map_err(|e| ConfigError {
         file: path.to_path_buf(),
         line: 0,
         column: 0,
         key: String::new(),
-        reason: format!("cannot read scenario file: {e}"),
+        reason: match e {
+            read::ReadError::Io(e) => format!("cannot read scenario file: {e}"),
+            too_large => too_large.to_string(),
+        },
     })?;
     let text = std::str::from_utf8(&bytes).map_err(|e| {
         // Located at the first bad byte, under the key being written there.

@@ -8,7 +8,11 @@ pub type Row = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Read a table for `n` joints; the error names the file, line and what is wrong.
 pub fn read(path: &Path, n: usize) -> Result<Vec<Row>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let bytes = crate::read::read_capped(path).map_err(|e| match e {
+        crate::read::ReadError::Io(e) => format!("cannot read {}: {e}", path.display()),
+        too_large => format!("{}: {too_large}", path.display()),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| format!("{}: not UTF-8 text: {e}", path.display()))?;
     let mut rows: Vec<Row> = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();

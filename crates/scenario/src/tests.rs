@@ -162,6 +162,14 @@ fn csv_table_trajectory_is_read_and_bad_rows_are_located() {
         e.reason.contains("t.csv:2:") && e.reason.contains("expected 7 columns"),
         "{e}"
     );
+    // A table past the cap (sparse: no disk used) is refused, not read.
+    std::fs::File::create(dir.join("t.csv"))
+        .unwrap()
+        .set_len(crate::MAX_FILE_BYTES + 1)
+        .unwrap();
+    let e = parse(&dir.join("s.toml"), &text).unwrap_err();
+    assert_eq!(e.key, "trajectory.file");
+    assert!(e.reason.ends_with("t.csv: larger than 16 MiB"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

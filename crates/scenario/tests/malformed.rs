@@ -405,3 +405,38 @@ fn a_huge_key_or_value_is_not_echoed_in_full() {
         assert!(!shown.contains(&huge[..66]), "echoed beyond 65 characters: {shown}");
     }
 }
+
+#[test]
+fn a_file_past_16_mib_is_refused_without_reading_it_all() {
+    // Sparse files: no disk used. One byte past the cap is refused as too large; at the cap it
+    // is read (and is not a scenario: NUL bytes).
+    let dir = std::env::temp_dir().join(format!("scenario-big-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (at_cap, past_cap) = (dir.join("at-cap.toml"), dir.join("past-cap.toml"));
+    for (p, len) in [
+        (&at_cap, scenario::MAX_FILE_BYTES),
+        (&past_cap, scenario::MAX_FILE_BYTES + 1),
+    ] {
+        std::fs::File::create(p).unwrap().set_len(len).unwrap();
+    }
+    let e = scenario::load(&past_cap).unwrap_err();
+    assert_eq!(e.to_string(), format!("{}: larger than 16 MiB", past_cap.display()));
+    let e = scenario::load(&at_cap).unwrap_err();
+    assert!(!e.to_string().contains("larger than"), "{e}");
+    assert!(e.line > 0, "read and parsed, so located: {e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_symlink_to_dev_zero_is_refused_at_the_cap() {
+    // An endless file: read up to the cap and refused (without the cap the process grows until
+    // memory runs out).
+    let dir = std::env::temp_dir().join(format!("scenario-zero-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = dir.join("zero.toml");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let e = scenario::load(&link).unwrap_err();
+    assert_eq!(e.to_string(), format!("{}: larger than 16 MiB", link.display()));
+    std::fs::remove_dir_all(&dir).ok();
+}
