@@ -119,10 +119,9 @@ fn main() -> ExitCode {
                 print!("{text}");
                 ExitCode::SUCCESS
             }
-            Err(e) => {
-                eprintln!("armctl: {e:#}");
-                ExitCode::from(1)
-            }
+            // A directory without a readable, valid summary.json is bad input (the README's
+            // exit codes), whichever way it is wrong.
+            Err(e) => transport::process::bad_input("armctl", format!("{e:#}")),
         },
     }
 }

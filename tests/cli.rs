@@ -404,3 +404,57 @@ fn run_refuses_a_bridge_chain_in_lockstep_and_the_skeleton_on_another_arm() {
         assert!(err.contains(want), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn check_refuses_a_scenario_that_never_ends_at_16_mib() {
+    // A symlink to /dev/zero once grew `armctl check` to 15 GB. Under a 1 GiB address-space
+    // limit, so that without the cap this test fails (allocation failure) instead of eating
+    // the machine's memory.
+    let dir = out_dir("cli-dev-zero");
+    let link = dir.join("zero.toml");
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let mut cmd = Command::new(ARMCTL);
+    cmd.args(["check", link.to_str().unwrap()]);
+    // SAFETY: setrlimit is async-signal-safe; the closure touches no memory of the parent.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        cmd.pre_exec(|| {
+            let lim = libc::rlimit {
+                rlim_cur: 1 << 30,
+                rlim_max: 1 << 30,
+            };
+            if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let o = cmd.output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr).trim(),
+        format!("{}: larger than 16 MiB", link.display())
+    );
+}
+
+#[test]
+fn report_of_a_corrupt_summary_is_bad_input() {
+    let dir = out_dir("cli-report-corrupt");
+    for (what, content) in [
+        ("not JSON", "{bad".to_string()),
+        ("cut mid-file", "{\"scenario\": \"lewis\", \"ticks\": 12".to_string()),
+        ("empty", String::new()),
+    ] {
+        std::fs::write(dir.join("summary.json"), content).unwrap();
+        let o = Command::new(ARMCTL)
+            .args(["report", dir.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{what}: {}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("summary.json is not valid JSON"),
+            "{what}: {}",
+            text(&o)
+        );
+    }
+}
