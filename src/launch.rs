@@ -75,6 +75,8 @@ struct Proc {
     status: Option<ExitStatus>,
     /// When we asked it to stop (SIGTERM), for the SIGKILL escalation.
     term_sent: Option<Instant>,
+    /// It ignored SIGTERM and armctl killed it.
+    killed: bool,
 }
 
 impl Proc {
@@ -103,6 +105,7 @@ impl Proc {
                 grace.as_secs_f64()
             );
             let _ = self.child.kill();
+            self.killed = true;
             self.term_sent = Some(Instant::now() + Duration::from_secs(3600));
         }
     }
@@ -140,6 +143,7 @@ fn spawn(name: &'static str, args: &[String]) -> Result<Proc, String> {
         child,
         status: None,
         term_sent: None,
+        killed: false,
     })
 }
 
@@ -318,8 +322,11 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
                     t_start + Duration::from_secs_f64(planned_s)
                 };
                 let deadline = own.max(Instant::now()) + CONTROLLER_GRACE;
-                let end_ok = a.lockstep && p.status.is_some_and(|s| s.success());
-                if !end_ok {
+                // Only a plant that failed by itself is a fault the controller must record: not
+                // one that ended normally, nor one stopped by Ctrl-C / SIGTERM.
+                let failed = !p.status.is_some_and(|s| s.success());
+                let stopping = stop.load(Ordering::SeqCst) || p.term_sent.is_some();
+                if failed && !stopping {
                     eprintln!(
                         "armctl: {} {}; the controller records the fault and ends by itself (armctl stops it in {:.0} s otherwise)",
                         p.name,
@@ -344,14 +351,24 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     }
     let wall_time_s = t_start.elapsed().as_secs_f64();
 
-    let mut reasons = Vec::new();
-    for p in &procs {
+    // Each failed process on a line of its own; the reason line (last) names only those that
+    // failed by themselves, not one that armctl stopped (a lockstep plant whose controller was
+    // killed, say), unless nothing else failed.
+    let mut failed = Vec::new();
+    for (i, p) in procs.iter().enumerate() {
         let st = p.status.expect("all exited");
-        if !st.success() {
-            eprintln!("armctl: {} {}", p.name, ended(st));
-            reasons.push(format!("{} {}", p.name, ended(st)));
+        if st.success() {
+            continue;
         }
+        let stopped_by_armctl = p.term_sent.is_some() && !p.killed;
+        if stopped_by_armctl {
+            eprintln!("armctl: {} {} after armctl stopped it", p.name, ended(st));
+        } else {
+            eprintln!("armctl: {} {}", p.name, ended(st));
+        }
+        failed.push((i, st, stopped_by_armctl));
     }
+    let mut reasons = Vec::new();
     // Every run ends with a summary: a controller that died without writing its own (kill -9,
     // a crash, an error before the end) gets one from the trace it left.
     let ctl_status = procs[ctl].status.expect("all exited");
@@ -398,6 +415,21 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             }
         }
     }
+    // A controller that ended on a fault (exit 1) said why in its summary.json: that line, in
+    // place of its exit code, whoever stopped it.
+    let fault = controller_fault(&out);
+    let by_themselves = failed.iter().any(|f| !f.2);
+    let mut blamed = Vec::new();
+    for &(i, st, stopped) in &failed {
+        let p = &procs[i];
+        match fault.as_ref().filter(|_| i == ctl && st.code() == Some(1)) {
+            Some(why) => blamed.push(why.clone()),
+            None if !stopped => blamed.push(format!("{} {}", p.name, ended(st))),
+            None if !by_themselves => blamed.push(format!("{} {} after armctl stopped it", p.name, ended(st))),
+            None => {}
+        }
+    }
+    reasons.splice(0..0, blamed);
     // Every process has exited: nothing of this instance may remain in shared memory.
     match transport::ipc::leftovers(&instance) {
         Ok(l) if l.is_clean() => println!("shared memory: clean (no service or node of instance {instance} left)"),
@@ -421,6 +453,17 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             transport::process::EXIT_RUNTIME
         }))
     }
+}
+
+/// The `fault` of the summary.json the controller wrote itself (not one armctl recovered, whose
+/// `fault` only restates how the controller ended).
+fn controller_fault(out: &std::path::Path) -> Option<String> {
+    let text = std::fs::read_to_string(out.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    if !v["recovered"].is_null() {
+        return None;
+    }
+    v["fault"].as_str().map(String::from)
 }
 
 fn wait_all(procs: &mut [Proc]) {
