@@ -147,8 +147,9 @@ typedef struct armctl_LatencySummary {
     double mean_ns;     /* mean, ns */
 } armctl_LatencySummary;
 
-/* The plant's view of the loop; published by the plant on "plant_timing" every 20 states.
- * 240 bytes. */
+/* The plant's view of the loop; published by the plant on "plant_timing" right after each
+ * PlantInfo of the cadence: after every ARMCTL_ANNOUNCE_EVERY_STATES states and at least every
+ * ARMCTL_ANNOUNCE_MAX_INTERVAL_NS (also while it publishes no state). 240 bytes. */
 typedef struct armctl_PlantTiming {
     uint64_t seq;                              /* report counter (see docs/WIRE.md) */
     uint64_t stamp_ns;                         /* when sent, CLOCK_MONOTONIC ns (both modes) */
