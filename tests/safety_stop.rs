@@ -22,8 +22,10 @@ fn lewis_with(tag: &str, extra: &str) -> PathBuf {
 }
 
 /// q_d1 = sin t leaves q_max1 = 0.5 at t = 0.52 s: the run trips whatever the law does, and
-/// `resume = "never"` keeps it safe to the end.
-const TRIP: &str = "[safety]\ntau_max = [100, 100]\nq_min = [-3, -3]\nq_max = [0.5, 3]\nresume = \"never\"\n";
+/// `resume = "never"` keeps it safe to the end. (Stale detection is slowed to 0.5 s so that a
+/// machine stall cannot make the run safe before the trip.)
+const TRIP: &str =
+    "[safety]\ntau_max = [100, 100]\nq_min = [-3, -3]\nq_max = [0.5, 3]\nresume = \"never\"\nstale_periods = 500\n";
 
 fn armctl(cfg: &std::path::Path, inst: &str, out: &std::path::Path, extra: &[&str]) -> Output {
     Command::new(ARMCTL)
