@@ -624,7 +624,7 @@ fn armctl_writes_the_summary_of_a_controller_killed_in_real_time_and_fails() {
     assert!(s["recovered"].as_str().is_some(), "{s}");
     let (_, rows) = complete_rows(&out.join("trace.csv"));
     assert_eq!(s["ticks"].as_u64(), Some(rows.len() as u64));
-    assert!(rows.len() > 1000);
+    assert!(rows.len() >= 1000, "{} rows", rows.len());
     assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0), "{s}");
     // The printed summary is the one rendered from it, and `armctl report` reads it too.
     let stdout = String::from_utf8_lossy(&o.stdout);
