@@ -1,12 +1,15 @@
 //! No algorithm allocates once the workspace exists (the 1 kHz hot path must not): every call
 //! runs under a counting global allocator. Counted on this thread only, so that the test
-//! harness's own threads do not disturb the count.
+//! harness's own threads do not disturb the count. The regressor and what a law does with it
+//! every tick (Y theta, Y^T s, the base-parameter selection, the physical-consistency check)
+//! are counted the same way.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use nalgebra::Vector3;
 use rbd::sample::random_chain;
+use rbd::{base_parameters, regressor, BaseOptions, FrictionColumns, Regressor, RegressorMatrix};
 use rbd::{Jacobian, JointMatrix, Workspace};
 
 struct Counting;
@@ -160,5 +163,38 @@ fn no_algorithm_allocates_after_the_workspace() {
             assert_eq!(counted(|| call(&mut b)), 0, "{name} allocated (n = {n})");
         }
         assert!(b.sum.is_finite() && b.out.iter().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn regressor_and_its_uses_do_not_allocate() {
+    assert_eq!(counted(|| drop(std::hint::black_box(vec![1.0f64; 4]))), 1);
+    for n in [1, 2, 6, 7] {
+        let mut model = random_chain(7 + n as u64, n);
+        let friction = FrictionColumns::ViscousCoulomb;
+        let base = base_parameters(&model, friction, BaseOptions::default());
+        let mut ws = Workspace::new(&model);
+        let mut y = Regressor::new(&model, friction);
+        let theta = model.theta(friction);
+        let mut theta_b = vec![0.0; base.rank];
+        let mut yb = RegressorMatrix::zeros();
+        let mut yts = vec![0.0; y.columns()];
+        let mut lifted = vec![0.0; y.columns()];
+        let (q, qd, xi, zeta, s) = ([0.3; 7], [-0.2; 7], [0.4; 7], [0.5; 7], [0.1; 7]);
+        let mut tau = [0.0; 7];
+        let mut ok = true;
+        let calls = counted(|| {
+            regressor(&model, &mut ws, &q[..n], &qd[..n], &xi[..n], &zeta[..n], &mut y);
+            y.mul(&theta, &mut tau[..n]);
+            y.tr_mul(&s[..n], &mut yts);
+            base.base_theta(&theta, &mut theta_b);
+            base.select(&y, &mut yb);
+            base.lift(&theta_b, &theta, &mut lifted);
+            ok &= rbd::check_bodies(&theta, n).is_ok();
+            ok &= model.check_physical().is_ok();
+            model.set_theta(&theta, friction);
+        });
+        assert_eq!(calls, 0, "n = {n}: allocated");
+        assert!(ok && tau.iter().chain(&yts).all(|x| x.is_finite()));
     }
 }
