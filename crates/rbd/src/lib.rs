@@ -32,7 +32,7 @@
 //! | [`base_parameters`] | the identifiable combinations theta_b = K theta, Y = Y_b K | QR with pivoting (Gautier 1991) |
 //! | [`check_body`], [`check_bodies`] | m > 0, I_c positive definite, triangle inequality | |
 //!
-//! None allocates once the workspace exists (tests/alloc.rs and tests/regressor_alloc.rs count),
+//! None allocates once the workspace exists (tests/alloc.rs counts),
 //! except [`base_parameters`], made once at start.
 
 // The algorithms index several per-body arrays in step, as Featherstone's tables do.
