@@ -7,7 +7,9 @@ use std::path::Path;
 
 pub fn load_and_render(dir: &Path) -> Result<String> {
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    // Capped like every input file: a summary is a few kB, a path to something endless is an error.
+    let bytes = scenario::read_capped(&path).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+    let text = String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8", path.display()))?;
     let v: Value = serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))?;
     Ok(render(&v, dir))
 }

@@ -11,7 +11,7 @@ mod locate;
 mod raw;
 mod read;
 mod table;
-pub use read::MAX_FILE_BYTES;
+pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
 
 pub use build::ModelVisitor;

@@ -81,15 +81,28 @@ pub fn load(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<SerialModel, U
     load_arm(path, opts).map(|a| a.model)
 }
 
+/// Largest URDF file read, bytes.
+pub const MAX_URDF_BYTES: u64 = 64 << 20;
+
 /// The serial model of the URDF file at `path`, with its link frames.
 pub fn load_arm(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<UrdfArm, UrdfError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| UrdfError {
+    let fail = |reason: String| UrdfError {
         file: path.to_path_buf(),
         line_col: None,
         context: String::new(),
-        reason: format!("cannot read: {e}"),
-    })?;
+        reason,
+    };
+    // A robot description is text of at most a few MB: read one byte past the cap to tell a
+    // file at the cap from something endless (a symlink to /dev/zero).
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_URDF_BYTES + 1), &mut bytes))
+        .map_err(|e| fail(format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_URDF_BYTES {
+        return Err(fail(format!("larger than {} MiB", MAX_URDF_BYTES >> 20)));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| fail(format!("not UTF-8: {e}")))?;
     load_str(&text, path, opts)
 }
 

@@ -407,3 +407,17 @@ fn missing_file() {
         )
     );
 }
+
+#[test]
+fn a_path_to_something_endless_is_an_error_not_a_process_that_grows() {
+    let dir = std::env::temp_dir().join(format!("urdf-zero-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = dir.join("zero.urdf");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let e = urdf_model::load(&link, &urdf_model::LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("larger than 64 MiB"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
