@@ -10,11 +10,15 @@
 //! - [`report`]: the PlantInfo handshake (with the plant's limits) and the PlantTiming counters
 //!   and histograms, sent on the one cadence of docs/WIRE.md ("Handshake").
 //! - [`PlantSide`]: all of the above wired together for a real-time loop.
+//! - [`hardware`]: the one trait a hardware bridge implements ([`Hardware`]: read, write,
+//!   brakes, limits), the bridge's [`ArmSpec`], and its checked [`announcement`]
+//!   ([`PlantSide::for_hardware`]).
 //!
 //! Nothing here allocates, locks or logs per tick; logging happens on state transitions and at
 //! the low reporting rate.
 
 pub mod check;
+pub mod hardware;
 pub mod limits;
 pub mod ports;
 pub mod report;
@@ -22,6 +26,7 @@ pub mod side;
 pub mod watchdog;
 
 pub use check::{CommandCheck, Reject};
+pub use hardware::{announcement, ArmSpec, Hardware, Sample};
 pub use limits::saturate;
 pub use ports::PlantPorts;
 pub use report::{plant_info, PlantStats, REPORT_EVERY};

@@ -1,40 +1,27 @@
 //! A minimal bridge to start a new arm from. It speaks the plant side of the wire contract
-//! (docs/WIRE.md) through `bridge-kit` and drives any [`Hardware`]: replace
-//! [`hardware::SimulatedLink`] with your SDK, set [`ARM`] to your arm, and run `armctl
-//! conformance` against it (docs/BRIDGE.md).
+//! (docs/WIRE.md) through `bridge-kit` and drives any [`bridge_kit::Hardware`] (the one trait a
+//! hardware bridge implements): replace [`SimulatedLink`] with your SDK, set [`ARM`] to your
+//! arm, and run `armctl conformance` against it (docs/BRIDGE.md).
 //!
 //! Per period, on absolute CLOCK_MONOTONIC deadlines: read the arm, take the newest valid
 //! command, let the watchdog decide the torque (brakes before the first command and after a
 //! FINAL one; the safe action after `command_timeout`), clip it at the arm's announced torque
 //! limits, write it, and publish the state.
 
-pub mod hardware;
+pub mod sim;
 
 use anyhow::Result;
-use bridge_kit::{CommandCheck, PlantPorts, PlantSide, Transition, Watchdog};
+pub use bridge_kit::{announcement, ArmSpec, Hardware, Sample};
+use bridge_kit::{PlantSide, Transition};
 use clap::Parser;
-pub use hardware::{Hardware, Sample, SimulatedLink};
-use msgs::{pack, state_flags, JointState, PlantInfo, MAX_DOF};
+use msgs::{pack, state_flags, JointState, MAX_DOF};
 use scenario::WatchdogAction;
+pub use sim::SimulatedLink;
 use std::process::ExitCode;
 use transport::clock::{now_ns, Schedule, WaitStrategy};
 use transport::process::StopFlag;
 
-/// What the bridge announces and how it protects the arm: edit for your arm.
-pub struct ArmSpec {
-    /// The `arm.model` of the controller's scenario (the handshake compares it).
-    pub model: &'static str,
-    pub rate_hz: f64,
-    /// No valid command for this long: the watchdog action.
-    pub command_timeout_ns: u64,
-    /// Commands answering older states are rejected (at most 1 s by the contract).
-    pub max_command_age_ns: u64,
-    pub watchdog: WatchdogAction,
-    /// Per joint, for `WatchdogAction::Damping`: tau = -d q', N m s/rad.
-    pub damping: &'static [f64],
-}
-
-/// The arm of this skeleton: the simulated 1-DOF link.
+/// The arm of this skeleton, the simulated 1-DOF link: edit for your arm.
 pub const ARM: ArmSpec = ArmSpec {
     model: "link1",
     rate_hz: 1000.0,
@@ -79,16 +66,7 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
 
 /// The bridge, until `stop` or the duration; the arm is left safe however it ends.
 pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H, stop: &StopFlag) -> Result<u64> {
-    let info = announcement(arm, &hw);
-    if let Err(e) = info.validate() {
-        anyhow::bail!("the bridge's own announcement is invalid: {e} (check ArmSpec and the Hardware limits)");
-    }
-    let mut side = PlantSide::new(
-        PlantPorts::open(&args.instance, "plant")?,
-        info,
-        CommandCheck::new(N, arm.max_command_age_ns),
-        Watchdog::new(N, arm.command_timeout_ns, arm.watchdog, arm.damping),
-    );
+    let mut side = PlantSide::for_hardware(&args.instance, arm, &hw)?;
     hw.brakes(true)?;
     // Whatever ends the loop (stop, duration, an error of the SDK or of iceoryx2), the arm is
     // left safe: no torque, brakes on.
@@ -99,17 +77,6 @@ pub fn run<const N: usize, H: Hardware<N>>(args: &Args, arm: &ArmSpec, mut hw: H
     let states = result?;
     safe?;
     Ok(states)
-}
-
-/// What the bridge announces: the arm of `arm`, with the limits the hardware reports.
-pub fn announcement<const N: usize, H: Hardware<N>>(arm: &ArmSpec, hw: &H) -> PlantInfo {
-    let mut info = PlantInfo::unlimited(arm.model, N, arm.rate_hz, arm.command_timeout_ns, false);
-    let (q_min, q_max) = hw.position_limits();
-    info.tau_max[..N].copy_from_slice(&hw.torque_limit());
-    info.qd_max[..N].copy_from_slice(&hw.velocity_limit());
-    info.q_min[..N].copy_from_slice(&q_min);
-    info.q_max[..N].copy_from_slice(&q_max);
-    info
 }
 
 fn run_loop<const N: usize, H: Hardware<N>>(
@@ -218,7 +185,7 @@ mod tests {
 
     #[test]
     fn the_announcement_carries_the_hardware_limits() {
-        let info = announcement(&ARM, &SimulatedLink::new(ARM.rate_hz));
+        let info = announcement(&ARM, &SimulatedLink::new(ARM.rate_hz)).unwrap();
         assert_eq!(info.validate(), Ok(()));
         assert_eq!((info.model_name(), info.dof), ("link1", 1));
         assert_eq!(info.tau_max[..2], [100.0, 0.0]);
