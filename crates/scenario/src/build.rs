@@ -1,5 +1,6 @@
 //! From a validated scenario to the core objects, monomorphised per arm.
 
+use crate::inertia::JointRange;
 use crate::{ArmSpec, DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
 use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterChange};
 use arm_core::law::{
@@ -331,22 +332,18 @@ impl Scenario {
     }
 }
 
-/// A configuration where M(q; theta) is not positive definite, if any (checked on a grid; the
-/// inertia of these arms depends on q2 only).
+/// A configuration where M(q; theta) is not positive definite, if any, found by the sweep of
+/// [`crate::inertia`] over every joint (each a full turn: the shipped arms are revolute and
+/// unlimited).
 pub(crate) fn first_non_pd_configuration(arm: &ArmSpec, theta: &[f64]) -> Option<Vec<f64>> {
     struct Check;
     impl ModelVisitor for Check {
         type Output = Option<Vec<f64>>;
         fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, _: M) -> Self::Output {
-            (0..72).find_map(|k| {
-                let mut q = VecN::<N>::zeros();
-                q[N - 1] = k as f64 * std::f64::consts::TAU / 72.0;
-                plant
-                    .mass_matrix(&q)
-                    .cholesky()
-                    .is_none()
-                    .then(|| q.as_slice().to_vec())
-            })
+            let q = crate::inertia::first_indefinite([JointRange::Turn; N], |q| {
+                plant.mass_matrix(&VecN::<N>::from(*q)).cholesky().is_some()
+            });
+            q.map(|q| q.to_vec())
         }
     }
     arm.dispatch(theta, theta, Check)

@@ -6,6 +6,7 @@ mod adaptive;
 mod build;
 mod error;
 pub mod files;
+pub mod inertia;
 pub mod laws;
 mod locate;
 mod raw;
