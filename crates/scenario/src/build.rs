@@ -5,8 +5,8 @@ use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterC
 use arm_core::law::{
     diag, Adaptation, AdaptiveComputedTorque, AdaptiveGain, AdaptiveInverseDynamics, ComputedTorque,
     ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw, DesiredCompensation, LawId, NeuralNetwork, PdGravity,
-    PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, SaturationGate, SlidingMode, SlotineLi, Switching,
-    NN_INPUT_BLOCKS,
+    PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, RobustSaturation, SaturationGate, SlidingMode, SlotineLi,
+    Switching, UncertaintyBound, NN_INPUT_BLOCKS,
 };
 use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm, VecN};
 use arm_core::rng::SplitMix64;
@@ -204,6 +204,18 @@ impl Scenario {
                 jm("lambda"),
                 theta0,
                 c.scalar("rho"),
+                c.scalar("eps"),
+            )),
+            LawId::RobustSaturation => Box::new(RobustSaturation::new(
+                model,
+                jm("kv"),
+                jm("lambda"),
+                UncertaintyBound {
+                    f0: c.scalar("f0"),
+                    mu2: c.scalar("mu2"),
+                    v_b: c.scalar("v_b"),
+                    f_b: c.scalar("f_b"),
+                },
                 c.scalar("eps"),
             )),
         }

@@ -176,6 +176,33 @@ const KEYS_11: &[Key] = &[
         "RBF centres drawn in [-w, w] per input coordinate",
     ),
 ];
+const KEYS_12: &[Key] = &[
+    KV,
+    LAMBDA,
+    opt(
+        "f0",
+        Dim::Scalar,
+        Sign::NonNegative,
+        0.0,
+        "bound F(x): constant part f_0 >= ||g - g^|| + ...",
+    ),
+    opt(
+        "mu2",
+        Dim::Scalar,
+        Sign::NonNegative,
+        0.0,
+        "bound F(x): mu_2 >= ||M(q)||",
+    ),
+    opt(
+        "v_b",
+        Dim::Scalar,
+        Sign::NonNegative,
+        0.0,
+        "bound F(x): v_B >= ||C(q,q')|| / ||q'||",
+    ),
+    opt("f_b", Dim::Scalar, Sign::NonNegative, 0.0, "bound F(x): f_B >= ||F_v||"),
+    EPS,
+];
 
 pub fn keys(law: LawId) -> (&'static [Key], bool) {
     match law {
@@ -190,6 +217,7 @@ pub fn keys(law: LawId) -> (&'static [Key], bool) {
         LawId::RobustPassivity => (KEYS_9, false),
         LawId::RobustInverseDynamics => (KEYS_10, false),
         LawId::NeuralNetwork => (KEYS_11, false),
+        LawId::RobustSaturation => (KEYS_12, false),
     }
 }
 

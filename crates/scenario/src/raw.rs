@@ -174,6 +174,10 @@ pub struct RawController {
     pub kappa: Option<Spanned<Gain>>,
     pub kz: Option<Spanned<Gain>>,
     pub rbf_half_width: Option<Spanned<Gain>>,
+    pub f0: Option<Spanned<Gain>>,
+    pub mu2: Option<Spanned<Gain>>,
+    pub v_b: Option<Spanned<Gain>>,
+    pub f_b: Option<Spanned<Gain>>,
 }
 
 impl RawController {
@@ -205,6 +209,10 @@ impl RawController {
             ("kappa", self.kappa.take()),
             ("kz", self.kz.take()),
             ("rbf_half_width", self.rbf_half_width.take()),
+            ("f0", self.f0.take()),
+            ("mu2", self.mu2.take()),
+            ("v_b", self.v_b.take()),
+            ("f_b", self.f_b.take()),
         ]
     }
 }

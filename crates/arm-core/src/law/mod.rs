@@ -16,6 +16,7 @@ mod pd_gravity;
 mod pd_plus;
 mod robust_inverse_dynamics;
 mod robust_passivity;
+mod robust_saturation;
 mod sliding_mode;
 mod slotine_li;
 
@@ -33,6 +34,7 @@ pub use pd_gravity::PdGravity;
 pub use pd_plus::PdPlus;
 pub use robust_inverse_dynamics::RobustInverseDynamics;
 pub use robust_passivity::RobustPassivity;
+pub use robust_saturation::{RobustSaturation, UncertaintyBound};
 pub use sliding_mode::{AdaptiveGain, SlidingMode, Switching};
 pub use slotine_li::SlotineLi;
 
@@ -57,10 +59,11 @@ pub enum LawId {
     RobustPassivity = 11,
     RobustInverseDynamics = 12,
     NeuralNetwork = 13,
+    RobustSaturation = 14,
 }
 
 impl LawId {
-    pub const ALL: [LawId; 13] = [
+    pub const ALL: [LawId; 14] = [
         LawId::PdGravity,
         LawId::ComputedTorque,
         LawId::SlotineLi,
@@ -74,6 +77,7 @@ impl LawId {
         LawId::RobustPassivity,
         LawId::RobustInverseDynamics,
         LawId::NeuralNetwork,
+        LawId::RobustSaturation,
     ];
 
     /// The name used in scenario files and reports.
@@ -92,6 +96,7 @@ impl LawId {
             LawId::RobustPassivity => "robust_passivity",
             LawId::RobustInverseDynamics => "robust_inverse_dynamics",
             LawId::NeuralNetwork => "neural_network",
+            LawId::RobustSaturation => "robust_saturation",
         }
     }
     pub fn from_u32(v: u32) -> Option<LawId> {
