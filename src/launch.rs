@@ -306,7 +306,10 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             if at.elapsed() >= grace {
                 procs[..plants].iter_mut().for_each(Proc::terminate);
             }
-            if at.elapsed() >= Duration::from_secs(2) {
+            // The monitor ends by itself on the controller's last status; a controller that
+            // died sends none, so there is nothing to wait for.
+            let died = !procs[ctl].status.is_some_and(|s| s.success());
+            if died || at.elapsed() >= Duration::from_secs(2) {
                 for p in procs.iter_mut().skip(plants + 1) {
                     p.terminate();
                 }
@@ -349,7 +352,10 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    let wall_time_s = t_start.elapsed().as_secs_f64();
+    // The controller's life, not armctl's (which waits for the others to stop).
+    let wall_time_s = controller_done_at
+        .map_or_else(|| t_start.elapsed(), |at| at - t_start)
+        .as_secs_f64();
 
     // Each failed process on a line of its own; the reason line (last) names only those that
     // failed by themselves, not one that armctl stopped (a lockstep plant whose controller was
