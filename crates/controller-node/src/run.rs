@@ -158,7 +158,6 @@ impl ModelVisitor for Runner<'_> {
             guard: Guard::new(&s.safety, &plant_info, args.lockstep).map_err(|e| anyhow::anyhow!(e))?,
             t_last: 0.0,
             clipped: false,
-            safe_cmd: false,
             stale: false,
             plant_info,
             answered: None,
@@ -327,13 +326,11 @@ struct Controller<const N: usize> {
     t_last: f64,
     /// The last command was clipped by the output limits.
     clipped: bool,
-    /// The last command was the safe action.
-    safe_cmd: bool,
     /// The last tick found no new joint state (it reused the previous one).
     stale: bool,
     /// The announcement accepted by the handshake.
     plant_info: PlantInfo,
-    /// The newest state received (valid or not): the one the next command answers.
+    /// The last state answered (valid or not): the final command of a real-time run answers it.
     answered: Option<JointState>,
     /// The state this tick answers was rejected.
     rejected: bool,
@@ -405,7 +402,6 @@ impl<const N: usize> Controller<N> {
                 .saturated(&o.tau, &tau, used.flags & msgs::state_flags::TORQUE_SATURATED != 0);
         }
         self.clipped = clipped;
-        self.safe_cmd = safe;
         let out = LawOutput {
             tau,
             s: law_out.map_or(input.qd_err(), |o| o.s),
@@ -967,7 +963,6 @@ mod alloc_tests {
                 .unwrap(),
                 t_last: 0.0,
                 clipped: false,
-                safe_cmd: false,
                 stale: false,
                 plant_info: PlantInfo::default(),
                 answered: None,
