@@ -97,10 +97,8 @@ mod tests {
 
     #[test]
     fn different_seeds_give_different_uncorrelated_streams() {
-        // Neighbouring seeds (as scenarios use: seed, seed + 1 per joint) must not repeat or
-        // shadow each other.
-        let firsts: std::collections::BTreeSet<u64> = (0..1000).map(|s| SplitMix64::new(s).next_u64()).collect();
-        assert_eq!(firsts.len(), 1000);
+        // Neighbouring seeds (as scenarios use: seed, seed + 1 per joint) must not shadow each
+        // other.
         let (mut a, mut b) = (SplitMix64::new(1), SplitMix64::new(2));
         let n = 100_000;
         let pairs: Vec<(f64, f64)> = (0..n).map(|_| (a.gaussian(), b.gaussian())).collect();

@@ -8,12 +8,9 @@ use arm_core::model::ArmModel;
 use arm_core::safety::ESTIMATE_NORM_FACTOR;
 use toml::Spanned;
 
-/// Laws whose estimates are model parameters (they take `bounds`).
+/// Laws whose estimates are model parameters: those that take `bounds` (the law table says).
 fn adapts_parameters(law: LawId) -> bool {
-    matches!(
-        law,
-        LawId::SlotineLi | LawId::DesiredCompensation | LawId::AdaptiveComputedTorque | LawId::AdaptiveInverseDynamics
-    )
+    crate::laws::keys(law).1
 }
 
 /// Laws with an adaptive update of any kind (parameters, switching gains, NN weights).

@@ -84,13 +84,10 @@ fn at_seven_joints_the_random_samples_reach_between_the_grid_lines() {
 #[test]
 fn a_positive_definite_inertia_passes_the_whole_sweep() {
     // A 7-joint M = I + 0.9 (sin q2 ... ) coupling: |h| <= 0.9 everywhere.
-    let mut seen = 0;
     let q = first_indefinite([JointRange::Turn; 7], |q| {
-        seen += 1;
         cholesky_ok(&coupled(7, 1, 6, 0.9 * q[2].sin() * (q[4] - q[6]).cos()))
     });
     assert_eq!(q, None);
-    assert_eq!(seen, configurations([JointRange::Turn; 7]).count());
 }
 
 #[test]

@@ -64,27 +64,20 @@ impl OnSaturation {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SaturationGate {
     pub mode: OnSaturation,
-    /// Updates discarded because their command was clipped.
-    pub frozen_updates: u64,
 }
 
 impl SaturationGate {
     pub fn new(mode: OnSaturation) -> Self {
-        Self {
-            mode,
-            frozen_updates: 0,
-        }
+        Self { mode }
     }
 
     /// The law asked `asked`, `applied` went out (after the controller's limits, or what the
     /// plant applied) and the plant reported saturation (`plant_saturated`): whether this tick's
     /// update must be undone. NaN compares unequal, so a non-finite request counts as clipped.
     #[inline]
-    pub fn discard(&mut self, asked: &[f64], applied: &[f64], plant_saturated: bool) -> bool {
+    pub fn discard(&self, asked: &[f64], applied: &[f64], plant_saturated: bool) -> bool {
         let clipped = plant_saturated || asked.iter().zip(applied).any(|(a, b)| a != b);
-        let discard = clipped && self.mode == OnSaturation::Freeze;
-        self.frozen_updates += u64::from(discard);
-        discard
+        clipped && self.mode == OnSaturation::Freeze
     }
 }
 
@@ -229,9 +222,8 @@ mod tests {
             assert!(!a.command_sent(&mut th, &[3.0], &[3.0], false));
             assert!(!a.command_sent(&mut th, &[5.0], &[3.0], false));
             assert!((th[0] - (before[0] - 0.1)).abs() < 1e-15);
-            assert_eq!(a.gate.frozen_updates, if moves { 2 } else { 0 });
         }
-        let mut gate = SaturationGate::default();
+        let gate = SaturationGate::default();
         assert!(
             gate.discard(&[f64::NAN], &[f64::NAN], false),
             "a NaN request counts as clipped"

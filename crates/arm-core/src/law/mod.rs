@@ -153,8 +153,12 @@ pub trait ControlLaw<const N: usize>: Send {
     }
     /// Called once per tick after `compute` with the law's own torque `asked`, the torque
     /// actually sent after the controller's output limits `applied`, and whether the plant
-    /// reported saturation (TORQUE_SATURATED) in its last state. Adaptive laws use it for the
-    /// next update (see [`SaturationGate`]); the default does nothing. Allocation-free.
+    /// reported saturation (TORQUE_SATURATED). The main signal is `asked != applied`: the
+    /// controller enforces the tighter of its own and the plant's limits, so it sees a clip in
+    /// the same tick; the plant's flag (from its last state in the controller node, one tick
+    /// late) is an extra one for a plant that saturates below what it announced. Adaptive laws
+    /// undo this tick's update on either (see [`SaturationGate`]); the default does nothing.
+    /// Allocation-free.
     fn saturated(&mut self, _asked: &VecN<N>, _applied: &VecN<N>, _plant_saturated: bool) {}
 }
 

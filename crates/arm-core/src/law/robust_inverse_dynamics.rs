@@ -1,5 +1,5 @@
-//! Robust inverse dynamics / Lewis robust saturation (sources 003 sec. 6.1.4 eqs. (7)-(20) and
-//! 004 "Robust Saturation Controller"; docs/EQUATIONS.md, "Robust inverse dynamics"):
+//! Robust inverse dynamics (source 003 sec. 6.1.4 eqs. (7)-(20); docs/EQUATIONS.md, "Robust
+//! inverse dynamics"); source 004's robust saturation controller is `robust_saturation`:
 //!
 //!   tau = M0 (q''_d - K_d q~' - K_p q~ + da) + C0 q' + F0 q' + g0,   w = B^T P x,
 //!   da  = -rho w / ||w||   if ||w|| > eps,   -(rho / eps) w   otherwise,
