@@ -9,6 +9,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use transport::process::{EXIT_CONFIG, EXIT_OK};
 
+// rbd sizes its workspaces for the wire's joint count.
+const _: () = assert!(rbd::MAX_DOF == msgs::MAX_DOF);
+
 #[derive(Debug, clap::Args)]
 pub struct DynamicsArgs {
     /// The robot's URDF file.
@@ -60,12 +63,11 @@ fn terms(model: &SerialModel, q: &[f64], qd: &[f64], qdd: &[f64]) -> Terms {
     rbd::gravity(model, &mut ws, q, &mut g);
     rbd::friction(model, qd, &mut friction);
     rbd::rnea(model, &mut ws, q, qd, qdd, &mut rnea);
-    // The rigid-body terms plus friction: what the arm needs for (q, q', q'').
+    // ABA on the rigid-body tau must give q'' back; then the friction, for what the arm needs.
+    rbd::aba(model, &mut ws, q, qd, &rnea, &mut aba_qdd);
     for (r, f) in rnea.iter_mut().zip(&friction) {
         *r += f;
     }
-    let rigid: Vec<f64> = rnea.iter().zip(&friction).map(|(r, f)| r - f).collect();
-    rbd::aba(model, &mut ws, q, qd, &rigid, &mut aba_qdd);
     let mut reg = rbd::Regressor::new(model, rbd::FrictionColumns::None);
     rbd::regressor(model, &mut ws, q, qd, qd, qdd, &mut reg);
     let p = reg.columns();
@@ -198,7 +200,7 @@ fn render(
         "regressor Y(q, q', q''): {n} x {} (10 per body; --json prints it), Y theta = the rigid-body tau",
         t.y.first().map_or(0, Vec::len)
     );
-    let _ = writeln!(o, "base parameters: {} of {}", t.base_rank, 10 * n);
+    let _ = writeln!(o, "base parameters: {} of {}", t.base_rank, rbd::BODY_PARAMS * n);
     for b in &t.base {
         let _ = writeln!(o, "      {b}");
     }
