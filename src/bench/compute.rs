@@ -1,7 +1,7 @@
 //! `armctl bench compute`: the cost of one control tick, law by law and arm by arm.
 //!
 //! For each scenario file the law and the trajectory are built exactly as the controller builds
-//! them (`Scenario::dispatch` + `build_law` + `build_trajectory`), then every tick
+//! them (`Scenario::controller_model` + `build_law` + `build_trajectory`), then every tick
 //! `traj.eval(t)` + `law.compute(&input, dt)` is timed with [`now_ns`] around it. The measured
 //! state is the desired trajectory plus a small deterministic, self-consistent error
 //! (q~ = eps sin(w t + phi_j), q~' = eps w cos(w t + phi_j)), so the error is never zero and the
@@ -15,21 +15,22 @@
 //! The overhead of the timer itself (two consecutive `now_ns` calls) is measured once per row.
 
 use arm_core::law::{ControlLaw, LawInput};
-use arm_core::model::{ArmModel, VecN};
+use arm_core::model::{ArmModel, VecN, MAX_DOF};
 use arm_core::stats::{Histogram, Percentiles};
 use arm_core::trajectory::Trajectory;
-use scenario::{ModelVisitor, Scenario};
+use scenario::Scenario;
 use serde_json::{json, Value};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use transport::clock::now_ns;
 
-/// Ticks in one batch timed as a whole.
-pub const BATCH_TICKS: u64 = 10_000;
+/// Ticks in one batch timed as a whole (fewer in the unit tests, which run unoptimised and
+/// only check that every law runs).
+pub const BATCH_TICKS: u64 = if cfg!(test) { 200 } else { 10_000 };
 /// Batches timed; the fastest is reported.
-pub const BATCH_REPEATS: u32 = 5;
+pub const BATCH_REPEATS: u32 = if cfg!(test) { 2 } else { 5 };
 /// Untimed ticks before measuring (caches, branch predictors, lazily sized state).
-pub const WARMUP_TICKS: u64 = 1_000;
+pub const WARMUP_TICKS: u64 = if cfg!(test) { 50 } else { 1_000 };
 /// Pairs of timer reads measured for the timer overhead.
 pub const TIMER_SAMPLES: u64 = 100_000;
 
@@ -153,7 +154,7 @@ pub fn run(files: &[PathBuf], ticks: u64) -> Result<Vec<ComputeRow>, String> {
 
 fn bench_scenario(s: &Scenario, file: &Path, ticks: u64) -> ComputeRow {
     let timer = timer_overhead(TIMER_SAMPLES);
-    let m = s.dispatch(Bench { s, ticks });
+    let m = bench(s, ticks);
     let p = m.hist.percentiles();
     ComputeRow {
         scenario: s.name.clone(),
@@ -179,23 +180,18 @@ struct Measured {
     finite: bool,
 }
 
-struct Bench<'a> {
-    s: &'a Scenario,
-    ticks: u64,
-}
-
-impl ModelVisitor for Bench<'_> {
-    type Output = Measured;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _plant: M, model: M) -> Measured {
-        let mut law = self.s.build_law::<N, P, M>(model);
-        let traj = self.s.build_trajectory::<N>();
-        let mut hist = Box::new(Histogram::new());
-        let (batch_mean_ns, finite) = measure::<N>(law.as_mut(), &traj, self.s.period_s(), self.ticks, &mut hist);
-        Measured {
-            hist,
-            batch_mean_ns,
-            finite,
-        }
+/// Every arm runs as one model type, padded to MAX_DOF joints, exactly as in the controller.
+fn bench(s: &Scenario, ticks: u64) -> Measured {
+    let model = s.controller_model();
+    let dof = model.dof();
+    let mut law = s.build_law(model);
+    let traj = s.build_trajectory::<MAX_DOF>();
+    let mut hist = Box::new(Histogram::new());
+    let (batch_mean_ns, finite) = measure::<MAX_DOF>(law.as_mut(), &traj, s.period_s(), ticks, dof, &mut hist);
+    Measured {
+        hist,
+        batch_mean_ns,
+        finite,
     }
 }
 
@@ -206,7 +202,8 @@ struct ErrorPattern<const N: usize> {
 }
 
 impl<const N: usize> ErrorPattern<N> {
-    fn new(dt: f64) -> Self {
+    /// The error on the first `dof` joints (padded ones stay at zero error, as in a run).
+    fn new(dt: f64, dof: usize) -> Self {
         let w = std::f64::consts::TAU / (PATTERN as f64 * dt);
         let mut p = Self {
             q: [VecN::<N>::zeros(); PATTERN],
@@ -214,7 +211,7 @@ impl<const N: usize> ErrorPattern<N> {
         };
         for k in 0..PATTERN {
             let t = k as f64 * dt;
-            for j in 0..N {
+            for j in 0..dof.min(N) {
                 let phase = 0.7 * j as f64;
                 p.q[k][j] = ERR_AMPLITUDE * (w * t + phase).sin();
                 p.qd[k][j] = ERR_AMPLITUDE * w * (w * t + phase).cos();
@@ -252,9 +249,10 @@ fn measure<const N: usize>(
     traj: &Trajectory<N>,
     dt: f64,
     ticks: u64,
+    dof: usize,
     hist: &mut Histogram,
 ) -> (f64, bool) {
-    let err = Box::new(ErrorPattern::<N>::new(dt));
+    let err = Box::new(ErrorPattern::<N>::new(dt, dof));
     let mut finite = true;
     let mut k = 0u64;
     // The first tick sees dt = 0 (as in the controller); afterwards the nominal period.
@@ -437,7 +435,7 @@ mod tests {
         };
         let mut hist = Histogram::new();
         let ticks = 321;
-        let (batch_mean, finite) = measure::<2>(&mut law, &traj, 1e-3, ticks, &mut hist);
+        let (batch_mean, finite) = measure::<2>(&mut law, &traj, 1e-3, ticks, 2, &mut hist);
         assert_eq!(hist.count(), ticks);
         let total = WARMUP_TICKS + ticks + u64::from(BATCH_REPEATS) * BATCH_TICKS;
         assert_eq!(law.calls, total);

@@ -154,6 +154,8 @@ impl std::fmt::Display for Rejection {
 /// Limits a measured state must respect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateLimits<const N: usize> {
+    /// Joints of the arm, <= N (a state must carry exactly this many; the rest is padding).
+    pub dof: usize,
     pub q_min: VecN<N>,
     pub q_max: VecN<N>,
     /// |q'_i| <= qd_max_i.
@@ -163,6 +165,7 @@ pub struct StateLimits<const N: usize> {
 impl<const N: usize> StateLimits<N> {
     pub fn none() -> Self {
         Self {
+            dof: N,
             q_min: VecN::repeat(f64::NEG_INFINITY),
             q_max: VecN::repeat(f64::INFINITY),
             qd_max: VecN::repeat(f64::INFINITY),
@@ -171,10 +174,11 @@ impl<const N: usize> StateLimits<N> {
 
     /// Check dof, finiteness, limits and sequence; `last_seq` is the last accepted seq.
     pub fn check(&self, dof: u32, seq: u64, last_seq: Option<u64>, q: &[f64], qd: &[f64]) -> Result<(), Rejection> {
-        if dof as usize != N || q.len() < N || qd.len() < N {
+        let n = self.dof;
+        if dof as usize != n || q.len() < n || qd.len() < n {
             return Err(Rejection::WrongDof { got: dof });
         }
-        for j in 0..N {
+        for j in 0..n {
             for (field, v) in [(Field::Q, q[j]), (Field::Qd, qd[j])] {
                 if !v.is_finite() {
                     return Err(Rejection::NonFinite {
@@ -484,6 +488,7 @@ mod tests {
     #[test]
     fn validation_names_field_joint_and_value() {
         let l = StateLimits::<2> {
+            dof: 2,
             q_min: VecN::repeat(-1.0),
             q_max: VecN::repeat(1.0),
             qd_max: VecN::repeat(5.0),

@@ -55,6 +55,7 @@ fn state_limits() -> impl Strategy<Value = StateLimits<2>> {
         [limit(0.0, 20.0, f64::INFINITY), limit(0.0, 20.0, f64::INFINITY)],
     )
         .prop_map(|(lo, hi, qd)| StateLimits {
+            dof: 2,
             q_min: VecN::<2>::from(lo),
             q_max: VecN::<2>::from(hi),
             qd_max: VecN::<2>::from(qd),

@@ -6,6 +6,7 @@
 //! thread, which also keeps them (with their CLOCK_MONOTONIC time) for summary.json.
 
 use arm_core::law::LawOutput;
+use arm_core::model::dynamic::pad_with;
 use arm_core::model::VecN;
 use arm_core::safety::{
     is_restart, EstimateGuard, OutputLimits, Rejection, Resume, SafeAction, SafeReason, StateLimits, Supervisor,
@@ -283,8 +284,11 @@ impl<const N: usize> Guard<N> {
     /// The protections for this scenario against the plant that announced `info`: every limit
     /// is the tighter of the two. No torque limit on a joint from either is an error.
     pub fn new(s: &SafetySpec, info: &PlantInfo, lockstep: bool) -> Result<Self, String> {
-        let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
-        let tau_max = tighter(&s.tau_max, &info.tau_max, N, false);
+        // The arm's joints; the rest of N is padding, unlimited (it carries zeros).
+        let n = s.tau_max.len();
+        let v = |x: &[f64], fill: f64| pad_with::<N>(x, fill);
+        let inf = f64::INFINITY;
+        let tau_max = tighter(&s.tau_max, &info.tau_max, n, false);
         if let Some(joint) = tau_max.iter().position(|t| !t.is_finite()) {
             return Err(NoTorqueLimit { joint }.to_string());
         }
@@ -299,16 +303,17 @@ impl<const N: usize> Guard<N> {
         };
         Ok(Self {
             limits: StateLimits {
-                q_min: v(&tighter(&s.q_min, &info.q_min, N, true)),
-                q_max: v(&tighter(&s.q_max, &info.q_max, N, false)),
-                qd_max: v(&tighter(&s.qd_max, &info.qd_max, N, false)),
+                dof: n,
+                q_min: v(&tighter(&s.q_min, &info.q_min, n, true), -inf),
+                q_max: v(&tighter(&s.q_max, &info.q_max, n, false), inf),
+                qd_max: v(&tighter(&s.qd_max, &info.qd_max, n, false), inf),
             },
             supervisor: Supervisor::new(s.resume_after.map_or(Resume::Never, Resume::AfterGood)),
             action: s
                 .damping
                 .as_ref()
-                .map_or(SafeAction::Zero, |d| SafeAction::Damping(v(d))),
-            out: OutputLimits::new(v(&tau_max), v(&s.tau_rate_max)),
+                .map_or(SafeAction::Zero, |d| SafeAction::Damping(v(d, 0.0))),
+            out: OutputLimits::new(v(&tau_max, inf), v(&s.tau_rate_max, inf)),
             estimates: s.estimate_guard(),
             stale_periods: s.stale_periods,
             stale_run: 0,

@@ -7,7 +7,7 @@ use crate::timing::LoopStats;
 use crate::Args;
 use anyhow::{bail, Result};
 use arm_core::law::{ControlLaw, LawInput, LawOutput};
-use arm_core::model::{ArmModel, VecN};
+use arm_core::model::{pad, ArmModel, MAX_DOF};
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
@@ -15,7 +15,7 @@ use msgs::{
     TorqueCommand, MAX_PARAMS,
 };
 pub use scenario::ClockMode;
-use scenario::{ModelVisitor, Scenario};
+use scenario::Scenario;
 use std::time::Instant;
 use transport::clock::{now_ns, Schedule};
 use transport::ipc::{peer_state, Endpoint, PeerState, Pub, Sub, WaitStrategy};
@@ -25,8 +25,12 @@ use transport::stall::{MissLog, StallWatch};
 
 /// The run's summary, or `None` when a stop request came before the plant announced itself.
 pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<Option<Summary>> {
-    s.dispatch(Runner { s, args, stop })
+    Runner { s, args, stop }.run()
 }
+
+/// Every arm runs as one model type, padded to MAX_DOF joints (see `arm_core::model::dynamic`):
+/// the loop below is compiled once; `n` is the arm's own number of joints.
+const N: usize = MAX_DOF;
 
 struct Runner<'a> {
     s: &'a Scenario,
@@ -43,13 +47,14 @@ struct Io {
     plant_info: Sub<PlantInfo>,
 }
 
-impl ModelVisitor for Runner<'_> {
-    type Output = Result<Option<Summary>>;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _truth: M, model: M) -> Self::Output {
+impl Runner<'_> {
+    fn run(self) -> Result<Option<Summary>> {
         let (s, args) = (self.s, self.args);
+        let model = s.controller_model();
+        let n = model.dof();
         let model_names: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
-        let fixed_theta = model.theta().as_slice().to_vec();
-        let law = s.build_law::<N, P, M>(model);
+        let fixed_theta = model.theta_vec();
+        let law = s.build_law(model);
         let adaptive = !law.estimates().is_empty();
         // What the estimates are: model parameters (comparable with the plant's truth), or the
         // law's own quantities (switching gains, network weight norms).
@@ -91,7 +96,7 @@ impl ModelVisitor for Runner<'_> {
         let Some(plant_info) = handshake(
             &io.plant_info,
             s,
-            N,
+            n,
             args.lockstep,
             Duration::from_secs_f64(args.peer_timeout),
             self.stop,
@@ -112,7 +117,7 @@ impl ModelVisitor for Runner<'_> {
         // The writer thread is spawned before the RT settings so it keeps normal scheduling.
         let recorder = Recorder::start(
             args.out.as_deref(),
-            N,
+            n,
             if adaptive { &names_p } else { &[] },
             args.lockstep,
             s.duration_s,
@@ -141,6 +146,7 @@ impl ModelVisitor for Runner<'_> {
         let status_every = ((s.rate_hz / s.status_rate_hz).round() as u64).max(1);
         let mut ctl = Controller::<N> {
             law,
+            dof: n,
             traj: s.build_trajectory::<N>(),
             io,
             recorder,
@@ -302,6 +308,8 @@ impl End {
 
 struct Controller<const N: usize> {
     law: Box<dyn ControlLaw<N>>,
+    /// The arm's joints, <= N (the rest of every vector is padding).
+    dof: usize,
     traj: Trajectory<N>,
     io: Io,
     recorder: Recorder,
@@ -384,15 +392,15 @@ impl<const N: usize> Controller<N> {
         self.t_last = t;
         let input = LawInput {
             t,
-            q: VecN::<N>::from_column_slice(&used.q[..N]),
-            qd: VecN::<N>::from_column_slice(&used.qd[..N]),
+            q: pad::<N>(&used.q[..self.dof]),
+            qd: pad::<N>(&used.qd[..self.dof]),
             desired: self.traj.eval(t),
         };
         let law_out = allowed.then(|| self.law.compute(&input, dt));
         let (tau, clipped, safe) = self.guard.command(
             law_out.as_ref(),
             self.law.estimates(),
-            &VecN::<N>::from_column_slice(&answer.qd[..N]),
+            &pad::<N>(&answer.qd[..self.dof]),
             self.period_ns as f64 * 1e-9,
             wake_ns,
         );
@@ -412,7 +420,7 @@ impl<const N: usize> Controller<N> {
             stamp_ns: stamp,
             state_seq: answer.seq,
             state_stamp_ns: answer.stamp_ns,
-            dof: N as u32,
+            dof: self.dof as u32,
             flags: flags | if safe { command_flags::SAFE } else { 0 },
             tau: pack(out.tau.as_slice()),
         };
@@ -470,13 +478,13 @@ impl<const N: usize> Controller<N> {
         let (Some(answer), false) = (self.answered, self.lockstep) else {
             return Ok(());
         };
-        let tau = self.guard.safe_command(&VecN::<N>::from_column_slice(&answer.qd[..N]));
+        let tau = self.guard.safe_command(&pad::<N>(&answer.qd[..self.dof]));
         self.io.command.send_and_notify(TorqueCommand {
             seq: self.seq,
             stamp_ns: now_ns(),
             state_seq: answer.seq,
             state_stamp_ns: answer.stamp_ns,
-            dof: N as u32,
+            dof: self.dof as u32,
             flags: command_flags::FINAL | command_flags::SAFE,
             tau: pack(tau.as_slice()),
         })?;
@@ -523,7 +531,7 @@ impl<const N: usize> Controller<N> {
             stamp_ns: stamp,
             t: input.t,
             law_id: self.law.id() as u32,
-            dof: N as u32,
+            dof: self.dof as u32,
             n_estimates: est.len() as u32,
             flags,
             safe_reason,
@@ -920,9 +928,10 @@ mod alloc_tests {
     struct Probe<'a> {
         s: &'a Scenario,
     }
-    impl ModelVisitor for Probe<'_> {
-        type Output = (u64, u64, u64, u64, u64);
-        fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _truth: M, model: M) -> Self::Output {
+    impl Probe<'_> {
+        fn run(self) -> (u64, u64, u64, u64, u64) {
+            let model = self.s.controller_model();
+            let n = model.dof();
             let inst = format!("alloc-{}-{}", self.s.name, std::process::id());
             let ep = Endpoint::new(&inst, "controller").unwrap();
             let plant_ep = Endpoint::new(&inst, "plant").unwrap();
@@ -936,10 +945,11 @@ mod alloc_tests {
                 plant_info: ep.subscriber(names::PLANT_INFO).unwrap(),
             };
             let mut ctl = Controller::<N> {
-                law: self.s.build_law::<N, P, M>(model),
+                law: self.s.build_law(model),
+                dof: n,
                 traj: self.s.build_trajectory::<N>(),
                 io,
-                recorder: Recorder::start(None, N, &[], false, 1.0).unwrap(),
+                recorder: Recorder::start(None, n, &[], false, 1.0).unwrap(),
                 stats: LoopStats::default(),
                 seq: 0,
                 status_seq: 0,
@@ -954,7 +964,7 @@ mod alloc_tests {
                 guard: Guard::new(
                     &self.s.safety,
                     &PlantInfo {
-                        dof: N as u32,
+                        dof: n as u32,
                         ..Default::default()
                     }
                     .with_torque_limits(&self.s.plant.torque_limit),
@@ -970,7 +980,7 @@ mod alloc_tests {
                 elapsed_s: 0.0,
             };
             let mut js = JointState {
-                dof: N as u32,
+                dof: n as u32,
                 ..Default::default()
             };
             // Warm-up: first sends set up connections and lazily allocated state.
@@ -996,8 +1006,8 @@ mod alloc_tests {
                 for k in 0..ticks {
                     let input = LawInput {
                         t: k as f64 * 1e-3,
-                        q: VecN::<N>::zeros(),
-                        qd: VecN::<N>::zeros(),
+                        q: arm_core::model::Joints::zeros(),
+                        qd: arm_core::model::Joints::zeros(),
                         desired: ctl.traj.eval(k as f64 * 1e-3),
                     };
                     let out = ctl.law.compute(&input, 1e-3);
@@ -1035,7 +1045,7 @@ mod alloc_tests {
             let f = path.display();
             let s = scenario::load(path).unwrap();
             laws.insert(s.controller.law.name());
-            let (ticks, recv, tick, sends, pure) = s.dispatch(Probe { s: &s });
+            let (ticks, recv, tick, sends, pure) = Probe { s: &s }.run();
             eprintln!("{f}: {ticks} ticks: {tick} allocations in tick (publishes {sends} samples), {recv} in receive, {pure} in law + statistics + trace");
             assert_eq!(
                 pure, 0,

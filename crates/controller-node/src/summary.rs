@@ -178,18 +178,6 @@ pub struct RecoveredTiming {
     pub state_age_us: MicrosSummary,
 }
 
-/// The model's parameter names and the controller's fixed values, without running anything.
-struct ModelNames;
-impl scenario::ModelVisitor for ModelNames {
-    type Output = (Vec<String>, Vec<f64>);
-    fn visit<const N: usize, const P: usize, M: arm_core::model::ArmModel<N, P>>(self, _p: M, c: M) -> Self::Output {
-        (
-            c.param_names().iter().map(|n| n.to_string()).collect(),
-            c.theta().as_slice().to_vec(),
-        )
-    }
-}
-
 /// Build the summary of a run whose controller died, from `dir`'s trace.csv and timing.csv (a
 /// missing trace gives a run of zero ticks). A partial last row is cut off first.
 pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) -> anyhow::Result<Recovered> {
@@ -205,7 +193,11 @@ pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) 
     } else {
         None
     };
-    let (model_names, fixed) = s.dispatch(ModelNames);
+    // The model's parameter names and the controller's fixed values, without running anything.
+    let (model_names, fixed): (Vec<String>, Vec<f64>) = (
+        s.arm.param_names().iter().map(|n| n.to_string()).collect(),
+        s.controller.theta.clone(),
+    );
     let empty = || crate::recorder::TraceFile::empty(Vec::new());
     let tf = tf.unwrap_or_else(empty);
     let adaptive = !tf.theta_names.is_empty();

@@ -103,6 +103,9 @@ fn lat(l: &LatencySummary) -> String {
     format!("{:.0}/{:.0}/{:.0}", us(l.p50_ns), us(l.p99_ns), us(l.max_ns))
 }
 
+/// Estimates shown one by one on a line; beyond them, their count and the norm of all.
+pub const SHOWN_ESTIMATES: usize = 8;
+
 /// One line of the live view.
 pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: Option<&PlantTiming>) -> String {
     let dof = (s.dof as usize).min(msgs::MAX_DOF);
@@ -111,9 +114,15 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: O
     let mut line = format!("[monitor {instance}] t={:8.3} s {law} |q~|max={e_max:.2e} rad", s.t);
     let n = (s.n_estimates as usize).min(msgs::MAX_PARAMS);
     if n > 0 {
+        // A 7-DOF arm adapts tens of parameters: a line shows the first few and the norm
+        // (all of them are in the status and the trace).
         line.push_str(" theta^=[");
-        for (i, v) in s.theta_hat[..n].iter().enumerate() {
+        for (i, v) in s.theta_hat[..n.min(SHOWN_ESTIMATES)].iter().enumerate() {
             let _ = write!(line, "{}{v:.4}", if i > 0 { ", " } else { "" });
+        }
+        if n > SHOWN_ESTIMATES {
+            let norm = s.theta_hat[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let _ = write!(line, ", ... {} more; norm {norm:.4}", n - SHOWN_ESTIMATES);
         }
         line.push(']');
     }

@@ -2,13 +2,13 @@
 
 use crate::Args;
 use anyhow::{bail, Result};
-use arm_core::model::{ArmModel, VecN};
+use arm_core::model::{pad, Arm, ArmModel, VecN, MAX_DOF, MAX_PARAMS};
 use arm_core::sim::Plant;
 use arm_core::stats::Histogram;
 use bridge_kit::{plant_info, CommandCheck, PlantPorts, PlantSide, Transition, Watchdog, REPORT_EVERY};
 use core::time::Duration;
 use msgs::{pack, state_flags, JointState, PlantTiming};
-use scenario::{ModelVisitor, Scenario};
+use scenario::Scenario;
 use std::fmt;
 use std::time::Instant;
 use transport::clock::{now_ns, Schedule};
@@ -39,7 +39,7 @@ impl fmt::Display for PlantSummary {
 }
 
 pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<PlantSummary> {
-    s.dispatch(Runner { s, args, stop })
+    Runner { s, args, stop }.run()
 }
 
 struct Runner<'a> {
@@ -48,11 +48,13 @@ struct Runner<'a> {
     stop: &'a StopFlag,
 }
 
-impl ModelVisitor for Runner<'_> {
-    type Output = Result<PlantSummary>;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, truth: M, _controller: M) -> Self::Output {
+impl Runner<'_> {
+    /// Every arm runs as one model type, padded to MAX_DOF joints (`arm_core::model::dynamic`).
+    fn run(self) -> Result<PlantSummary> {
         let s = self.s;
-        let plant = s.build_plant(truth);
+        let truth = s.plant_model();
+        let dof = truth.dof();
+        let plant = s.build_plant::<MAX_DOF, MAX_PARAMS, Arm>(truth);
         // The plant side of the contract (ports, checks, watchdog, handshake, report) is
         // bridge-kit's, shared with the hardware bridges.
         let side = PlantSide::new(
@@ -66,13 +68,15 @@ impl ModelVisitor for Runner<'_> {
             instance = %self.args.instance,
             arm = s.arm.name(),
             mode = if self.args.lockstep { "lockstep" } else { "realtime" },
-            "plant up: {} Hz, {} RK4 substeps per period, theta = {:?}",
+            "plant up: {} joints at {} Hz, {} RK4 substeps per period, {}",
+            dof,
             s.rate_hz,
             s.plant.substeps,
-            s.plant.theta
+            describe_theta(&s.arm.param_names(), &s.plant.theta)
         );
         let mut sim = Sim {
             plant,
+            dof,
             side,
             summary: PlantSummary::default(),
             period_s: s.period_s(),
@@ -98,6 +102,17 @@ impl ModelVisitor for Runner<'_> {
     }
 }
 
+/// The true parameters for the log: each by name for a small arm, their count for a large one
+/// (a URDF arm has ten per body; they are all in the scenario).
+fn describe_theta(names: &[&str], theta: &[f64]) -> String {
+    if theta.len() <= 8 {
+        let each: Vec<String> = names.iter().zip(theta).map(|(n, v)| format!("{n} = {v}")).collect();
+        format!("theta: {}", each.join(", "))
+    } else {
+        format!("{} true parameters", theta.len())
+    }
+}
+
 /// Lockstep: an unanswered state is sent again this often (WIRE.md, Lockstep).
 const RESEND_EVERY: Duration = Duration::from_millis(100);
 /// Lockstep: the longest single wait for an answer, so a stop request is seen within it.
@@ -105,6 +120,8 @@ const POLL_EVERY: Duration = Duration::from_millis(20);
 
 struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
     plant: Plant<N, P, M>,
+    /// The arm's joints, <= N (the rest is padding).
+    dof: usize,
     side: PlantSide,
     /// What only the simulator counts; the rest comes from `side` at the end.
     summary: PlantSummary,
@@ -116,7 +133,7 @@ struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     /// The torque the plant applies now (the command, or the watchdog's), as a vector.
     fn output(&self) -> VecN<N> {
-        VecN::<N>::from_column_slice(&self.side.watchdog.output(self.plant.qd.as_slice())[..N])
+        pad::<N>(&self.side.watchdog.output(&self.plant.qd.as_slice()[..self.dof])[..self.dof])
     }
 
     /// The state as the sensors report it (with the scenario's measurement noise, if any).
@@ -125,7 +142,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
         JointState {
             seq,
             stamp_ns,
-            dof: N as u32,
+            dof: self.dof as u32,
             flags: flags | state_flags::HAS_MEASURED_TORQUE,
             q: pack(q.as_slice()),
             qd: pack(qd.as_slice()),
@@ -191,7 +208,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 })?;
                 let answer = answer
                     .filter(|c| self.side.check.validate(c).is_ok())
-                    .map(|c| VecN::<N>::from_column_slice(&c.tau[..N]));
+                    .map(|c| pad::<N>(&c.tau[..self.dof]));
                 if let Some(t) = answer {
                     self.side.stats.commands += 1;
                     if self.summary.retransmits == 0 || n > 0 {

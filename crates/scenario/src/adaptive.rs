@@ -1,10 +1,8 @@
 //! Defaults that keep adaptation physical: the projection onto non-negative masses and inertias,
 //! the saturation scheme (`controller.saturation`) and the estimate guard's bounds.
 
-use crate::build::ModelVisitor;
 use crate::{ArmSpec, ControllerSpec, SafetySpec, Validator, R};
 use arm_core::law::{LawId, OnSaturation};
-use arm_core::model::ArmModel;
 use arm_core::safety::ESTIMATE_NORM_FACTOR;
 use toml::Spanned;
 
@@ -16,21 +14,6 @@ fn adapts_parameters(law: LawId) -> bool {
 /// Laws with an adaptive update of any kind (parameters, switching gains, NN weights).
 pub fn adapts(law: LawId) -> bool {
     adapts_parameters(law) || matches!(law, LawId::SlidingMode | LawId::NeuralNetwork)
-}
-
-impl ArmSpec {
-    /// `ArmModel::nonnegative` of this arm.
-    pub fn nonnegative(&self) -> Vec<bool> {
-        struct V;
-        impl ModelVisitor for V {
-            type Output = Vec<bool>;
-            fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, _: M) -> Vec<bool> {
-                plant.nonnegative().to_vec()
-            }
-        }
-        let t = self.reference_theta();
-        self.dispatch(&t, &t, V)
-    }
 }
 
 fn norm(v: impl IntoIterator<Item = f64>) -> f64 {

@@ -1,7 +1,9 @@
-//! From a validated scenario to the core objects, monomorphised per arm.
+//! From a validated scenario to the core objects. Every arm runs as one model type ([`Arm`],
+//! padded to MAX_DOF joints and MAX_PARAMS parameters), so each law is compiled once; the
+//! builders stay generic over the sizes so the laws' own tests can use small ones. Joint
+//! vectors are padded with zeros, gains with ones (see `arm_core::model::dynamic`).
 
-use crate::inertia::JointRange;
-use crate::{ArmSpec, DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
+use crate::{DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
 use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterChange};
 use arm_core::law::{
     diag, Adaptation, AdaptiveComputedTorque, AdaptiveGain, AdaptiveInverseDynamics, ComputedTorque,
@@ -9,70 +11,33 @@ use arm_core::law::{
     PdPlus, RbfBasis, RobustInverseDynamics, RobustPassivity, RobustSaturation, SaturationGate, SlidingMode, SlotineLi,
     Switching, UncertaintyBound, NN_INPUT_BLOCKS,
 };
-use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm, VecN};
+use arm_core::model::dynamic::pad_with;
+use arm_core::model::{pad, pad_params, Arm, ArmModel, VecN};
 use arm_core::rng::SplitMix64;
 use arm_core::sim::Plant;
 use arm_core::trajectory::{Desired, Trajectory};
-use nalgebra::{SMatrix, SVector};
-
-/// Code that runs generically over the scenario's arm: `visit` is called with N (DOF), P
-/// (parameters) and the model type fixed, so everything after dispatch is static and
-/// allocation-free.
-pub trait ModelVisitor {
-    type Output;
-    /// `plant` evaluates the true parameters, `controller` the controller's.
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, controller: M) -> Self::Output;
-}
-
-fn with_theta<const N: usize, const P: usize, M: ArmModel<N, P>>(mut m: M, theta: &[f64]) -> M {
-    m.set_theta(&SVector::<f64, P>::from_column_slice(theta));
-    m
-}
-
-fn models<const N: usize, const P: usize, M: ArmModel<N, P>, V: ModelVisitor>(
-    base: M,
-    plant: &[f64],
-    controller: &[f64],
-    v: V,
-) -> V::Output {
-    v.visit(with_theta(base.clone(), plant), with_theta(base, controller))
-}
-
-impl ArmSpec {
-    /// Run `v` with this arm's model at the two parameter vectors.
-    pub fn dispatch<V: ModelVisitor>(&self, plant_theta: &[f64], controller_theta: &[f64], v: V) -> V::Output {
-        let (p, c) = (plant_theta, controller_theta);
-        match *self {
-            ArmSpec::Link1 => models(Link1::course(), p, c, v),
-            ArmSpec::Lewis { a1, a2, gravity } => models(
-                LewisArm {
-                    a1,
-                    a2,
-                    gravity,
-                    ..LewisArm::lecture()
-                },
-                p,
-                c,
-                v,
-            ),
-            ArmSpec::SlotineLi => models(SlotineLiArm::textbook(), p, c, v),
-            ArmSpec::Experimental2Dof => models(Experimental2Dof::illustrative(), p, c, v),
-        }
-    }
-}
+use nalgebra::SVector;
 
 impl Scenario {
-    /// Run `v` with the arm of this scenario: the plant's true model and the controller's model.
-    pub fn dispatch<V: ModelVisitor>(&self, v: V) -> V::Output {
-        self.arm.dispatch(&self.plant.theta, &self.controller.theta, v)
+    /// The plant's true model: the arm at `[plant] theta`.
+    pub fn plant_model(&self) -> Arm {
+        self.arm.model(&self.plant.theta)
+    }
+
+    /// The controller's model: the arm at `[controller] theta` (its parameters, nominal model
+    /// or initial estimates).
+    pub fn controller_model(&self) -> Arm {
+        self.arm.model(&self.controller.theta)
     }
 
     /// The control law of this scenario on the controller's model.
     pub fn build_law<const N: usize, const P: usize, M: ArmModel<N, P>>(&self, model: M) -> Box<dyn ControlLaw<N>> {
         let c = &self.controller;
-        let jv = |k: &str| VecN::<N>::from_column_slice(c.get(k));
+        let n = model.dof();
+        // Gains pad with 1 (a padded joint sees no error, and no gain matrix turns singular).
+        let jv = |k: &str| pad_with::<N>(c.get(k), 1.0);
         let jm = |k: &str| diag(&jv(k));
-        let theta0 = SVector::<f64, P>::from_column_slice(&c.theta);
+        let theta0 = pad_params::<P>(&c.theta);
         match c.law {
             LawId::PdGravity => Box::new(PdGravity {
                 model,
@@ -104,7 +69,7 @@ impl Scenario {
                 jv("integral_limit"),
             )),
             LawId::ComputedTorqueFixedInertia => {
-                let q_fixed = VecN::<N>::from_column_slice(c.fixed_inertia_q.as_deref().unwrap_or(&[0.0; N]));
+                let q_fixed = pad::<N>(c.fixed_inertia_q.as_deref().unwrap_or(&[]));
                 Box::new(ComputedTorqueFixedInertia::new(model, jm("kp"), jm("kd"), q_fixed))
             }
             LawId::DesiredCompensation => Box::new(DesiredCompensation::new(
@@ -163,7 +128,8 @@ impl Scenario {
                             f,
                             kappa,
                             kz,
-                            RbfBasis::symmetric(half, c.rbf_width, true, c.seed),
+                            RbfBasis::symmetric(half, c.rbf_width, true, c.seed, n),
+                            n,
                         );
                         nn.gate = SaturationGate::new(c.on_saturation);
                         Box::new(nn)
@@ -178,7 +144,7 @@ impl Scenario {
                 }
             }
             LawId::SlidingMode => {
-                let pv = |k: &str| SVector::<f64, P>::from_column_slice(c.get(k));
+                let pv = |k: &str| pad_params::<P>(c.get(k));
                 let phi = c.scalar("phi");
                 let switching = match c.switching {
                     SwitchingForm::Parameter => Switching::Parameter {
@@ -186,7 +152,7 @@ impl Scenario {
                         phi: SVector::repeat(phi),
                     },
                     SwitchingForm::Joint => Switching::Joint {
-                        k: jv("k_switch"),
+                        k: pad::<N>(c.get("k_switch")),
                         phi: VecN::repeat(phi),
                     },
                 };
@@ -225,15 +191,14 @@ impl Scenario {
     /// Gamma and the drift protections of an adaptive law.
     pub fn adaptation<const P: usize>(&self) -> Adaptation<P> {
         let c = &self.controller;
-        let mut a = Adaptation::plain(SMatrix::<f64, P, P>::from_diagonal(
-            &SVector::<f64, P>::from_column_slice(c.get("gamma")),
-        ));
+        // Padded parameters get Gamma = 0: they never move.
+        let mut a = Adaptation::plain(pad_params::<P>(c.get("gamma")));
         a.sigma = c.scalar("sigma");
         a.e_mod = c.scalar("e_mod");
         a.dead_zone = c.scalar("dead_zone");
         if let Some((lo, hi)) = &c.bounds {
-            a.lower = SVector::<f64, P>::from_column_slice(lo);
-            a.upper = SVector::<f64, P>::from_column_slice(hi);
+            a.lower = pad_params::<P>(lo);
+            a.upper = pad_params::<P>(hi);
         }
         a.gate = SaturationGate::new(c.on_saturation);
         a
@@ -242,12 +207,12 @@ impl Scenario {
     /// The true plant of this scenario: `truth` (the arm with the plant's parameters) from
     /// q0, q0' with the torque limits, RK4 substeps and conditions of `[plant]`/`[conditions]`.
     pub fn build_plant<const N: usize, const P: usize, M: ArmModel<N, P>>(&self, truth: M) -> Plant<N, P, M> {
-        let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
+        let v = |x: &[f64]| pad::<N>(x);
         let mut plant = Plant::new(
             truth,
             v(&self.plant.q0),
             v(&self.plant.qd0),
-            v(&self.plant.torque_limit),
+            pad_with::<N>(&self.plant.torque_limit, f64::INFINITY),
             self.plant.substeps,
         );
         plant.conditions = self.build_conditions::<N, P>();
@@ -257,7 +222,7 @@ impl Scenario {
     /// The plant conditions of this scenario for an N-DOF, P-parameter arm.
     pub fn build_conditions<const N: usize, const P: usize>(&self) -> Conditions<N, P> {
         let c = &self.conditions;
-        let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
+        let v = |x: &[f64]| pad::<N>(x);
         Conditions {
             noise: (c.noise_q_std > 0.0 || c.noise_qd_std > 0.0)
                 .then(|| MeasurementNoise::new(c.noise_q_std, c.noise_qd_std, c.seed)),
@@ -275,13 +240,13 @@ impl Scenario {
             }),
             change: c.parameter_change.as_ref().map(|(at, theta)| ParameterChange {
                 at: *at,
-                theta: SVector::<f64, P>::from_column_slice(theta),
+                theta: pad_params::<P>(theta),
             }),
         }
     }
 
     pub fn build_trajectory<const N: usize>(&self) -> Trajectory<N> {
-        let v = |x: &[f64]| VecN::<N>::from_column_slice(x);
+        let v = |x: &[f64]| pad::<N>(x);
         match &self.trajectory {
             TrajectorySpec::Hold { q } => Trajectory::Hold { q: v(q) },
             TrajectorySpec::Sinusoid {
@@ -311,7 +276,8 @@ impl Scenario {
                 offset,
             } => Trajectory::SquareAccel {
                 amplitude: v(amplitude),
-                period: v(period),
+                // Padded joints: amplitude 0 over any non-zero period.
+                period: pad_with::<N>(period, 1.0),
                 offset: v(offset),
             },
             TrajectorySpec::MinimumJerk {
@@ -342,21 +308,4 @@ impl Scenario {
             },
         }
     }
-}
-
-/// A configuration where M(q; theta) is not positive definite, if any, found by the sweep of
-/// [`crate::inertia`] over every joint (each a full turn: the shipped arms are revolute and
-/// unlimited).
-pub(crate) fn first_non_pd_configuration(arm: &ArmSpec, theta: &[f64]) -> Option<Vec<f64>> {
-    struct Check;
-    impl ModelVisitor for Check {
-        type Output = Option<Vec<f64>>;
-        fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, _: M) -> Self::Output {
-            let q = crate::inertia::first_indefinite([JointRange::Turn; N], |q| {
-                plant.mass_matrix(&VecN::<N>::from(*q)).cholesky().is_some()
-            });
-            q.map(|q| q.to_vec())
-        }
-    }
-    arm.dispatch(theta, theta, Check)
 }

@@ -3,6 +3,7 @@
 //! reason, before any process starts. The validated [`Scenario`] builds the core objects.
 
 mod adaptive;
+mod arm;
 mod build;
 mod error;
 pub mod files;
@@ -15,7 +16,7 @@ mod table;
 pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
 
-pub use build::ModelVisitor;
+pub use arm::{ArmSpec, UrdfSpec};
 pub use error::ConfigError;
 
 use arm_core::law::{LawId, OnSaturation};
@@ -37,55 +38,6 @@ pub const MAX_TIMEOUT_MS: f64 = 60_000.0;
 /// Oldest state a command may answer, ms: the wire contract's bound (docs/WIRE.md), which
 /// `armctl conformance` checks.
 pub const MAX_COMMAND_AGE_MS: f64 = 1000.0;
-
-/// Which arm, with its fixed geometry.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ArmSpec {
-    /// 1-DOF link under gravity, theta = (I, F, mgd).
-    Link1,
-    /// Lewis 2-link point-mass arm, theta = (m1, m2).
-    Lewis { a1: f64, a2: f64, gravity: f64 },
-    /// Slotine-Li 2-link horizontal arm, theta = (a1, a2, a3, a4).
-    SlotineLi,
-    /// The experimental 2-DOF arm of source 000 (absolute angles), theta = (a1, a2, a3, a4).
-    Experimental2Dof,
-}
-
-impl ArmSpec {
-    pub const NAMES: [&'static str; 4] = ["link1", "lewis", "slotine_li", "experimental_2dof"];
-
-    pub fn name(&self) -> &'static str {
-        match self {
-            ArmSpec::Link1 => "link1",
-            ArmSpec::Lewis { .. } => "lewis",
-            ArmSpec::SlotineLi => "slotine_li",
-            ArmSpec::Experimental2Dof => "experimental_2dof",
-        }
-    }
-    pub fn dof(&self) -> usize {
-        match self {
-            ArmSpec::Link1 => 1,
-            _ => 2,
-        }
-    }
-    pub fn param_names(&self) -> &'static [&'static str] {
-        match self {
-            ArmSpec::Link1 => &["I", "F", "mgd"],
-            ArmSpec::Lewis { .. } => &["m1", "m2"],
-            ArmSpec::SlotineLi | ArmSpec::Experimental2Dof => &["a1", "a2", "a3", "a4"],
-        }
-    }
-    /// The reference values of the design sources, used when the plant's theta is not given.
-    pub fn reference_theta(&self) -> Vec<f64> {
-        use arm_core::model::{ArmModel, Experimental2Dof, LewisArm, Link1, SlotineLiArm};
-        match self {
-            ArmSpec::Link1 => Link1::course().theta().as_slice().to_vec(),
-            ArmSpec::Lewis { .. } => LewisArm::lecture().theta().as_slice().to_vec(),
-            ArmSpec::SlotineLi => SlotineLiArm::textbook().theta().as_slice().to_vec(),
-            ArmSpec::Experimental2Dof => Experimental2Dof::illustrative().theta().as_slice().to_vec(),
-        }
-    }
-}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantSpec {
@@ -570,6 +522,15 @@ impl Validator<'_> {
                 return self.err(Some(v.span()), &format!("{key}.{k}"), "must be finite");
             }
         }
+        if let ArmSpec::Urdf(_) = arm {
+            // A URDF arm has tens of parameters: a table changes some, the file gives the rest.
+            let reference = arm.reference_theta();
+            return Ok(names
+                .iter()
+                .zip(reference)
+                .map(|(n, r)| table.get(*n).map_or(r, |v| *v.get_ref()))
+                .collect());
+        }
         let missing: Vec<_> = names.iter().filter(|n| !table.contains_key(**n)).copied().collect();
         if !missing.is_empty() {
             return self.err(
@@ -590,8 +551,19 @@ impl Validator<'_> {
                 format!("parameters {theta:?}: {x} is not a finite value of at most {MAX_PARAM:e} in magnitude"),
             );
         }
-        if let Some(q) = build::first_non_pd_configuration(arm, theta) {
+        if let Some(q) = arm::first_non_pd_configuration(arm, theta) {
             return self.err(span, key, format!("parameters {theta:?} give an inertia matrix that is not positive definite (at q = {q:?}); masses and inertias must be positive"));
+        }
+        if let ArmSpec::Urdf(_) = arm {
+            let names = arm.param_names();
+            let nonneg = arm.nonnegative();
+            let friction = names.iter().zip(theta).zip(nonneg);
+            if let Some(((n, x), _)) = friction
+                .filter(|((n, _), _)| n.ends_with(".fv") || n.ends_with(".fc"))
+                .find(|((_, x), neg)| *neg && **x < 0.0)
+            {
+                return self.err(span, &format!("{key}.{n}"), format!("friction must be >= 0, got {x}"));
+            }
         }
         if let ArmSpec::Link1 = arm {
             if theta[1] < 0.0 {
@@ -655,7 +627,8 @@ impl Validator<'_> {
             }
         };
         let torque_limit = match p.torque_limit {
-            None => vec![f64::INFINITY; n],
+            // The actuators' effort limits (a URDF's <limit effort>), else none.
+            None => arm.limits().iter().map(|l| l.tau_max).collect(),
             Some(g) => self.gain(g, "plant.torque_limit", n, "joint", false)?,
         };
         let watchdog = match p.watchdog {
@@ -714,7 +687,7 @@ impl Validator<'_> {
         let realtime = self.realtime(raw.realtime)?;
         let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
-        let mut safety = self.safety(raw.safety, n)?;
+        let mut safety = self.safety(raw.safety, n, &arm.limits())?;
         adaptive::guard_defaults(&mut safety, norm_given, &arm, &controller, &plant.torque_limit);
         Ok(Scenario {
             name,
@@ -734,8 +707,42 @@ impl Validator<'_> {
     }
 
     fn arm(&self, a: raw::RawArm) -> R<ArmSpec> {
-        let model = a.model.get_ref().as_str();
-        let arm = match model {
+        let model = match (&a.model, &a.urdf) {
+            (Some(m), Some(_)) => {
+                return self.err(
+                    Some(m.span()),
+                    "arm.model",
+                    "give either arm.model (a hand-written arm) or arm.urdf, not both",
+                )
+            }
+            (None, Some(_)) => return self.urdf_arm(a),
+            (None, None) => {
+                return self.err(
+                    None,
+                    "arm.model",
+                    format!(
+                        "missing: give arm.model (one of {}) or arm.urdf (a URDF file)",
+                        ArmSpec::NAMES.join(", ")
+                    ),
+                )
+            }
+            (Some(m), None) => m.clone(),
+        };
+        for (k, given) in [
+            ("arm.joints", a.joints.as_ref().map(|v| v.span())),
+            ("arm.locked", a.locked.as_ref().map(|v| v.span())),
+            ("arm.friction", a.friction.as_ref().map(|v| v.span())),
+            (
+                "arm.allow_triangle_violation",
+                a.allow_triangle_violation.as_ref().map(|v| v.span()),
+            ),
+        ] {
+            if let Some(span) = given {
+                return self.err(Some(span), k, "is only read for a URDF arm (arm.urdf)");
+            }
+        }
+        let name = model.get_ref().as_str();
+        let arm = match name {
             "link1" => ArmSpec::Link1,
             "slotine_li" => ArmSpec::SlotineLi,
             "experimental_2dof" => ArmSpec::Experimental2Dof,
@@ -752,34 +759,89 @@ impl Validator<'_> {
                     "arm.a2",
                     &a.a2,
                 )?,
-                gravity: match a.gravity.clone() {
-                    None => 9.8,
-                    Some(g) if g.get_ref().is_finite() && (0.0..=1000.0).contains(g.get_ref()) => *g.get_ref(),
-                    Some(g) => {
-                        return self.err(
-                            Some(g.span()),
-                            "arm.gravity",
-                            format!("must be finite and >= 0, got {}", g.get_ref()),
-                        )
-                    }
-                },
+                gravity: self.gravity(&a.gravity, 9.8)?,
             },
             other => {
                 return self.err(
-                    Some(a.model.span()),
+                    Some(model.span()),
                     "arm.model",
-                    format!("unknown arm {other:?}; expected one of {}", ArmSpec::NAMES.join(", ")),
+                    format!(
+                        "unknown arm {other:?}; expected one of {}, or give arm.urdf (any serial arm from its URDF)",
+                        ArmSpec::NAMES.join(", ")
+                    ),
                 )
             }
         };
         if !matches!(arm, ArmSpec::Lewis { .. }) {
             for (k, v) in [("arm.a1", &a.a1), ("arm.a2", &a.a2), ("arm.gravity", &a.gravity)] {
                 if let Some(v) = v {
-                    return self.err(Some(v.span()), k, format!("is not a parameter of arm {model}"));
+                    return self.err(Some(v.span()), k, format!("is not a parameter of arm {name}"));
                 }
             }
         }
         Ok(arm)
+    }
+
+    fn gravity(&self, g: &Option<Spanned<f64>>, default: f64) -> R<f64> {
+        match g {
+            None => Ok(default),
+            Some(g) if g.get_ref().is_finite() && (0.0..=1000.0).contains(g.get_ref()) => Ok(*g.get_ref()),
+            Some(g) => self.err(
+                Some(g.span()),
+                "arm.gravity",
+                format!("must be finite and in 0..=1000 m/s^2, got {}", g.get_ref()),
+            ),
+        }
+    }
+
+    /// `[arm] urdf = ...`: the file (relative to the scenario's directory), the chain, the locked
+    /// joints and the friction columns. The URDF's own errors keep its file:line:col.
+    fn urdf_arm(&self, a: raw::RawArm) -> R<ArmSpec> {
+        let file = a.urdf.expect("urdf given");
+        for (k, v) in [("arm.a1", &a.a1), ("arm.a2", &a.a2)] {
+            if let Some(v) = v {
+                return self.err(Some(v.span()), k, "is not a parameter of a URDF arm");
+            }
+        }
+        let dir = self.src.file.parent().unwrap_or(Path::new("."));
+        let path = dir.join(file.get_ref());
+        let opts = urdf_model::LoadOptions {
+            joints: a.joints.map(|j| j.into_inner()),
+            locked: a
+                .locked
+                .map(|l| l.into_inner().into_iter().map(|(k, v)| (k, v.into_inner())).collect())
+                .unwrap_or_default(),
+            allow_triangle_violation: a.allow_triangle_violation.is_some_and(|b| *b.get_ref()),
+        };
+        let mut loaded = match urdf_model::load_arm(&path, &opts) {
+            Ok(l) => l,
+            Err(e) => return self.err(Some(file.span()), "arm.urdf", e.to_string()),
+        };
+        if let Some(g) = &a.gravity {
+            loaded.model.gravity = nalgebra::Vector3::new(0.0, 0.0, -self.gravity(&Some(g.clone()), 9.81)?);
+        }
+        let has_coulomb = loaded.model.joints.iter().any(|j| j.coulomb > 0.0);
+        let friction = match a.friction {
+            None if has_coulomb => rbd::FrictionColumns::ViscousCoulomb,
+            None => rbd::FrictionColumns::Viscous,
+            Some(f) => match f.get_ref().as_str() {
+                "none" => rbd::FrictionColumns::None,
+                "viscous" => rbd::FrictionColumns::Viscous,
+                "viscous_coulomb" => rbd::FrictionColumns::ViscousCoulomb,
+                other => {
+                    return self.err(
+                        Some(f.span()),
+                        "arm.friction",
+                        format!("expected \"none\", \"viscous\" or \"viscous_coulomb\", got {other:?}"),
+                    )
+                }
+            },
+        };
+        Ok(ArmSpec::Urdf(Box::new(UrdfSpec {
+            file: path,
+            arm: loaded,
+            friction,
+        })))
     }
 
     fn controller(
@@ -853,6 +915,9 @@ impl Validator<'_> {
                         format!("must be finite, got {}", s.get_ref()),
                     )
                 }
+                // The controller of a URDF arm knows the URDF (which may be wrong: the plant's
+                // `[plant] theta` is the truth).
+                (None, None, _) if matches!(arm, ArmSpec::Urdf(_)) => arm.reference_theta(),
                 (None, None, _) => return self.err(
                     None,
                     "controller.theta",
@@ -1345,6 +1410,17 @@ impl Validator<'_> {
                 Some((at, theta))
             }
         };
+        let change = match (change, c.payload) {
+            (change, None) => change,
+            (Some(_), Some(p)) => {
+                return self.err(
+                    Some(p.span()),
+                    "conditions.payload",
+                    "give either conditions.parameter_change or conditions.payload, not both",
+                )
+            }
+            (None, Some(p)) => Some(self.payload(p, arm, truth)?),
+        };
         Ok(ConditionsSpec {
             seed,
             noise_q_std: non_neg(c.noise_q_std, "conditions.noise_q_std")?,
@@ -1354,7 +1430,82 @@ impl Validator<'_> {
         })
     }
 
-    fn safety(&self, r: raw::RawSafety, n: usize) -> R<SafetySpec> {
+    /// A point mass `mass_kg` at `com` in `link`'s frame, added at `at_s` to the body that link
+    /// moves with: m to its mass, m c to its first moment, m (|c|^2 1 - c c^T) to its inertia
+    /// about the body's origin (the parallel-axis theorem for a point).
+    fn payload(&self, p: Spanned<raw::RawPayload>, arm: &ArmSpec, truth: &[f64]) -> R<(f64, Vec<f64>)> {
+        let span = p.span();
+        let p = p.into_inner();
+        let ArmSpec::Urdf(u) = arm else {
+            return self.err(
+                Some(span),
+                "conditions.payload",
+                format!(
+                    "needs a URDF arm (its links are named); for arm {} use conditions.parameter_change",
+                    arm.name()
+                ),
+            );
+        };
+        let at = *p.at_s.get_ref();
+        if !(at.is_finite() && at >= 0.0) {
+            return self.err(
+                Some(p.at_s.span()),
+                "conditions.payload.at_s",
+                format!("must be >= 0, got {at}"),
+            );
+        }
+        let m = *p.mass_kg.get_ref();
+        if !(m.is_finite() && m > 0.0 && m <= MAX_PARAM) {
+            return self.err(
+                Some(p.mass_kg.span()),
+                "conditions.payload.mass_kg",
+                format!("must be finite and > 0, got {m}"),
+            );
+        }
+        let com = match p.com {
+            None => nalgebra::Vector3::zeros(),
+            Some(c) => match c.get_ref().as_slice() {
+                [x, y, z] if [x, y, z].iter().all(|v| v.is_finite() && v.abs() <= MAX_LENGTH_M) => {
+                    nalgebra::Vector3::new(*x, *y, *z)
+                }
+                other => {
+                    return self.err(
+                        Some(c.span()),
+                        "conditions.payload.com",
+                        format!("must be [x, y, z], finite, m, got {other:?}"),
+                    )
+                }
+            },
+        };
+        let link = p.link.get_ref();
+        let Some(frame) = u.arm.frame(link) else {
+            let names: Vec<&str> = u.arm.frames.iter().map(|f| f.name.as_str()).collect();
+            return self.err(
+                Some(p.link.span()),
+                "conditions.payload.link",
+                format!("no link {link:?} in {}; links: {}", u.file.display(), names.join(", ")),
+            );
+        };
+        let Some(body) = frame.body else {
+            return self.err(
+                Some(p.link.span()),
+                "conditions.payload.link",
+                format!("link {link:?} is fixed to the base: a payload there does not load the joints"),
+            );
+        };
+        let c = (frame.placement * nalgebra::Point3::from(com)).coords;
+        let point = rbd::Inertial::from_com(m, c, nalgebra::Matrix3::zeros());
+        let mut theta = truth.to_vec();
+        for (t, add) in theta[rbd::BODY_PARAMS * body..rbd::BODY_PARAMS * (body + 1)]
+            .iter_mut()
+            .zip(point.pi)
+        {
+            *t += add;
+        }
+        Ok((at, theta))
+    }
+
+    fn safety(&self, r: raw::RawSafety, n: usize, limits: &[rbd::Limits]) -> R<SafetySpec> {
         let count = |v: Option<Spanned<i64>>, key: &str, default: u32| -> R<u32> {
             match v {
                 None => Ok(default),
@@ -1411,8 +1562,16 @@ impl Validator<'_> {
             }
         };
         let (qmin_span, qmax_span) = (r.q_min.as_ref().map(|v| v.span()), r.q_max.as_ref().map(|v| v.span()));
-        let q_min = self.vector(r.q_min, "safety.q_min", n, f64::NEG_INFINITY)?;
-        let q_max = self.vector(r.q_max, "safety.q_max", n, f64::INFINITY)?;
+        // Defaults: the arm's own limits (a URDF's <limit>), infinite where it declares none.
+        let declared = |f: fn(&rbd::Limits) -> f64| -> Vec<f64> { limits.iter().map(f).collect() };
+        let q_min = match r.q_min {
+            None => declared(|l| l.q_min),
+            v => self.vector(v, "safety.q_min", n, 0.0)?,
+        };
+        let q_max = match r.q_max {
+            None => declared(|l| l.q_max),
+            v => self.vector(v, "safety.q_max", n, 0.0)?,
+        };
         if let Some(j) = (0..n).find(|&j| q_min[j] >= q_max[j]) {
             return self.err(
                 qmin_span.or(qmax_span),
@@ -1437,8 +1596,14 @@ impl Validator<'_> {
             resume_after,
             q_min,
             q_max,
-            qd_max: inf(r.qd_max, "safety.qd_max")?,
-            tau_max: inf(r.tau_max, "safety.tau_max")?,
+            qd_max: match r.qd_max {
+                None => declared(|l| l.qd_max),
+                g => inf(g, "safety.qd_max")?,
+            },
+            tau_max: match r.tau_max {
+                None => declared(|l| l.tau_max),
+                g => inf(g, "safety.tau_max")?,
+            },
             tau_rate_max: inf(r.tau_rate_max, "safety.tau_rate_max")?,
             estimate_norm_max: self.positive(r.estimate_norm_max, "safety.estimate_norm_max", f64::INFINITY)?,
             estimate_lower: Vec::new(),

@@ -60,12 +60,24 @@ pub struct RawRun {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawArm {
-    pub model: Spanned<String>,
+    /// A hand-written arm (`lewis`, ...); or `urdf`.
+    pub model: Option<Spanned<String>>,
     /// Link lengths of the Lewis arm, m.
     pub a1: Option<Spanned<f64>>,
     pub a2: Option<Spanned<f64>>,
-    /// Gravitational acceleration, m/s^2.
+    /// Gravitational acceleration, m/s^2 (a URDF arm: along -z of its root link).
     pub gravity: Option<Spanned<f64>>,
+    /// A URDF file, relative to the scenario's directory.
+    pub urdf: Option<Spanned<String>>,
+    /// The actuated chain (URDF joint names, base outwards); the other movable joints are locked.
+    pub joints: Option<Spanned<Vec<String>>>,
+    /// Positions of locked joints, rad or m (default: the joint it mimics, else 0).
+    pub locked: Option<Spanned<BTreeMap<String, Spanned<f64>>>>,
+    /// Friction parameters of theta: "none", "viscous" or "viscous_coulomb".
+    pub friction: Option<Spanned<String>>,
+    /// Accept link inertias that break the triangle inequality (published sets such as the
+    /// PUMA 560's do), each reported as a warning.
+    pub allow_triangle_violation: Option<Spanned<bool>>,
 }
 
 pub type ParamTable = Spanned<BTreeMap<String, Spanned<f64>>>;
@@ -245,6 +257,19 @@ pub struct RawConditions {
     pub noise_qd_std: Option<Spanned<f64>>,
     pub disturbance: Option<RawDisturbance>,
     pub parameter_change: Option<RawChange>,
+    /// A payload picked up on a named link of a URDF arm.
+    pub payload: Option<Spanned<RawPayload>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPayload {
+    pub at_s: Spanned<f64>,
+    /// The URDF link it is fixed to (a link merged into a body counts: e.g. the hand or flange).
+    pub link: Spanned<String>,
+    pub mass_kg: Spanned<f64>,
+    /// Its centre of mass in the link's frame, m (default: the link's origin).
+    pub com: Option<Spanned<Vec<f64>>>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -2,10 +2,10 @@
 //! non-negative masses and inertias, and the estimate guard's bounds, on every shipped scenario.
 
 use arm_core::law::{ControlLaw, OnSaturation};
-use arm_core::model::ArmModel;
+use arm_core::model::MAX_DOF;
 use arm_core::safety::ESTIMATE_NORM_FACTOR;
 use arm_core::sim::simulate;
-use scenario::{ModelVisitor, Scenario};
+use scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 fn config() -> PathBuf {
@@ -68,50 +68,39 @@ fn the_estimate_guard_is_finite_by_default_and_scaled_by_the_nominal_parameters(
 }
 
 /// Runs a shipped scenario in process against its simulated plant and reports the extremes of
-/// its estimates relative to the default guard.
-struct Probe<'a>(&'a Scenario);
-
-impl ModelVisitor for Probe<'_> {
-    /// (largest ||estimates|| / norm_max, smallest estimate - its lower bound, guard tripped)
-    type Output = (f64, f64, bool);
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, plant: M, controller: M) -> Self::Output {
-        let s = self.0;
-        let mut plant = s.build_plant(plant);
-        let mut law: Box<dyn ControlLaw<N>> = s.build_law(controller);
-        let traj = s.build_trajectory::<N>();
-        let guard = s.safety.estimate_guard();
-        let (mut ratio, mut margin, mut tripped) = (0.0f64, f64::INFINITY, false);
-        simulate(&mut plant, law.as_mut(), &traj, s.rate_hz, s.duration_s, |_, l| {
-            let e = l.estimates();
-            ratio = ratio.max(e.iter().map(|x| x * x).sum::<f64>().sqrt() / guard.norm_max);
-            for (x, lo) in e.iter().zip(&guard.lower) {
-                margin = margin.min(x - lo);
-            }
-            tripped |= !guard.check(e);
-        })
-        .unwrap();
-        (ratio, margin, tripped)
-    }
+/// its estimates relative to the default guard:
+/// (largest ||estimates|| / norm_max, smallest estimate - its lower bound, guard tripped).
+fn probe(s: &Scenario) -> (f64, f64, bool) {
+    let mut plant = s.build_plant(s.plant_model());
+    let mut law: Box<dyn ControlLaw<MAX_DOF>> = s.build_law(s.controller_model());
+    let traj = s.build_trajectory::<MAX_DOF>();
+    let guard = s.safety.estimate_guard();
+    let (mut ratio, mut margin, mut tripped) = (0.0f64, f64::INFINITY, false);
+    simulate(&mut plant, law.as_mut(), &traj, s.rate_hz, s.duration_s, |_, l| {
+        let e = l.estimates();
+        ratio = ratio.max(e.iter().map(|x| x * x).sum::<f64>().sqrt() / guard.norm_max);
+        for (x, lo) in e.iter().zip(&guard.lower) {
+            margin = margin.min(x - lo);
+        }
+        tripped |= !guard.check(e);
+    })
+    .unwrap();
+    (ratio, margin, tripped)
 }
 
 /// Whether the scenario's law reports estimates.
-struct Adapts<'a>(&'a Scenario);
-
-impl ModelVisitor for Adapts<'_> {
-    type Output = bool;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, _: M, controller: M) -> bool {
-        !self.0.build_law(controller).estimates().is_empty()
-    }
+fn adapts(s: &Scenario) -> bool {
+    !s.build_law(s.controller_model()).estimates().is_empty()
 }
 
 #[test]
 fn the_default_estimate_guard_trips_only_on_the_shipped_wind_up() {
     for path in scenario::files::shipped(&config()).unwrap() {
         let s = scenario::load(&path).unwrap();
-        if !s.dispatch(Adapts(&s)) {
+        if !adapts(&s) {
             continue;
         }
-        let (ratio, margin, tripped) = s.dispatch(Probe(&s));
+        let (ratio, margin, tripped) = probe(&s);
         eprintln!(
             "{}: {} max ||est|| / norm_max = {ratio:.4}, min margin to the lower bounds {margin:.3e}",
             path.display(),

@@ -10,13 +10,13 @@
 
 use crate::proto::{self, command_flags, DeviceState, MalformedCounts, COMMAND_LEN, STATE_LEN};
 use anyhow::{anyhow, Context, Result};
-use arm_core::model::{ArmModel, VecN};
+use arm_core::model::{pad, Arm, ArmModel, VecN, MAX_DOF, MAX_PARAMS};
 use arm_core::sim::Plant;
 use arm_core::stats::{Histogram, Percentiles};
 use bridge_kit::Watchdog;
 use clap::Parser;
-use msgs::{pack, MAX_DOF};
-use scenario::{ModelVisitor, Scenario, WatchdogAction};
+use msgs::pack;
+use scenario::{Scenario, WatchdogAction};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -76,13 +76,14 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         Ok(s) => s,
         Err(code) => return code,
     };
-    let result = scenario.dispatch(Runner {
+    let result = Runner {
         s: &scenario,
         args: &args,
         listen,
         bridge,
         stop: &stop,
-    });
+    }
+    .run();
     let result = result.and_then(|r| {
         if let Some(path) = &args.report {
             let text = serde_json::to_string_pretty(&r.json()).expect("serialisable");
@@ -192,11 +193,13 @@ struct Rx {
 /// States remembered for the round trip: a command answering an older one is not timed.
 const SENT_RING: usize = 1024;
 
-impl ModelVisitor for Runner<'_> {
-    type Output = Result<DeviceReport>;
-    fn visit<const N: usize, const P: usize, M: ArmModel<N, P>>(self, truth: M, _controller: M) -> Self::Output {
+impl Runner<'_> {
+    /// Every arm runs as one model type, padded to MAX_DOF joints (`arm_core::model::dynamic`).
+    fn run(self) -> Result<DeviceReport> {
         let s = self.s;
-        let plant = s.build_plant(truth);
+        let truth = s.plant_model();
+        let dof = truth.dof();
+        let plant = s.build_plant::<MAX_DOF, MAX_PARAMS, Arm>(truth);
         let sock = UdpSocket::bind(self.listen).with_context(|| format!("cannot bind --listen {}", self.listen))?;
         sock.connect(self.bridge)
             .with_context(|| format!("cannot set the bridge address --bridge {}", self.bridge))?;
@@ -242,7 +245,7 @@ impl ModelVisitor for Runner<'_> {
         };
         tracing::info!(
             arm = s.arm.name(),
-            "device up: {N} joints at {} Hz, listening on {}, sending to {}; own command timeout {:.1} ms (zero torque); brakes on until the first command",
+            "device up: {dof} joints at {} Hz, listening on {}, sending to {}; own command timeout {:.1} ms (zero torque); brakes on until the first command",
             s.rate_hz,
             self.listen,
             self.bridge,
@@ -250,8 +253,9 @@ impl ModelVisitor for Runner<'_> {
         );
         let mut dev = Device {
             plant,
+            dof,
             sock,
-            watchdog: Watchdog::new(N, (s.plant.command_timeout_s * 1e9) as u64, WatchdogAction::Zero, &[]),
+            watchdog: Watchdog::new(dof, (s.plant.command_timeout_s * 1e9) as u64, WatchdogAction::Zero, &[]),
             report: DeviceReport::default(),
             sent: [(u64::MAX, 0, true); SENT_RING],
             rtt: Histogram::new(),
@@ -269,6 +273,8 @@ impl ModelVisitor for Runner<'_> {
 
 struct Device<const N: usize, const P: usize, M: ArmModel<N, P>> {
     plant: Plant<N, P, M>,
+    /// The arm's joints, <= N (the rest is padding).
+    dof: usize,
     sock: UdpSocket,
     /// The device's own command timeout (zero torque), bridge-kit's state machine.
     watchdog: Watchdog,
@@ -281,7 +287,7 @@ struct Device<const N: usize, const P: usize, M: ArmModel<N, P>> {
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
     fn output(&self) -> VecN<N> {
-        VecN::<N>::from_column_slice(&self.watchdog.output(self.plant.qd.as_slice())[..N])
+        pad::<N>(&self.watchdog.output(&self.plant.qd.as_slice()[..self.dof])[..self.dof])
     }
 
     fn advance(&mut self, from: u64, to: u64, tau: &VecN<N>, max_step_ns: u64) -> Result<(VecN<N>, bool)> {
@@ -295,7 +301,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
 
     /// One received datagram: decoded, timed, noted; returns the command if it is to be applied.
     fn received(&mut self, d: &Rx) -> Option<proto::DeviceCommand> {
-        let c = match proto::decode_command(&d.buf[..d.len], N) {
+        let c = match proto::decode_command(&d.buf[..d.len], self.dof) {
             Ok(c) => c,
             Err(m) => {
                 self.report.malformed.count(m);
@@ -306,7 +312,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
         let safe = c.flags & command_flags::SAFE != 0;
         if safe {
             self.report.safe_commands += 1;
-            let m = c.tau[..N].iter().fold(0.0f64, |m, t| m.max(t.abs()));
+            let m = c.tau[..self.dof].iter().fold(0.0f64, |m, t| m.max(t.abs()));
             self.report.safe_max_abs_tau = self.report.safe_max_abs_tau.max(m);
             if !self.safe_run {
                 // A transition (the bridge's watchdog engaged), not a per-tick event.
@@ -315,7 +321,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
                 tracing::warn!(
                     "safe commands from the bridge from monotonic_ns={} (its watchdog engaged): tau = {:?}",
                     d.at_ns,
-                    &c.tau[..N]
+                    &c.tau[..self.dof]
                 );
             }
             if self.watchdog.braked() {
@@ -398,7 +404,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Device<N, P, M> {
             let st = DeviceState {
                 seq,
                 stamp_ns: sim_ns,
-                dof: N as u32,
+                dof: self.dof as u32,
                 flags,
                 q: pack::<MAX_DOF>(q.as_slice()),
                 qd: pack::<MAX_DOF>(qd.as_slice()),

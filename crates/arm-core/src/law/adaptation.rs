@@ -30,7 +30,7 @@
 //! nor q'', and M(theta^) is singular from theta^(0) = 0, so conditional integration is the
 //! scheme that keeps the law's own stability argument intact.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 /// What an adaptive update does while the command is clipped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -83,8 +83,9 @@ impl SaturationGate {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Adaptation<const P: usize> {
-    /// Adaptation gain Gamma (symmetric positive definite).
-    pub gamma: SMatrix<f64, P, P>,
+    /// Adaptation gain Gamma = diag(gamma), gamma_i > 0 (a diagonal Gamma keeps the box
+    /// projection a Euclidean projection in the Gamma^-1 metric, and the update O(P)).
+    pub gamma: SVector<f64, P>,
     /// sigma-modification: leakage towards zero, sigma >= 0.
     pub sigma: f64,
     /// e-modification: leakage scaled by ||s||, e >= 0.
@@ -102,7 +103,7 @@ pub struct Adaptation<const P: usize> {
 
 impl<const P: usize> Adaptation<P> {
     /// The plain law theta^' = -Gamma g, no protection.
-    pub fn plain(gamma: SMatrix<f64, P, P>) -> Self {
+    pub fn plain(gamma: SVector<f64, P>) -> Self {
         Self {
             gamma,
             sigma: 0.0,
@@ -145,7 +146,7 @@ impl<const P: usize> Adaptation<P> {
         }
         self.before = Some(*theta);
         let leak = self.sigma + self.e_mod * error_norm;
-        let rate = -(self.gamma * (gradient + *theta * leak));
+        let rate = -self.gamma.component_mul(&(gradient + *theta * leak));
         *theta += rate * dt;
         self.project(theta);
     }
@@ -166,7 +167,7 @@ mod tests {
 
     #[test]
     fn plain_step_is_minus_gamma_gradient() {
-        let mut a = Adaptation::<2>::plain(SMatrix::<f64, 2, 2>::new(2.0, 0.0, 0.0, 3.0));
+        let mut a = Adaptation::<2>::plain(SVector::<f64, 2>::new(2.0, 3.0));
         let mut th = SVector::<f64, 2>::new(1.0, 1.0);
         a.step(&mut th, &SVector::<f64, 2>::new(1.0, -1.0), 1.0, 0.1);
         assert!((th - SVector::<f64, 2>::new(0.8, 1.3)).norm() < 1e-15);
@@ -174,7 +175,7 @@ mod tests {
 
     #[test]
     fn dead_zone_freezes_and_projection_clamps() {
-        let mut a = Adaptation::<2>::plain(SMatrix::identity() * 10.0);
+        let mut a = Adaptation::<2>::plain(SVector::repeat(10.0));
         a.dead_zone = 0.5;
         a.lower = SVector::<f64, 2>::new(0.0, 0.0);
         a.upper = SVector::<f64, 2>::new(1.0, 1.0);
@@ -191,7 +192,7 @@ mod tests {
 
     #[test]
     fn sigma_modification_leaks_towards_zero() {
-        let mut a = Adaptation::<1>::plain(SMatrix::identity());
+        let mut a = Adaptation::<1>::plain(SVector::repeat(1.0));
         a.sigma = 1.0;
         let mut th = SVector::<f64, 1>::new(1.0);
         for _ in 0..1000 {
@@ -204,7 +205,7 @@ mod tests {
     fn a_step_whose_command_was_clipped_is_undone_unless_off() {
         let g = SVector::<f64, 1>::new(1.0);
         for (mode, moves) in [(OnSaturation::Freeze, true), (OnSaturation::Off, false)] {
-            let mut a = Adaptation::<1>::plain(SMatrix::identity());
+            let mut a = Adaptation::<1>::plain(SVector::repeat(1.0));
             a.gate = SaturationGate::new(mode);
             let mut th = SVector::<f64, 1>::new(0.0);
             // Controller clipping: asked 5, applied 3.

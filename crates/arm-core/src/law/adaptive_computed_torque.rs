@@ -52,7 +52,6 @@ pub struct AdaptiveComputedTorque<const N: usize, const P: usize, M: ArmModel<N,
     /// mu: an update is accepted only if M^(theta^) >= mu I at the current q.
     pub min_inertia_eig: f64,
     theta_hat: SVector<f64, P>,
-    names: [&'static str; P],
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveComputedTorque<N, P, M> {
@@ -72,7 +71,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveComputedTorque<N
         min_inertia_eig: f64,
     ) -> Self {
         model.set_theta(&theta0);
-        let names = model.param_names();
         Self {
             model,
             kp: diag(&kp),
@@ -82,7 +80,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveComputedTorque<N
             accel: AccelEstimator::new(accel_cutoff_hz),
             min_inertia_eig,
             theta_hat: theta0,
-            names,
         }
     }
 
@@ -93,9 +90,12 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveComputedTorque<N
     /// True if M(q) - mu I is positive definite for the model as currently parameterised.
     #[inline]
     fn inertia_ok(&self, q: &VecN<N>) -> bool {
-        (self.model.mass_matrix(q) - MatN::<N>::identity() * self.min_inertia_eig)
-            .cholesky()
-            .is_some()
+        // Only the joints in use: a padded joint's M = 1 says nothing about the estimate.
+        let mut m = self.model.mass_matrix(q);
+        for i in 0..self.model.dof() {
+            m[(i, i)] -= self.min_inertia_eig;
+        }
+        m.cholesky().is_some()
     }
 }
 
@@ -127,10 +127,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Adapti
         LawOutput { tau, s: ed }
     }
     fn estimates(&self) -> &[f64] {
-        self.theta_hat.as_slice()
+        &self.theta_hat.as_slice()[..self.model.n_params()]
     }
     fn estimate_names(&self) -> &[&'static str] {
-        &self.names
+        self.model.param_names()
     }
     fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
         if self.adapt.command_sent(
@@ -151,7 +151,6 @@ mod tests {
     use crate::law::ComputedTorque;
     use crate::model::LewisArm;
     use crate::sim::{simulate, Plant};
-    use nalgebra::SMatrix;
 
     const MU: f64 = 0.01;
     const GAMMA: f64 = 500.0;
@@ -176,7 +175,7 @@ mod tests {
             VecN::repeat(20.0),
             VecN::repeat(100.0),
             VecN::repeat(1.0),
-            Adaptation::plain(SMatrix::identity() * gamma),
+            Adaptation::plain(SVector::repeat(gamma)),
             theta0,
             50.0,
             MU,

@@ -45,7 +45,6 @@ pub struct AdaptiveInverseDynamics<const N: usize, const P: usize, M: ArmModel<N
     pub accel: AccelEstimator<N>,
     theta0: SVector<f64, P>,
     theta_hat: SVector<f64, P>,
-    names: [&'static str; P],
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveInverseDynamics<N, P, M> {
@@ -62,7 +61,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveInverseDynamics<
         theta_hat0: SVector<f64, P>,
         accel_cutoff_hz: f64,
     ) -> Self {
-        let names = nominal.param_names();
         let theta0 = nominal.theta();
         Self {
             nominal,
@@ -73,7 +71,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> AdaptiveInverseDynamics<
             accel: AccelEstimator::new(accel_cutoff_hz),
             theta0,
             theta_hat: theta_hat0,
-            names,
         }
     }
 
@@ -108,10 +105,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Adapti
         LawOutput { tau, s: ed }
     }
     fn estimates(&self) -> &[f64] {
-        self.theta_hat.as_slice()
+        &self.theta_hat.as_slice()[..self.nominal.n_params()]
     }
     fn estimate_names(&self) -> &[&'static str] {
-        &self.names
+        self.nominal.param_names()
     }
     fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
         self.adapt.command_sent(
@@ -130,7 +127,6 @@ mod tests {
     use crate::law::ComputedTorque;
     use crate::model::LewisArm;
     use crate::sim::{simulate, Plant};
-    use nalgebra::SMatrix;
 
     fn tail_max(law: &mut dyn ControlLaw<2>, duration: f64) -> f64 {
         // Start on the path: only the model error drives the loop (see adaptive_computed_torque).
@@ -171,7 +167,7 @@ mod tests {
             VecN::repeat(20.0),
             VecN::repeat(100.0),
             VecN::repeat(1.0),
-            Adaptation::plain(SMatrix::identity() * 500.0),
+            Adaptation::plain(SVector::repeat(500.0)),
             theta0,
             50.0,
         );
@@ -199,7 +195,7 @@ mod tests {
             VecN::repeat(20.0),
             VecN::repeat(100.0),
             VecN::repeat(1.0),
-            Adaptation::plain(SMatrix::identity() * 500.0),
+            Adaptation::plain(SVector::repeat(500.0)),
             LewisArm::lecture().theta(),
             50.0,
         );

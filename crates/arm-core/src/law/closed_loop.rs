@@ -5,7 +5,7 @@ use crate::law::test_support::sin_cos_traj;
 use crate::model::{ArmModel, LewisArm, Link1, SlotineLiArm, VecN};
 use crate::sim::{simulate, Plant};
 use crate::trajectory::Trajectory;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 fn lewis_plant() -> Plant<2, 2, LewisArm> {
     Plant::new(
@@ -39,7 +39,7 @@ fn slotine_li_lewis(theta0: SVector<f64, 2>) -> SlotineLi<2, 2, LewisArm> {
         LewisArm::lecture(),
         diag(&VecN::<2>::repeat(20.0)),
         diag(&VecN::<2>::repeat(5.0)),
-        SMatrix::<f64, 2, 2>::identity() * 10.0,
+        SVector::<f64, 2>::repeat(10.0),
         theta0,
     )
 }
@@ -152,7 +152,7 @@ fn slotine_li_on_link1_and_textbook_arm() {
         Link1::course(),
         diag(&VecN::<1>::new(10.0)),
         diag(&VecN::<1>::new(5.0)),
-        SMatrix::<f64, 3, 3>::identity() * 10.0,
+        SVector::<f64, 3>::repeat(10.0),
         SVector::zeros(),
     );
     let traj = Trajectory::Sinusoid {
@@ -182,7 +182,7 @@ fn slotine_li_on_link1_and_textbook_arm() {
         truth,
         diag(&VecN::<2>::repeat(100.0)),
         diag(&VecN::<2>::repeat(20.0)),
-        SMatrix::<f64, 4, 4>::identity(),
+        SVector::<f64, 4>::repeat(1.0),
         SVector::zeros(),
     );
     let w = 2.0 * std::f64::consts::PI;

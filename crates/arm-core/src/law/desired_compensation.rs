@@ -28,7 +28,6 @@ pub struct DesiredCompensation<const N: usize, const P: usize, M: ArmModel<N, P>
     /// Gamma and the drift protections.
     pub adapt: Adaptation<P>,
     theta_hat: SVector<f64, P>,
-    names: [&'static str; P],
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> DesiredCompensation<N, P, M> {
@@ -41,7 +40,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> DesiredCompensation<N, P
         adapt: Adaptation<P>,
         theta0: SVector<f64, P>,
     ) -> Self {
-        let names = model.param_names();
         Self {
             model,
             kp,
@@ -50,7 +48,6 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> DesiredCompensation<N, P
             kn,
             adapt,
             theta_hat: theta0,
-            names,
         }
     }
 
@@ -80,10 +77,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Desire
         LawOutput { tau, s }
     }
     fn estimates(&self) -> &[f64] {
-        self.theta_hat.as_slice()
+        &self.theta_hat.as_slice()[..self.model.n_params()]
     }
     fn estimate_names(&self) -> &[&'static str] {
-        &self.names
+        self.model.param_names()
     }
     fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
         self.adapt.command_sent(
@@ -110,7 +107,7 @@ mod tests {
             diag(&VecN::<2>::repeat(KV)),
             diag(&VecN::<2>::repeat(LAMBDA)),
             KN,
-            Adaptation::plain(SMatrix::<f64, 2, 2>::identity() * gamma),
+            Adaptation::plain(SVector::<f64, 2>::repeat(gamma)),
             theta0,
         )
     }

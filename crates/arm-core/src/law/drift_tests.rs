@@ -8,7 +8,7 @@ use crate::model::{ArmModel, SlotineLiArm, VecN};
 use crate::rng::SplitMix64;
 use crate::sim::{simulate, Plant};
 use crate::trajectory::Trajectory;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 const T: f64 = 40.0;
 
@@ -62,7 +62,7 @@ fn run(adapt: Adaptation<4>) -> (f64, f64, f64) {
 }
 
 fn gamma() -> Adaptation<4> {
-    Adaptation::plain(SMatrix::<f64, 4, 4>::identity() * 2.0)
+    Adaptation::plain(SVector::<f64, 4>::repeat(2.0))
 }
 
 #[test]

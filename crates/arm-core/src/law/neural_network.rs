@@ -58,17 +58,27 @@ pub struct RbfBasis<const N: usize, const L: usize> {
 impl<const N: usize, const L: usize> RbfBasis<N, L> {
     /// Centres drawn uniformly in the box lo <= c <= hi (per block and joint, in the layout of
     /// [`NnInput`]) by SplitMix64 from `seed`, so the same arguments give the same basis.
-    pub fn new(lo: NnInput<N>, hi: NnInput<N>, sigma: f64, bias: bool, seed: u64) -> Self {
+    /// Only the first `dof` rows are drawn (in the same order for any N); the rows of padded
+    /// joints are 0, where their input always is, so padding does not change phi.
+    pub fn new(lo: NnInput<N>, hi: NnInput<N>, sigma: f64, bias: bool, seed: u64, dof: usize) -> Self {
         assert!(sigma > 0.0, "RBF width must be positive");
         let mut rng = SplitMix64::new(seed);
-        let centers = core::array::from_fn(|_| NnInput::<N>::from_fn(|i, b| rng.uniform(lo[(i, b)], hi[(i, b)])));
+        let centers = core::array::from_fn(|_| {
+            NnInput::<N>::from_fn(|i, b| {
+                if i < dof {
+                    rng.uniform(lo[(i, b)], hi[(i, b)])
+                } else {
+                    0.0
+                }
+            })
+        });
         Self { centers, sigma, bias }
     }
 
     /// Same box for every joint: block b of the centre in [-half_width[b], half_width[b]].
-    pub fn symmetric(half_width: [f64; NN_INPUT_BLOCKS], sigma: f64, bias: bool, seed: u64) -> Self {
+    pub fn symmetric(half_width: [f64; NN_INPUT_BLOCKS], sigma: f64, bias: bool, seed: u64, dof: usize) -> Self {
         let hi = NnInput::<N>::from_fn(|_, b| half_width[b]);
-        Self::new(-hi, hi, sigma, bias, seed)
+        Self::new(-hi, hi, sigma, bias, seed, dof)
     }
 
     /// The net input x = [q~; q~'; q_d; q'_d; q''_d] of one tick.
@@ -115,13 +125,27 @@ pub struct NeuralNetwork<const N: usize, const L: usize> {
     w: SMatrix<f64, L, N>,
     /// W^ before this tick's step, if one was taken.
     w_before: Option<SMatrix<f64, L, N>>,
-    /// Frobenius norm of each column of W^ (the `estimates`).
+    /// Frobenius norm of each column of W^ (the `estimates`: the first `dof`).
     w_norms: [f64; N],
+    /// Joints in use (the rest is padding).
+    dof: usize,
 }
 
 impl<const N: usize, const L: usize> NeuralNetwork<N, L> {
-    pub fn new(kv: MatN<N>, lambda: MatN<N>, f_gain: f64, kappa: f64, kz: f64, basis: RbfBasis<N, L>) -> Self {
-        assert!(N <= W_NORM_NAMES.len(), "estimate names exist for up to 7 joints");
+    /// `dof` joints in use, the rest padding (see `model::dynamic`).
+    pub fn new(
+        kv: MatN<N>,
+        lambda: MatN<N>,
+        f_gain: f64,
+        kappa: f64,
+        kz: f64,
+        basis: RbfBasis<N, L>,
+        dof: usize,
+    ) -> Self {
+        assert!(
+            dof <= N.min(W_NORM_NAMES.len()),
+            "estimate names exist for up to 7 joints"
+        );
         Self {
             kv,
             lambda,
@@ -133,6 +157,7 @@ impl<const N: usize, const L: usize> NeuralNetwork<N, L> {
             w: SMatrix::zeros(),
             w_before: None,
             w_norms: [0.0; N],
+            dof,
         }
     }
 
@@ -183,10 +208,10 @@ impl<const N: usize, const L: usize> ControlLaw<N> for NeuralNetwork<N, L> {
         LawOutput { tau, s }
     }
     fn estimates(&self) -> &[f64] {
-        &self.w_norms
+        &self.w_norms[..self.dof]
     }
     fn estimate_names(&self) -> &[&'static str] {
-        &W_NORM_NAMES[..N]
+        &W_NORM_NAMES[..self.dof]
     }
     fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
         if let Some(b) = self.w_before.take() {
@@ -229,7 +254,7 @@ mod tests {
     /// Centres uniform in [-1, 1] on every coordinate of x: the range q_d, q'_d, q''_d of the test
     /// trajectory and of the initial errors.
     fn basis() -> RbfBasis<2, L> {
-        RbfBasis::symmetric([1.0; NN_INPUT_BLOCKS], SIGMA, true, 1)
+        RbfBasis::symmetric([1.0; NN_INPUT_BLOCKS], SIGMA, true, 1, 2)
     }
 
     /// Lecture gains K_v = 20 I, Lambda = 5 I; no model of the arm anywhere.
@@ -241,6 +266,7 @@ mod tests {
             kappa,
             kz,
             basis(),
+            2,
         )
     }
 
@@ -294,7 +320,10 @@ mod tests {
     fn basis_is_reproducible_and_bounded() {
         let a = basis();
         assert_eq!(a, basis());
-        assert_ne!(a, RbfBasis::<2, L>::symmetric([1.0; NN_INPUT_BLOCKS], SIGMA, true, 2));
+        assert_ne!(
+            a,
+            RbfBasis::<2, L>::symmetric([1.0; NN_INPUT_BLOCKS], SIGMA, true, 2, 2)
+        );
         assert!(a.centers.iter().all(|c| c.amax() <= 1.0));
         let x = NnInput::<2>::from_fn(|i, b| 0.1 * (i + b) as f64);
         let phi = a.eval(&x);

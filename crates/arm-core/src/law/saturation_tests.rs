@@ -9,7 +9,7 @@ use super::*;
 use crate::model::{ArmModel, LewisArm, VecN};
 use crate::sim::{simulate, Plant};
 use crate::trajectory::{Desired, Trajectory};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 /// q_d_j = A_j sin(phi(t) + ph_j), phi' = omega(t): fast until t1, a linear ramp of omega down to
 /// the slow value over [t1, t1 + ramp], then slow. Sampled at 1 kHz (exact at the ticks).
@@ -92,7 +92,7 @@ fn run(law: &mut dyn ControlLaw<2>, traj: &Trajectory<2>, limit: f64, duration: 
 
 /// Gamma, the shipped default projection onto non-negative masses, and the saturation scheme.
 fn adaptation(gamma: f64, mode: OnSaturation) -> Adaptation<2> {
-    let mut a = Adaptation::plain(SMatrix::<f64, 2, 2>::identity() * gamma);
+    let mut a = Adaptation::plain(SVector::<f64, 2>::repeat(gamma));
     a.lower = SVector::zeros();
     a.gate = SaturationGate::new(mode);
     a

@@ -40,6 +40,7 @@
 //! alpha^/phi as they grow: size the dead zone so they stop well before that.
 
 use super::{ControlLaw, LawId, LawInput, LawOutput, SaturationGate};
+use crate::model::dynamic::intern;
 use crate::model::{ArmModel, MatN, VecN};
 use nalgebra::SVector;
 
@@ -79,7 +80,7 @@ pub struct SlidingMode<const N: usize, const P: usize, M: ArmModel<N, P>> {
     alpha_hat: SVector<f64, P>,
     /// alpha^ before this tick's step, if one was taken.
     alpha_before: Option<SVector<f64, P>>,
-    names: [&'static str; P],
+    names: Vec<&'static str>,
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlidingMode<N, P, M> {
@@ -95,7 +96,11 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlidingMode<N, P, M> {
             Switching::Parameter { alpha, .. } => *alpha,
             Switching::Joint { .. } => SVector::zeros(),
         };
-        let names = model.param_names().map(|n| intern(format!("alpha_{n}")));
+        let names = model
+            .param_names()
+            .iter()
+            .map(|n| intern(&format!("alpha_{n}")))
+            .collect();
         Self {
             model,
             kd,
@@ -137,19 +142,6 @@ fn switch(x: f64, phi: f64) -> f64 {
     } else {
         0.0
     }
-}
-
-/// Leak-once interning of the estimate names (called from constructors only, never per tick).
-fn intern(s: String) -> &'static str {
-    use std::sync::Mutex;
-    static NAMES: Mutex<Vec<&'static str>> = Mutex::new(Vec::new());
-    let mut names = NAMES.lock().unwrap_or_else(|p| p.into_inner());
-    if let Some(n) = names.iter().find(|n| **n == s) {
-        return n;
-    }
-    let n: &'static str = Box::leak(s.into_boxed_str());
-    names.push(n);
-    n
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for SlidingMode<N, P, M> {
@@ -197,7 +189,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slidin
     }
     fn estimates(&self) -> &[f64] {
         if self.adapts() {
-            self.alpha_hat.as_slice()
+            &self.alpha_hat.as_slice()[..self.model.n_params()]
         } else {
             &[]
         }

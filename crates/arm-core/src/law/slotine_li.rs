@@ -7,7 +7,7 @@
 
 use super::{Adaptation, ControlLaw, LawId, LawInput, LawOutput};
 use crate::model::{ArmModel, MatN, VecN};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 #[derive(Debug, Clone)]
 pub struct SlotineLi<const N: usize, const P: usize, M: ArmModel<N, P>> {
@@ -18,12 +18,11 @@ pub struct SlotineLi<const N: usize, const P: usize, M: ArmModel<N, P>> {
     /// Gamma and the drift protections.
     pub adapt: Adaptation<P>,
     theta_hat: SVector<f64, P>,
-    names: [&'static str; P],
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
     /// The plain law with adaptation gain `gamma`.
-    pub fn new(model: M, kd: MatN<N>, lambda: MatN<N>, gamma: SMatrix<f64, P, P>, theta0: SVector<f64, P>) -> Self {
+    pub fn new(model: M, kd: MatN<N>, lambda: MatN<N>, gamma: SVector<f64, P>, theta0: SVector<f64, P>) -> Self {
         Self::with_adaptation(model, kd, lambda, Adaptation::plain(gamma), theta0)
     }
 
@@ -34,14 +33,12 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
         adapt: Adaptation<P>,
         theta0: SVector<f64, P>,
     ) -> Self {
-        let names = model.param_names();
         Self {
             model,
             kd,
             lambda,
             adapt,
             theta_hat: theta0,
-            names,
         }
     }
 
@@ -66,10 +63,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slotin
         LawOutput { tau, s }
     }
     fn estimates(&self) -> &[f64] {
-        self.theta_hat.as_slice()
+        &self.theta_hat.as_slice()[..self.model.n_params()]
     }
     fn estimate_names(&self) -> &[&'static str] {
-        &self.names
+        self.model.param_names()
     }
     fn saturated(&mut self, asked: &VecN<N>, applied: &VecN<N>, plant_saturated: bool) {
         self.adapt.command_sent(

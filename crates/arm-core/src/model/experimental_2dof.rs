@@ -26,8 +26,8 @@ impl ArmModel<2, 4> for Experimental2Dof {
     fn kind(&self) -> &'static str {
         "experimental_2dof"
     }
-    fn param_names(&self) -> [&'static str; 4] {
-        ["a1", "a2", "a3", "a4"]
+    fn param_names(&self) -> &[&'static str] {
+        &["a1", "a2", "a3", "a4"]
     }
     /// A1, a2 (diagonal of M); a3, a4 coupling terms of either sign.
     fn nonnegative(&self) -> [bool; 4] {

@@ -32,8 +32,8 @@ impl ArmModel<2, 2> for LewisArm {
     fn kind(&self) -> &'static str {
         "lewis"
     }
-    fn param_names(&self) -> [&'static str; 2] {
-        ["m1", "m2"]
+    fn param_names(&self) -> &[&'static str] {
+        &["m1", "m2"]
     }
     /// The two masses.
     fn nonnegative(&self) -> [bool; 2] {

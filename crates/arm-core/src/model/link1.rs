@@ -27,8 +27,8 @@ impl ArmModel<1, 3> for Link1 {
     fn kind(&self) -> &'static str {
         "link1"
     }
-    fn param_names(&self) -> [&'static str; 3] {
-        ["I", "F", "mgd"]
+    fn param_names(&self) -> &[&'static str] {
+        &["I", "F", "mgd"]
     }
     /// I and F; mgd may take either sign.
     fn nonnegative(&self) -> [bool; 3] {

@@ -3,15 +3,25 @@
 //!
 //! Every model is parameterised by its base parameters theta (plus fixed geometry), so the same
 //! type gives the true plant (theta) and the controller's model at an estimate (theta^).
+//!
+//! Two kinds implement [`ArmModel`]: the hand-written arms of the design sources, at their own
+//! static sizes, and [`RigidBodyArm`], any serial arm of up to [`MAX_DOF`] joints (from a URDF)
+//! on the `rbd` algorithms. The nodes run every arm as one type, [`Arm`]: a boxed model padded
+//! to `MAX_DOF` joints and [`MAX_PARAMS`] parameters ([`dynamic`]), so each law is compiled once,
+//! not once per arm and DOF.
 
+pub mod dynamic;
 mod experimental_2dof;
 mod lewis;
 mod link1;
+mod rigid_body;
 mod slotine_li_arm;
 
+pub use dynamic::{pad, pad_params, Arm, Joints, Padded, Params, MAX_DOF, MAX_PARAMS};
 pub use experimental_2dof::Experimental2Dof;
 pub use lewis::LewisArm;
 pub use link1::Link1;
+pub use rigid_body::RigidBodyArm;
 pub use slotine_li_arm::SlotineLiArm;
 
 use nalgebra::{SMatrix, SVector};
@@ -23,14 +33,23 @@ pub type MatN<const N: usize> = SMatrix<f64, N, N>;
 
 /// An N-DOF serial arm whose dynamics are linear in P base parameters.
 ///
-/// Sizes are static so that no call allocates. A general n-DOF arm (e.g. from a URDF, P = 10 n
-/// inertial + n friction parameters) implements the same trait for its N and P; the control
-/// laws only ever see this trait.
+/// Sizes are static so that no call allocates. A model may use fewer joints and parameters than
+/// its static sizes ([`ArmModel::dof`] <= N, [`ArmModel::n_params`] <= P): the rest is padding,
+/// zero in every vector, with M = I there (see [`dynamic`]). The control laws only ever see
+/// this trait.
 pub trait ArmModel<const N: usize, const P: usize>: Clone + Send + 'static {
     /// Short identifier, e.g. `"lewis"`.
     fn kind(&self) -> &'static str;
-    /// Names of the entries of theta, in order.
-    fn param_names(&self) -> [&'static str; P];
+    /// Joints in use, n <= N (the rest is padding).
+    fn dof(&self) -> usize {
+        N
+    }
+    /// Parameters in use, p <= P (the rest is padding).
+    fn n_params(&self) -> usize {
+        P
+    }
+    /// Names of the entries of theta in use, in order (`n_params` of them).
+    fn param_names(&self) -> &[&'static str];
     /// Which entries of theta are physically non-negative (masses, inertias, friction): the
     /// diagonal of a positive definite M needs them > 0. Adaptive laws project their estimates
     /// onto theta_i >= 0 for these by default, and the estimate guard checks it.

@@ -30,8 +30,8 @@ impl ArmModel<2, 4> for SlotineLiArm {
     fn kind(&self) -> &'static str {
         "slotine_li"
     }
-    fn param_names(&self) -> [&'static str; 4] {
-        ["a1", "a2", "a3", "a4"]
+    fn param_names(&self) -> &[&'static str] {
+        &["a1", "a2", "a3", "a4"]
     }
     /// A1, a2 (inertias); a3, a4 carry cos/sin of the offset angle.
     fn nonnegative(&self) -> [bool; 4] {

@@ -1,0 +1,160 @@
+//! `[arm]`: which arm a scenario runs, hand-written (the arms of the design sources) or any
+//! serial arm from its URDF, and the one model type every node runs it as ([`Arm`]).
+
+use crate::inertia::JointRange;
+use arm_core::model::dynamic::intern;
+use arm_core::model::{Arm, ArmModel, Experimental2Dof, LewisArm, Link1, RigidBodyArm, SlotineLiArm};
+use rbd::FrictionColumns;
+use std::path::PathBuf;
+
+/// Which arm, with its fixed geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArmSpec {
+    /// 1-DOF link under gravity, theta = (I, F, mgd).
+    Link1,
+    /// Lewis 2-link point-mass arm, theta = (m1, m2).
+    Lewis { a1: f64, a2: f64, gravity: f64 },
+    /// Slotine-Li 2-link horizontal arm, theta = (a1, a2, a3, a4).
+    SlotineLi,
+    /// The experimental 2-DOF arm of source 000 (absolute angles), theta = (a1, a2, a3, a4).
+    Experimental2Dof,
+    /// Any serial arm from its URDF (`[arm] urdf = ...`), theta = ten dynamic parameters per
+    /// body plus the friction columns.
+    Urdf(Box<UrdfSpec>),
+}
+
+/// A URDF arm as loaded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfSpec {
+    /// The URDF file, resolved against the scenario's directory.
+    pub file: PathBuf,
+    /// The model, its link frames and the joints locked.
+    pub arm: urdf_model::UrdfArm,
+    /// Which friction parameters theta carries.
+    pub friction: FrictionColumns,
+}
+
+impl ArmSpec {
+    /// The hand-written arms.
+    pub const NAMES: [&'static str; 4] = ["link1", "lewis", "slotine_li", "experimental_2dof"];
+
+    /// The arm's name: the hand-written model's, or the URDF's robot name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ArmSpec::Link1 => "link1",
+            ArmSpec::Lewis { .. } => "lewis",
+            ArmSpec::SlotineLi => "slotine_li",
+            ArmSpec::Experimental2Dof => "experimental_2dof",
+            ArmSpec::Urdf(u) => intern(&u.arm.model.name),
+        }
+    }
+
+    pub fn dof(&self) -> usize {
+        match self {
+            ArmSpec::Link1 => 1,
+            ArmSpec::Urdf(u) => u.arm.model.dof(),
+            _ => 2,
+        }
+    }
+
+    /// The names of theta's entries: `m1`, `a3`, ..., or for a URDF arm `link3.m`, `link3.mc_x`,
+    /// ..., `joint3.fv` from the file.
+    pub fn param_names(&self) -> Vec<&'static str> {
+        match self {
+            ArmSpec::Link1 => vec!["I", "F", "mgd"],
+            ArmSpec::Lewis { .. } => vec!["m1", "m2"],
+            ArmSpec::SlotineLi | ArmSpec::Experimental2Dof => vec!["a1", "a2", "a3", "a4"],
+            ArmSpec::Urdf(u) => u.arm.model.param_names(u.friction).iter().map(|n| intern(n)).collect(),
+        }
+    }
+
+    /// The joints' names: the URDF's, or `q1`, `q2`, ... for the hand-written arms.
+    pub fn joint_names(&self) -> Vec<String> {
+        match self {
+            ArmSpec::Urdf(u) => u.arm.model.joints.iter().map(|j| j.name.clone()).collect(),
+            _ => (1..=self.dof()).map(|i| format!("q{i}")).collect(),
+        }
+    }
+
+    /// The reference parameters: the design sources' values, or the URDF's.
+    pub fn reference_theta(&self) -> Vec<f64> {
+        match self {
+            ArmSpec::Link1 => Link1::course().theta().as_slice().to_vec(),
+            ArmSpec::Lewis { .. } => LewisArm::lecture().theta().as_slice().to_vec(),
+            ArmSpec::SlotineLi => SlotineLiArm::textbook().theta().as_slice().to_vec(),
+            ArmSpec::Experimental2Dof => Experimental2Dof::illustrative().theta().as_slice().to_vec(),
+            ArmSpec::Urdf(u) => u.arm.model.theta(u.friction),
+        }
+    }
+
+    /// The joint limits the arm declares (the URDF's `<limit>`), per joint
+    /// (q_min, q_max, qd_max, tau_max), infinite where none; all infinite for the hand-written.
+    pub fn limits(&self) -> Vec<rbd::Limits> {
+        match self {
+            ArmSpec::Urdf(u) => u.arm.model.joints.iter().map(|j| j.limits).collect(),
+            _ => vec![rbd::Limits::default(); self.dof()],
+        }
+    }
+
+    /// The arm at parameters `theta` (of length `param_names().len()`), as the nodes run it.
+    pub fn model(&self, theta: &[f64]) -> Arm {
+        let arm = match self {
+            ArmSpec::Link1 => Arm::padded(Link1::course()),
+            ArmSpec::Lewis { a1, a2, gravity } => Arm::padded(LewisArm {
+                a1: *a1,
+                a2: *a2,
+                gravity: *gravity,
+                ..LewisArm::lecture()
+            }),
+            ArmSpec::SlotineLi => Arm::padded(SlotineLiArm::textbook()),
+            ArmSpec::Experimental2Dof => Arm::padded(Experimental2Dof::illustrative()),
+            ArmSpec::Urdf(u) => Arm::new(RigidBodyArm::new(u.arm.model.clone(), u.friction)),
+        };
+        arm.with_theta(theta)
+    }
+
+    /// Which entries of theta are physically non-negative (`ArmModel::nonnegative`).
+    pub fn nonnegative(&self) -> Vec<bool> {
+        let m = self.model(&self.reference_theta());
+        m.nonnegative()[..m.n_params()].to_vec()
+    }
+
+    /// The range of each joint the inertia check sweeps: its limits, or a full turn.
+    fn sweep_ranges(&self) -> Vec<JointRange> {
+        self.limits()
+            .iter()
+            .map(|l| {
+                if l.q_min.is_finite() && l.q_max.is_finite() {
+                    JointRange::Between(l.q_min, l.q_max)
+                } else {
+                    JointRange::Turn
+                }
+            })
+            .collect()
+    }
+}
+
+/// A configuration where M(q; theta) is not positive definite, if any, found by the sweep of
+/// [`crate::inertia`] over every joint (within its limits, or a full turn).
+pub(crate) fn first_non_pd_configuration(arm: &ArmSpec, theta: &[f64]) -> Option<Vec<f64>> {
+    let model = arm.model(theta);
+    let n = arm.dof();
+    let ranges = arm.sweep_ranges();
+    let pd = |q: &[f64]| model.mass_matrix(&arm_core::model::pad(q)).cholesky().is_some();
+    // The sweep is generic over the number of joints (fixed-size configurations).
+    macro_rules! sweep {
+        ($n:literal) => {{
+            let r: [JointRange; $n] = core::array::from_fn(|i| ranges[i]);
+            crate::inertia::first_indefinite(r, |q: &[f64; $n]| pd(q)).map(|q| q.to_vec())
+        }};
+    }
+    match n {
+        1 => sweep!(1),
+        2 => sweep!(2),
+        3 => sweep!(3),
+        4 => sweep!(4),
+        5 => sweep!(5),
+        6 => sweep!(6),
+        _ => sweep!(7),
+    }
+}
