@@ -34,11 +34,12 @@ import sys
 from typing import Any
 
 # Version of the contract; bumped on any layout or semantic change (msgs::WIRE_VERSION).
-WIRE_VERSION = 2
+WIRE_VERSION = 3
 # Largest number of joints any message carries.
 MAX_DOF = 7
-# Largest number of parameter estimates ControllerStatus carries.
-MAX_PARAMS = 80
+# Largest number of parameter estimates ControllerStatus carries: 10 inertial parameters per body
+# plus viscous and Coulomb friction per joint.
+MAX_PARAMS = (10 + 2) * MAX_DOF
 # PlantInfo (then PlantTiming) after every this many states, at start, with every lockstep
 # retransmit, and never more than ANNOUNCE_MAX_INTERVAL_NS apart.
 ANNOUNCE_EVERY_STATES = 20

@@ -34,11 +34,12 @@ extern "C" {
 #endif
 
 /* Version of the contract; a peer announcing another one is refused (PlantInfo handshake). */
-#define ARMCTL_WIRE_VERSION 2u
+#define ARMCTL_WIRE_VERSION 3u
 /* Largest number of joints any message carries. */
 #define ARMCTL_MAX_DOF 7
-/* Largest number of parameter estimates ControllerStatus carries (7 links x 10 inertial + 7). */
-#define ARMCTL_MAX_PARAMS 80
+/* Largest number of parameter estimates ControllerStatus carries: 10 inertial parameters per body
+ * plus viscous and Coulomb friction per joint, (10 + 2) x ARMCTL_MAX_DOF = 84. */
+#define ARMCTL_MAX_PARAMS ((10 + 2) * ARMCTL_MAX_DOF)
 /* Bytes of PlantInfo.model (NUL-padded ASCII; at most 31 characters are sent). */
 #define ARMCTL_MODEL_NAME_LEN 32
 /* PlantInfo (then PlantTiming) after every this many states, at start, with every lockstep
@@ -163,7 +164,7 @@ typedef struct armctl_PlantTiming {
 } armctl_PlantTiming;
 
 /* Controller state at the status rate; published by the controller on "controller_status".
- * 856 bytes. */
+ * 888 bytes. */
 typedef struct armctl_ControllerStatus {
     uint64_t seq;                     /* 0, 1, 2, ... per status */
     uint64_t stamp_ns;                /* when sent, ns (lockstep: the last state's stamp) */
@@ -255,7 +256,7 @@ ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, sensor_to_command, 48);
 ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, sensor_to_actuation, 112);
 ARMCTL_ASSERT_OFFSET(armctl_PlantTiming, lateness, 176);
 
-ARMCTL_ASSERT_LAYOUT(armctl_ControllerStatus, 856);
+ARMCTL_ASSERT_LAYOUT(armctl_ControllerStatus, 888);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, seq, 0);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, stamp_ns, 8);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, t, 16);
@@ -266,9 +267,9 @@ ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, flags, 36);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, safe_reason, 40);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, _reserved, 44);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, theta_hat, 48);
-ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, q_err, 688);
-ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, s, 744);
-ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, tau, 800);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, q_err, 720);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, s, 776);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerStatus, tau, 832);
 
 ARMCTL_ASSERT_LAYOUT(armctl_LoopTiming, 312);
 ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, seq, 0);

@@ -183,4 +183,37 @@ mod tests {
             assert_eq!(t.type_name, format!("armctl::{}", t.name));
         }
     }
+
+    /// FNV-1a over every type's name, size and alignment and every field's name, offset, size
+    /// and type: a hash that stays the same across Rust releases (std's hashers do not).
+    fn fingerprint(types: &[TypeLayout]) -> u64 {
+        let mut text = String::new();
+        for t in types {
+            text += &format!("{} {} {} {};", t.type_name, t.name, t.size, t.align);
+            for f in &t.fields {
+                text += &format!("{} {} {} {} {};", f.name, f.offset, f.size, f.elem, f.len);
+            }
+        }
+        text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+
+    /// A layout change without a version bump fails here: the pair moves together, so whoever
+    /// updates the fingerprint sees the version beside it (docs/WIRE.md, Versioning).
+    #[test]
+    fn the_layout_is_the_one_of_this_wire_version() {
+        let types = all();
+        assert_eq!(
+            (WIRE_VERSION, format!("{:#018x}", fingerprint(&types))),
+            (3, "0x94895bf42a40829f".to_string()),
+            "the wire layout changed: bump WIRE_VERSION and update this fingerprint with it"
+        );
+        let status = types.iter().find(|t| t.name == "ControllerStatus").unwrap();
+        assert_eq!((status.size, MAX_PARAMS), (888, 84));
+        // The fingerprint sees a one-byte move.
+        let mut moved = all();
+        moved[0].fields[4].offset += 1;
+        assert_ne!(fingerprint(&moved), fingerprint(&types));
+    }
 }

@@ -16,13 +16,22 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Version of this contract; bumped on any layout or semantic change.
-pub const WIRE_VERSION: u32 = 2;
+/// Version of this contract; bumped on any layout or semantic change (docs/WIRE.md, Versioning).
+pub const WIRE_VERSION: u32 = 3;
 /// Largest number of joints any message carries.
 pub const MAX_DOF: usize = 7;
-/// Largest number of parameter estimates `ControllerStatus` carries: a 7-DOF arm has 10 inertial
-/// parameters per link plus one viscous friction per joint (77).
-pub const MAX_PARAMS: usize = 80;
+/// Largest number of parameter estimates `ControllerStatus` carries: every parameter of a
+/// `MAX_DOF` serial arm, 10 inertial ones per body (m, m c, the six of the inertia tensor) plus
+/// viscous and Coulomb friction per joint, as `rbd::MAX_PARAMS` counts them.
+pub const MAX_PARAMS: usize = (10 + 2) * MAX_DOF;
+
+// The array lengths are part of the layout: changing MAX_DOF (hence MAX_PARAMS) is a new
+// WIRE_VERSION, so the compiler stops whoever does it here.
+const _: () = assert!(MAX_PARAMS == 84, "MAX_PARAMS is (10 + 2) x 7 = 84 in this WIRE_VERSION");
+const _: () = assert!(
+    core::mem::size_of::<ControllerStatus>() == 48 + 8 * MAX_PARAMS + 3 * 8 * MAX_DOF,
+    "ControllerStatus: 48 header bytes, theta_hat, then q_err, s, tau"
+);
 
 /// A plant sends `PlantInfo` (then `PlantTiming`) after every this many states it publishes
 /// (docs/WIRE.md, "Handshake"), besides at start and with every lockstep retransmit.
@@ -452,6 +461,8 @@ mod tests {
         assert_eq!(size_of::<TorqueCommand>(), 40 + 8 * MAX_DOF);
         assert_eq!(offset_of!(TorqueCommand, tau), 40);
         assert_eq!(offset_of!(ControllerStatus, theta_hat), 48);
+        assert_eq!(offset_of!(ControllerStatus, q_err), 48 + 8 * MAX_PARAMS);
+        assert_eq!(size_of::<ControllerStatus>(), 48 + 8 * MAX_PARAMS + 3 * 8 * MAX_DOF);
         assert_eq!(size_of::<LatencySummary>(), 64);
         assert_eq!(offset_of!(LoopTiming, lateness), 48);
         assert_eq!(size_of::<LoopTiming>(), 48 + 4 * 64 + 8);
@@ -485,7 +496,11 @@ mod tests {
         assert!(bad(|p| p.rate_hz = 0.0).starts_with("rate_hz = 0"));
         assert!(bad(|p| p.dof = 0).starts_with("dof = 0"));
         assert!(bad(|p| p.dof = 8).starts_with("dof = 8"));
-        assert!(bad(|p| p.wire_version = 1).starts_with("wire_version = 1"));
+        // A version-2 peer is told both versions.
+        assert_eq!(
+            bad(|p| p.wire_version = WIRE_VERSION - 1),
+            format!("wire_version = {} (this side speaks {WIRE_VERSION})", WIRE_VERSION - 1)
+        );
         assert!(bad(|p| p.model = [b'x'; 32]).starts_with("model"));
         assert!(bad(|p| p.model = [0; 32]).starts_with("model"));
         assert!(bad(|p| p.command_timeout_ns = 0).starts_with("command_timeout_ns"));
