@@ -951,6 +951,11 @@ mod tests {
             f(&mut p);
             assert!(!handshake(&p).pass, "mutation {k} accepted: {p:?}");
         }
+        // A peer of the previous version is told both versions.
+        let mut old = ok;
+        old.wire_version = WIRE_VERSION - 1;
+        let want = format!("wire_version = {} (this side speaks {WIRE_VERSION})", WIRE_VERSION - 1);
+        assert!(handshake(&old).detail.contains(&want), "{:?}", handshake(&old));
     }
 
     #[test]
