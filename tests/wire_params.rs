@@ -65,16 +65,17 @@ fn all_84_parameters_of_a_panda_travel_in_one_controller_status() {
     assert_eq!(bits(&got.theta_hat), bits(&theta));
     assert_eq!((got.q_err, got.tau), (sent.q_err, sent.tau));
 
-    // The monitor's live line lists every estimate, the last Coulomb friction included.
+    // The monitor's live line shows the first estimates and accounts for the rest by count
+    // and by the norm of all of them (the last Coulomb friction included).
     let line = monitor::render(&inst, &got, None, None);
-    let list = line
-        .split_once("theta^=[")
-        .and_then(|(_, r)| r.split_once(']'))
-        .unwrap_or_else(|| panic!("no estimates in {line}"))
-        .0;
-    let shown: Vec<&str> = list.split(", ").collect();
-    assert_eq!(shown.len(), MAX_PARAMS, "{line}");
-    assert_eq!(shown[MAX_PARAMS - 1], format!("{:.4}", theta[MAX_PARAMS - 1]));
+    let first: Vec<String> = theta[..monitor::SHOWN_ESTIMATES]
+        .iter()
+        .map(|v| format!("{v:.4}"))
+        .collect();
+    assert!(line.contains(&format!("theta^=[{}", first.join(", "))), "{line}");
+    let norm = theta.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let rest = format!("... {} more; norm {norm:.4}]", MAX_PARAMS - monitor::SHOWN_ESTIMATES);
+    assert!(line.contains(&rest), "{rest:?} not in {line}");
     drop((status, publisher, reader, writer));
     assert_no_leftovers(&inst);
 }
