@@ -109,7 +109,7 @@ pub(crate) fn guard_defaults(
         law if adapts_parameters(law) => (theta_scale, c.bounds.as_ref().map_or(Vec::new(), |b| b.0.clone())),
         // alpha^ bounds |theta - theta0|: parameter-sized, and >= 0.
         LawId::SlidingMode => (
-            theta_scale.max(norm(c.get("alpha").iter().copied())),
+            theta_scale.max(norm(c.get(crate::laws::ALPHA).iter().copied())),
             vec![0.0; c.theta.len()],
         ),
         // ||W^_j||: the bias unit alone turns a weight w into w N m, so the weights are

@@ -3,6 +3,7 @@
 //! builders stay generic over the sizes so the laws' own tests can use small ones. Joint
 //! vectors are padded with zeros, gains with ones (see `arm_core::model::dynamic`).
 
+use crate::laws::*;
 use crate::{DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
 use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterChange};
 use arm_core::law::{
@@ -35,91 +36,85 @@ impl Scenario {
         let c = &self.controller;
         let n = model.dof();
         // Gains pad with 1 (a padded joint sees no error, and no gain matrix turns singular).
-        let jv = |k: &str| pad_with::<N>(c.get(k), 1.0);
-        let jm = |k: &str| diag(&jv(k));
+        let jv = |k: Key| pad_with::<N>(c.get(k), 1.0);
+        let jm = |k: Key| diag(&jv(k));
         let theta0 = pad_params::<P>(&c.theta);
         match c.law {
             LawId::PdGravity => Box::new(PdGravity {
                 model,
-                kp: jm("kp"),
-                kd: jm("kd"),
+                kp: jm(KP),
+                kd: jm(KD),
             }),
             LawId::ComputedTorque => Box::new(ComputedTorque {
                 model,
-                kp: jm("kp"),
-                kd: jm("kd"),
+                kp: jm(KP),
+                kd: jm(KD),
             }),
             LawId::SlotineLi => Box::new(SlotineLi::with_adaptation(
                 model,
-                jm("kd"),
-                jm("lambda"),
+                jm(KD),
+                jm(LAMBDA),
                 self.adaptation::<P>(),
                 theta0,
             )),
             LawId::PdPlus => Box::new(PdPlus {
                 model,
-                kp: jm("kp"),
-                kd: jm("kd"),
+                kp: jm(KP),
+                kd: jm(KD),
             }),
             LawId::ComputedTorquePid => Box::new(ComputedTorquePid::new(
                 model,
-                jm("kp"),
-                jm("kd"),
-                jm("ki"),
-                jv("integral_limit"),
+                jm(KP),
+                jm(KD),
+                jm(KI),
+                jv(INTEGRAL_LIMIT),
             )),
             LawId::ComputedTorqueFixedInertia => {
                 let q_fixed = pad::<N>(c.fixed_inertia_q.as_deref().unwrap_or(&[]));
-                Box::new(ComputedTorqueFixedInertia::new(model, jm("kp"), jm("kd"), q_fixed))
+                Box::new(ComputedTorqueFixedInertia::new(model, jm(KP), jm(KD), q_fixed))
             }
             LawId::DesiredCompensation => Box::new(DesiredCompensation::new(
                 model,
-                jm("kp"),
-                jm("kv"),
-                jm("lambda"),
-                c.scalar("kn"),
+                jm(KP),
+                jm(KV),
+                jm(LAMBDA),
+                c.scalar(KN),
                 self.adaptation::<P>(),
                 theta0,
             )),
             LawId::AdaptiveComputedTorque => Box::new(AdaptiveComputedTorque::new(
                 model,
-                jv("kp"),
-                jv("kd"),
-                jv("q_pos"),
-                jv("q_vel"),
+                jv(KP),
+                jv(KD),
+                jv(Q_POS),
+                jv(Q_VEL),
                 self.adaptation::<P>(),
                 theta0,
-                c.scalar("accel_cutoff_hz"),
-                c.scalar("min_inertia_eig"),
+                c.scalar(ACCEL_CUTOFF_HZ),
+                c.scalar(MIN_INERTIA_EIG),
             )),
             LawId::AdaptiveInverseDynamics => Box::new(AdaptiveInverseDynamics::new(
                 model,
-                jv("kp"),
-                jv("kd"),
-                jv("q_pos"),
-                jv("q_vel"),
+                jv(KP),
+                jv(KD),
+                jv(Q_POS),
+                jv(Q_VEL),
                 self.adaptation::<P>(),
                 theta0,
-                c.scalar("accel_cutoff_hz"),
+                c.scalar(ACCEL_CUTOFF_HZ),
             )),
             LawId::RobustInverseDynamics => Box::new(RobustInverseDynamics::new(
                 model,
-                jv("kp"),
-                jv("kd"),
-                jv("q_pos"),
-                jv("q_vel"),
-                c.scalar("rho"),
-                c.scalar("eps"),
+                jv(KP),
+                jv(KD),
+                jv(Q_POS),
+                jv(Q_VEL),
+                c.scalar(RHO),
+                c.scalar(EPS),
             )),
             LawId::NeuralNetwork => {
-                let (kv, lambda, f, kappa, kz) = (
-                    jm("kv"),
-                    jm("lambda"),
-                    c.scalar("f_gain"),
-                    c.scalar("kappa"),
-                    c.scalar("kz"),
-                );
-                let half = [c.scalar("rbf_half_width"); NN_INPUT_BLOCKS];
+                let (kv, lambda, f, kappa, kz) = (jm(KV), jm(LAMBDA), c.scalar(F_GAIN), c.scalar(KAPPA), c.scalar(KZ));
+                let half = [c.scalar(RBF_HALF_WIDTH); NN_INPUT_BLOCKS];
                 macro_rules! nn {
                     ($l:literal) => {{
                         let mut nn = NeuralNetwork::<N, $l>::new(
@@ -144,46 +139,43 @@ impl Scenario {
                 }
             }
             LawId::SlidingMode => {
-                let pv = |k: &str| pad_params::<P>(c.get(k));
-                let phi = c.scalar("phi");
+                let pv = |k: Key| pad_params::<P>(c.get(k));
+                let phi = c.scalar(PHI);
                 let switching = match c.switching {
                     SwitchingForm::Parameter => Switching::Parameter {
-                        alpha: pv("alpha"),
+                        alpha: pv(ALPHA),
                         phi: SVector::repeat(phi),
                     },
                     SwitchingForm::Joint => Switching::Joint {
-                        k: pad::<N>(c.get("k_switch")),
+                        k: pad::<N>(c.get(K_SWITCH)),
                         phi: VecN::repeat(phi),
                     },
                 };
-                let rate = pv("switching_gamma");
-                let adaptive = (rate.iter().any(|g| *g > 0.0)).then(|| AdaptiveGain {
-                    gamma: rate,
-                    dead_zone: c.scalar("dead_zone"),
-                });
-                let mut smc = SlidingMode::new(model, jm("kd"), jm("lambda"), theta0, switching, adaptive);
+                let (rate, dead_zone) = (pv(SWITCHING_GAMMA), c.scalar(DEAD_ZONE));
+                let adaptive = (rate.iter().any(|g| *g > 0.0)).then_some(AdaptiveGain { gamma: rate, dead_zone });
+                let mut smc = SlidingMode::new(model, jm(KD), jm(LAMBDA), theta0, switching, adaptive);
                 smc.gate = SaturationGate::new(c.on_saturation);
                 Box::new(smc)
             }
             LawId::RobustPassivity => Box::new(RobustPassivity::new(
                 model,
-                jm("kd"),
-                jm("lambda"),
+                jm(KD),
+                jm(LAMBDA),
                 theta0,
-                c.scalar("rho"),
-                c.scalar("eps"),
+                c.scalar(RHO),
+                c.scalar(EPS),
             )),
             LawId::RobustSaturation => Box::new(RobustSaturation::new(
                 model,
-                jm("kv"),
-                jm("lambda"),
+                jm(KV),
+                jm(LAMBDA),
                 UncertaintyBound {
-                    f0: c.scalar("f0"),
-                    mu2: c.scalar("mu2"),
-                    v_b: c.scalar("v_b"),
-                    f_b: c.scalar("f_b"),
+                    f0: c.scalar(F0),
+                    mu2: c.scalar(MU2),
+                    v_b: c.scalar(V_B),
+                    f_b: c.scalar(F_B),
                 },
-                c.scalar("eps"),
+                c.scalar(EPS),
             )),
         }
     }
@@ -192,10 +184,10 @@ impl Scenario {
     pub fn adaptation<const P: usize>(&self) -> Adaptation<P> {
         let c = &self.controller;
         // Padded parameters get Gamma = 0: they never move.
-        let mut a = Adaptation::plain(pad_params::<P>(c.get("gamma")));
-        a.sigma = c.scalar("sigma");
-        a.e_mod = c.scalar("e_mod");
-        a.dead_zone = c.scalar("dead_zone");
+        let mut a = Adaptation::plain(pad_params::<P>(c.get(GAMMA)));
+        a.sigma = c.scalar(SIGMA);
+        a.e_mod = c.scalar(E_MOD);
+        a.dead_zone = c.scalar(DEAD_ZONE);
         if let Some((lo, hi)) = &c.bounds {
             a.lower = pad_params::<P>(lo);
             a.upper = pad_params::<P>(hi);

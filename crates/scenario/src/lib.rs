@@ -125,12 +125,27 @@ pub struct ControllerSpec {
 }
 
 impl ControllerSpec {
-    /// A numeric key of this law (validated to exist).
-    pub fn get(&self, key: &str) -> &[f64] {
-        self.values.get(key).map_or(&[], |v| v.as_slice())
+    /// A numeric key of this law, through its constant in [`laws`] (so a misspelt key does not
+    /// compile). Its values are validated and defaulted by the parser.
+    ///
+    /// # Panics
+    /// If the key is not in this law's registry entry: a builder reading a key its law does not
+    /// declare is a bug (`every_law_reads_exactly_its_keys` catches it).
+    pub fn get(&self, key: laws::Key) -> &[f64] {
+        #[cfg(test)]
+        laws::note_read(key.name);
+        match self.values.get(key.name) {
+            Some(v) => v.as_slice(),
+            None => panic!(
+                "law {} does not declare key {} in the registry",
+                self.law.name(),
+                key.name
+            ),
+        }
     }
-    pub fn scalar(&self, key: &str) -> f64 {
-        self.get(key).first().copied().unwrap_or(0.0)
+    /// A scalar key (see [`Self::get`]).
+    pub fn scalar(&self, key: laws::Key) -> f64 {
+        self.get(key)[0]
     }
 }
 
@@ -1034,7 +1049,7 @@ impl Validator<'_> {
         let on_saturation = self.on_saturation(law, c.saturation.take())?;
         let switching = match (c.switching.take(), law) {
             (None, LawId::SlidingMode) => {
-                if values["k_switch"].iter().any(|x| *x > 0.0) {
+                if values[laws::K_SWITCH.name].iter().any(|x| *x > 0.0) {
                     SwitchingForm::Joint
                 } else {
                     SwitchingForm::Parameter
@@ -1124,7 +1139,7 @@ impl Validator<'_> {
     fn law_consistency(&self, c: &ControllerSpec) -> R<()> {
         match c.law {
             LawId::ComputedTorquePid => {
-                let (kp, kd, ki) = (c.get("kp"), c.get("kd"), c.get("ki"));
+                let (kp, kd, ki) = (c.get(laws::KP), c.get(laws::KD), c.get(laws::KI));
                 if let Some(j) = (0..kp.len()).find(|&j| ki[j] >= kp[j] * kd[j]) {
                     return self.err(
                         None,
@@ -1140,14 +1155,14 @@ impl Validator<'_> {
             }
             LawId::SlidingMode => {
                 let need = match c.switching {
-                    SwitchingForm::Parameter => "alpha",
-                    SwitchingForm::Joint => "k_switch",
+                    SwitchingForm::Parameter => laws::ALPHA,
+                    SwitchingForm::Joint => laws::K_SWITCH,
                 };
-                let adaptive = c.get("switching_gamma").iter().any(|g| *g > 0.0);
+                let adaptive = c.get(laws::SWITCHING_GAMMA).iter().any(|g| *g > 0.0);
                 if !adaptive && c.get(need).iter().all(|x| *x == 0.0) {
                     return self.err(
                         None,
-                        &format!("controller.{need}"),
+                        &format!("controller.{}", need.name),
                         "missing: the switching gains are all zero (set them, or adapt them with switching_gamma)",
                     );
                 }

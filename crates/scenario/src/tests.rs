@@ -35,7 +35,7 @@ fn good_scenario_parses() {
     let s = parse_str(GOOD).unwrap();
     assert_eq!(s.arm.dof(), 2);
     assert_eq!(s.plant.theta, vec![0.8, 2.3]);
-    assert_eq!(s.controller.get("gamma"), &[10.0, 10.0]);
+    assert_eq!(s.controller.get(crate::laws::GAMMA), &[10.0, 10.0]);
     assert_eq!(s.ticks(), 2000);
     assert_eq!(s.period_ns(), 1_000_000);
 }
@@ -326,4 +326,38 @@ fn a_name_must_be_a_plain_file_name_and_the_default_is_made_one() {
     let s = parse(Path::new("dir/..my run (2).toml"), &unnamed).unwrap();
     assert_eq!(s.name, "my_run__2_");
     assert!(name_defect(&s.name).is_none());
+}
+
+#[test]
+fn every_law_reads_exactly_its_keys() {
+    // The builder reads keys through the registry's constants; here, per shipped scenario (one at
+    // least per law), the keys it read are the law's registry entry: none missing (a key the
+    // user sets that does nothing), none extra (a key read that the parser never validated).
+    let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    let mut seen = std::collections::BTreeSet::new();
+    for path in crate::files::shipped(&config).unwrap() {
+        let s = crate::load(&path).unwrap();
+        crate::laws::take_reads();
+        drop(s.build_law(s.controller_model()));
+        let mut read = crate::laws::take_reads();
+        read.sort_unstable();
+        read.dedup();
+        let mut want: Vec<_> = crate::laws::keys(s.controller.law).0.iter().map(|k| k.name).collect();
+        // Sliding mode reads the gains of its switching form only.
+        let other = match s.controller.switching {
+            crate::SwitchingForm::Parameter => crate::laws::K_SWITCH.name,
+            crate::SwitchingForm::Joint => crate::laws::ALPHA.name,
+        };
+        if s.controller.law == arm_core::law::LawId::SlidingMode {
+            want.retain(|k| *k != other);
+        }
+        want.sort_unstable();
+        assert_eq!(read, want, "{}: {}", path.display(), s.controller.law.name());
+        seen.insert(s.controller.law.name());
+    }
+    assert_eq!(
+        seen.len(),
+        arm_core::law::LawId::ALL.len(),
+        "a shipped scenario per law"
+    );
 }
