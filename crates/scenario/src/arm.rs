@@ -140,12 +140,16 @@ pub(crate) fn first_non_pd_configuration(arm: &ArmSpec, theta: &[f64]) -> Option
     let model = arm.model(theta);
     let n = arm.dof();
     let ranges = arm.sweep_ranges();
-    let pd = |q: &[f64]| model.mass_matrix(&arm_core::model::pad(q)).cholesky().is_some();
-    // The sweep is generic over the number of joints (fixed-size configurations).
+    // The sweep is generic over the number of joints (fixed-size configurations); only the
+    // arm's own n x n block is factorised (the padding is the identity).
     macro_rules! sweep {
         ($n:literal) => {{
             let r: [JointRange; $n] = core::array::from_fn(|i| ranges[i]);
-            crate::inertia::first_indefinite(r, |q: &[f64; $n]| pd(q)).map(|q| q.to_vec())
+            crate::inertia::first_indefinite(r, |q: &[f64; $n]| {
+                let m = model.mass_matrix(&arm_core::model::pad(q));
+                m.fixed_view::<$n, $n>(0, 0).into_owned().cholesky().is_some()
+            })
+            .map(|q| q.to_vec())
         }};
     }
     match n {

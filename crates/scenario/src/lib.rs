@@ -9,6 +9,7 @@ mod error;
 pub mod files;
 pub mod inertia;
 pub mod laws;
+mod limits;
 mod locate;
 mod raw;
 mod read;
@@ -704,7 +705,7 @@ impl Validator<'_> {
         let norm_given = raw.safety.estimate_norm_max.is_some();
         let mut safety = self.safety(raw.safety, n, &arm.limits())?;
         adaptive::guard_defaults(&mut safety, norm_given, &arm, &controller, &plant.torque_limit);
-        Ok(Scenario {
+        let s = Scenario {
             name,
             description: raw.description.unwrap_or_default(),
             file: self.src.file.to_path_buf(),
@@ -718,7 +719,9 @@ impl Validator<'_> {
             realtime,
             conditions,
             safety,
-        })
+        };
+        self.within_limits(&s)?;
+        Ok(s)
     }
 
     fn arm(&self, a: raw::RawArm) -> R<ArmSpec> {

@@ -361,3 +361,49 @@ fn every_law_reads_exactly_its_keys() {
         "a shipped scenario per law"
     );
 }
+
+#[test]
+fn start_and_trajectory_must_lie_within_the_limits() {
+    let base = r#"
+[arm]
+urdf = "robots/panda.urdf"
+joints = ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint4", "panda_joint5", "panda_joint6", "panda_joint7"]
+[plant]
+q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+[controller]
+law = "pd_gravity"
+kp = 10.0
+kd = 1.0
+[trajectory]
+kind = "sinusoid"
+amplitude = [0.4, 0.3, 0.4, 0.3, 0.5, 0.4, 0.6]
+omega_rad_s = [1.0, 1.3, 1.7, 1.1, 2.0, 1.5, 2.3]
+offset = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+"#;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenario.toml");
+    let parse = |t: &str| crate::parse(&file, t);
+    parse(base).unwrap();
+    // The Panda's joint 4 lives in [-3.0718, -0.0698]: q = 0 is outside.
+    let e = parse(&base.replace("q0 = [0.0, -0.785, 0.0, -2.356,", "q0 = [0.0, -0.785, 0.0, 0.0,")).unwrap_err();
+    assert_eq!(e.key, "plant.q0", "{e}");
+    assert!(
+        e.reason.contains("joint 4 (panda_joint4)") && e.reason.contains("-0.0698"),
+        "{e}"
+    );
+    assert!(e.line > 1, "{e}");
+    // An amplitude that swings joint 4 past its upper limit, and one too fast for joint 1.
+    let swing = base
+        .replace("amplitude = [0.4, 0.3, 0.4, 0.3,", "amplitude = [0.4, 0.3, 0.4, 2.5,")
+        .replace("1.7, 1.1, 2.0", "1.7, 0.5, 2.0");
+    let e = parse(&swing).unwrap_err();
+    assert_eq!(e.key, "trajectory", "{e}");
+    assert!(
+        e.reason.contains("q_d of joint 4") && e.reason.contains("outside"),
+        "{e}"
+    );
+    let e = parse(&base.replace("omega_rad_s = [1.0,", "omega_rad_s = [9.0,")).unwrap_err();
+    assert!(
+        e.reason.contains("q'_d of joint 1") && e.reason.contains("limit 2.175"),
+        "{e}"
+    );
+}
