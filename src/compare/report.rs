@@ -202,7 +202,7 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
         ("torque.svg", "commanded torque per joint"),
         (
             "estimates.svg",
-            "parameter estimates of the adaptive laws, normalised by the true values",
+            "parameter estimates of the adaptive laws, normalised by the true values (for arms with more than 12 parameters, the link masses)",
         ),
     ] {
         let _ = writeln!(md, "![{what}]({f})\n");
@@ -225,6 +225,24 @@ fn common_prefix<'a>(mut names: impl Iterator<Item = &'a str>) -> usize {
         return 0;
     }
     first[..n].rfind('_').map_or(0, |i| i + 1)
+}
+
+/// Most estimates one panel shows legibly.
+const MAX_ESTIMATE_SERIES: usize = 12;
+
+/// Indices of the estimates a panel plots: all of them, or for an arm with more than
+/// `MAX_ESTIMATE_SERIES` (a URDF arm adapts 10 per link plus friction) the link masses
+/// (`<link>.m`), whose ratio to the truth stays readable where 77 lines would not.
+fn shown_estimates(names: &[String]) -> Vec<usize> {
+    if names.len() <= MAX_ESTIMATE_SERIES {
+        return (0..names.len()).collect();
+    }
+    let masses: Vec<usize> = (0..names.len()).filter(|k| names[*k].ends_with(".m")).collect();
+    if masses.is_empty() {
+        (0..MAX_ESTIMATE_SERIES).collect()
+    } else {
+        masses
+    }
 }
 
 /// Extracts one joint's (t, value) series from a trace.
@@ -271,21 +289,21 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
             continue;
         }
         let truth = nums(&sm["estimates"]["true"]);
-        let normalised = truth.len() == tr.theta.len() && truth.iter().all(|x| x.abs() > 1e-12);
-        let mut series: Vec<Series> = tr
-            .theta
+        let shown = shown_estimates(&tr.theta_names);
+        let normalised = truth.len() == tr.theta.len() && shown.iter().all(|k| truth[*k].abs() > 1e-12);
+        let mut series: Vec<Series> = shown
             .iter()
             .enumerate()
-            .map(|(k, th)| Series {
+            .map(|(c, &k)| Series {
                 label: tr.theta_names[k].clone(),
                 points: tr
                     .t
                     .iter()
-                    .zip(th)
+                    .zip(&tr.theta[k])
                     .map(|(t, x)| (*t, if normalised { x / truth[k] } else { *x }))
                     .collect(),
                 dashed: false,
-                color: i + k,
+                color: i + c,
             })
             .collect();
         if normalised {
@@ -301,7 +319,11 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
             });
         }
         est.push(Panel {
-            title: label(n, sm),
+            title: if shown.len() < tr.theta.len() {
+                format!("{}: {} of {} estimates", label(n, sm), shown.len(), tr.theta.len())
+            } else {
+                label(n, sm)
+            },
             y_label: if normalised {
                 "theta^ / theta [-]".into()
             } else {
@@ -348,5 +370,21 @@ mod tests {
         let r = tv_rate(&t, &tau, 0.5);
         assert!((r - 2.0 * 5.0 / 0.5).abs() < 1e-9, "{r}");
         assert_eq!(tv_rate(&t, &[3.0; 11], 0.0), 0.0);
+    }
+
+    #[test]
+    fn many_estimates_are_shown_as_the_link_masses() {
+        let few: Vec<String> = ["m1", "m2"].iter().map(|s| s.to_string()).collect();
+        assert_eq!(shown_estimates(&few), vec![0, 1]);
+        let mut many = Vec::new();
+        for link in ["a", "b", "c"] {
+            for p in ["m", "mc_x", "mc_y", "mc_z", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz"] {
+                many.push(format!("{link}.{p}"));
+            }
+        }
+        many.push("j1.fv".into());
+        assert_eq!(shown_estimates(&many), vec![0, 10, 20]);
+        let unnamed: Vec<String> = (0..20).map(|k| format!("W_{k}")).collect();
+        assert_eq!(shown_estimates(&unnamed).len(), MAX_ESTIMATE_SERIES);
     }
 }
