@@ -32,6 +32,8 @@ pub struct UrdfSpec {
     pub arm: urdf_model::UrdfArm,
     /// Which friction parameters theta carries.
     pub friction: FrictionColumns,
+    /// Bodies may break the triangle inequality (published sets such as the PUMA 560's do).
+    pub allow_triangle_violation: bool,
 }
 
 impl ArmSpec {
@@ -137,8 +139,28 @@ impl ArmSpec {
 /// A configuration where M(q; theta) is not positive definite, if any, found by the sweep of
 /// [`crate::inertia`] over every joint (within its limits, or a full turn).
 pub(crate) fn first_non_pd_configuration(arm: &ArmSpec, theta: &[f64]) -> Option<Vec<f64>> {
-    let model = arm.model(theta);
     let n = arm.dof();
+    // A chain whose every body has m > 0 and a positive definite inertia about its centre of
+    // mass has M(q) = sum_i J_i^T I_i J_i positive definite at every q (each spatial inertia
+    // I_i is, and the stacked body Jacobians are block lower triangular with the joint axes
+    // on the diagonal, so of full rank): no sweep needed. Point masses and bodies accepted
+    // under allow_triangle_violation are swept.
+    if let ArmSpec::Urdf(_) = arm {
+        let strictly_pd = |pi: &[f64]| {
+            let pi: &[f64; rbd::BODY_PARAMS] = pi.try_into().expect("ten per body");
+            pi[0] > 0.0
+                && rbd::consistency::symmetric_eigenvalues3(&rbd::consistency::inertia_about_com(pi))
+                    .iter()
+                    .all(|e| *e > 0.0)
+        };
+        if theta[..rbd::BODY_PARAMS * n]
+            .chunks_exact(rbd::BODY_PARAMS)
+            .all(strictly_pd)
+        {
+            return None;
+        }
+    }
+    let model = arm.model(theta);
     let ranges = arm.sweep_ranges();
     // The sweep is generic over the number of joints (fixed-size configurations); only the
     // arm's own n x n block is factorised (the padding is the identity).

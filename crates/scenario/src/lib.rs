@@ -567,8 +567,37 @@ impl Validator<'_> {
                 format!("parameters {theta:?}: {x} is not a finite value of at most {MAX_PARAM:e} in magnitude"),
             );
         }
+        if let ArmSpec::Urdf(u) = arm {
+            // Every body must be one: m > 0, I_c positive semi-definite (point masses and thin
+            // rods allowed), and the triangle inequality unless the arm allows it.
+            for (i, j) in u.arm.model.joints.iter().enumerate() {
+                let pi: &[f64; rbd::BODY_PARAMS] = theta[rbd::BODY_PARAMS * i..rbd::BODY_PARAMS * (i + 1)]
+                    .try_into()
+                    .expect("ten per body");
+                let defect = match rbd::check_body(pi) {
+                    Err(rbd::Inconsistency::TriangleInequality { .. }) if u.allow_triangle_violation => None,
+                    Err(rbd::Inconsistency::InertiaNotPositiveDefinite { principal })
+                        if principal
+                            .iter()
+                            .all(|p| *p >= -rbd::consistency::INERTIA_TOLERANCE * (1.0 + pi[0])) =>
+                    {
+                        None
+                    }
+                    Err(d) => Some(d),
+                    Ok(()) => None,
+                };
+                if let Some(d) = defect {
+                    return self.err(span, key, format!("body {} (moved by {}): {d}", j.body_name, j.name));
+                }
+            }
+        }
         if let Some(q) = arm::first_non_pd_configuration(arm, theta) {
-            return self.err(span, key, format!("parameters {theta:?} give an inertia matrix that is not positive definite (at q = {q:?}); masses and inertias must be positive"));
+            let shown = if theta.len() <= 8 {
+                format!("parameters {theta:?}")
+            } else {
+                "these parameters".into()
+            };
+            return self.err(span, key, format!("{shown} give an inertia matrix that is not positive definite (at q = {q:?}); masses and inertias must be positive"));
         }
         if let ArmSpec::Urdf(_) = arm {
             let names = arm.param_names();
@@ -859,6 +888,7 @@ impl Validator<'_> {
             file: path,
             arm: loaded,
             friction,
+            allow_triangle_violation: opts.allow_triangle_violation,
         })))
     }
 

@@ -407,3 +407,31 @@ offset = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
         "{e}"
     );
 }
+
+#[test]
+fn a_urdf_arm_with_a_body_that_is_not_a_body_is_refused() {
+    let text = r#"
+[arm]
+urdf = "robots/ur5.urdf"
+[plant]
+q0 = [0.0, -1.0, 1.0, 0.0, 0.0, 0.0]
+theta = { "forearm_link.m" = -2.0 }
+[controller]
+law = "pd_gravity"
+kp = 10.0
+kd = 1.0
+[trajectory]
+kind = "hold"
+q = [0.0, -1.0, 1.0, 0.0, 0.0, 0.0]
+"#;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenario.toml");
+    let e = crate::parse(&file, text).unwrap_err();
+    assert_eq!(e.key, "plant.theta", "{e}");
+    assert!(
+        e.reason
+            .contains("body forearm_link (moved by elbow_joint): mass -2 is not positive"),
+        "{e}"
+    );
+    // The same arm with its own inertias loads, without a sweep (every body strictly positive).
+    crate::parse(&file, &text.replace("theta = { \"forearm_link.m\" = -2.0 }\n", "")).unwrap();
+}
