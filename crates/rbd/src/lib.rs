@@ -30,7 +30,7 @@
 //! | [`friction`] | F_v q' + F_c sign q' (not in the others) | |
 //! | [`regressor`] | Y(q, q', xi, zeta), Y theta = M zeta + C xi + g (+ F_v xi + F_c sign xi) | recursive (Atkeson et al. 1986; Niemeyer & Slotine 1991) |
 //! | [`base_parameters`] | the identifiable combinations theta_b = K theta, Y = Y_b K | QR with pivoting (Gautier 1991) |
-//! | [`check_body`], [`check_bodies`] | m > 0, I_c positive definite, triangle inequality | |
+//! | [`check_body`], [`check_bodies`] | m > 0, I_c positive semi-definite (point masses and rods pass), triangle inequality | |
 //!
 //! None allocates once the workspace exists (tests/alloc.rs counts),
 //! except [`base_parameters`], made once at start.
@@ -57,7 +57,7 @@ pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Transform};
 
 pub use aba::aba;
 pub use base_params::{base_parameters, BaseOptions, BaseParameters};
-pub use consistency::{check_bodies, check_body, BodyInconsistency, Inconsistency};
+pub use consistency::{check_bodies, check_body, check_rotational_inertia, BodyInconsistency, Inconsistency};
 pub use crba::{cholesky_in_place, cholesky_solve, crba, forward_dynamics_cholesky, NotPositiveDefinite};
 pub use dh::DhLink;
 pub use energy::{kinetic_energy, potential_energy};

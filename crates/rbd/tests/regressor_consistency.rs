@@ -71,9 +71,9 @@ fn shipped_and_random_bodies_are_physically_consistent() {
 }
 
 /// Each condition fails on its own in a mutated body of the Panda, and is reported for that
-/// body: a negative mass (centre of mass at the origin, inertia fine), a rod (inertia about
-/// its centre of mass diag(0, I, I): the triangle inequality holds, positive definiteness does
-/// not), principal moments (1, 1, 3) (positive definite, not a triangle), a NaN.
+/// body: a negative mass (centre of mass at the origin, inertia fine), a principal moment below
+/// zero (diag(-0.01, I, I): the triangle inequality holds, semi-definiteness does not),
+/// principal moments (1, 1, 3) (positive definite, not a triangle), a NaN.
 #[test]
 fn each_consistency_condition_fails_alone() {
     let (panda, _) = arms().remove(1);
@@ -93,8 +93,8 @@ fn each_consistency_condition_fails_alone() {
             |d| matches!(d, Inconsistency::MassNotPositive { mass } if *mass == -0.5),
         ),
         (
-            Inertial::from_com(1.5, c, rotated([0.0, 0.2, 0.2])).pi,
-            |d| matches!(d, Inconsistency::InertiaNotPositiveDefinite { principal } if principal[0].abs() < 1e-12),
+            Inertial::from_com(1.5, c, rotated([-0.01, 0.2, 0.2])).pi,
+            |d| matches!(d, Inconsistency::InertiaNotPositiveSemiDefinite { principal } if (principal[0] + 0.01).abs() < 1e-12),
         ),
         (
             Inertial::from_com(1.5, c, rotated([1.0, 1.0, 3.0])).pi,
@@ -114,8 +114,8 @@ fn each_consistency_condition_fails_alone() {
             assert_eq!(m.check_physical(), Err(e));
         }
     }
-    // Just inside each boundary is consistent: a slightly thick rod, moments (1, 1, 1.999).
-    for d in [[1e-6, 0.2, 0.2], [1.0, 1.0, 1.999]] {
+    // On or just inside each boundary is consistent: an ideal rod, moments (1, 1, 1.999).
+    for d in [[0.0, 0.2, 0.2], [1.0, 1.0, 1.999]] {
         assert_eq!(check_body(&Inertial::from_com(1.5, c, rotated(d)).pi), Ok(()), "{d:?}");
     }
 }

@@ -1,6 +1,6 @@
 //! A link's `<inertial>`: its physical consistency, and its ten parameters in a body frame.
 
-use nalgebra::{Isometry3, Matrix3, SymmetricEigen};
+use nalgebra::{Isometry3, Matrix3};
 use rbd::Inertial;
 
 /// Why a rotational inertia about the centre of mass is no rigid body's.
@@ -37,21 +37,19 @@ impl std::fmt::Display for InertiaDefect {
 /// The rotational inertia about the centre of mass of a real body: symmetric positive
 /// semi-definite (a point mass has zero inertia) with principal moments that satisfy the
 /// triangle inequality I_a + I_b >= I_c (each I_k = sum of m r^2 over the two other axes).
-/// Equality (a thin rod, a flat plate) is allowed, to a relative 1e-9 of the trace.
+/// Both boundaries (a point mass, a thin rod, a flat plate) are allowed, to a relative
+/// `rbd::consistency::INERTIA_TOLERANCE` of the trace: the decision is rbd's
+/// ([`rbd::consistency::check_rotational_inertia`]), so every body loaded here passes
+/// `rbd::check_body`, the check the drift protections use.
 pub fn check_inertia(i_c: &Matrix3<f64>) -> Result<(), InertiaDefect> {
-    if !i_c.iter().all(|x| x.is_finite()) {
-        return Err(InertiaDefect::NotFinite);
+    use rbd::Inconsistency;
+    match rbd::consistency::check_rotational_inertia(i_c, 0.0) {
+        Ok(()) => Ok(()),
+        Err(Inconsistency::InertiaNotPositiveSemiDefinite { principal }) => Err(InertiaDefect::NotPositive(principal)),
+        Err(Inconsistency::TriangleInequality { principal }) => Err(InertiaDefect::Triangle(principal)),
+        // Not finite (the mass is not part of the tensor).
+        Err(_) => Err(InertiaDefect::NotFinite),
     }
-    let mut l: [f64; 3] = SymmetricEigen::new(*i_c).eigenvalues.into();
-    l.sort_by(f64::total_cmp);
-    let tol = 1e-9 * (l[0].abs() + l[1].abs() + l[2].abs());
-    if l[0] < -tol {
-        return Err(InertiaDefect::NotPositive(l));
-    }
-    if l[0] + l[1] < l[2] - tol {
-        return Err(InertiaDefect::Triangle(l));
-    }
-    Ok(())
 }
 
 /// The URDF's tensor: `<inertia ixx ixy ixz iyy iyz izz>`, about the centre of mass, in the
