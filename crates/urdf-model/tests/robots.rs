@@ -6,11 +6,11 @@
 mod common;
 
 use arm_core::model::ArmModel;
+use arm_core::model::VecN;
 use arm_core::model::{LewisArm, Link1, SlotineLiArm};
-use arm_core::model::{MatN, VecN};
 use common::*;
 use nalgebra::{Isometry3, Vector3};
-use rbd::SerialModel;
+use rbd::{FrictionColumns, JointMatrix, Regressor, SerialModel, Workspace};
 use urdf_model::{load, load_arm, LoadOptions};
 
 const TOL: f64 = 1e-9;
@@ -266,49 +266,110 @@ fn iiwa14_loads_with_its_limits_and_damping() {
     assert!(g[1].abs() > 30.0 && g[1].abs() < 100.0, "{g}");
 }
 
+/// `robots/NAME` against the hand-written model `hand` (arm-core), at random states: M, the
+/// Christoffel C and g by rbd's algorithms on the URDF, and Y theta both ways (the
+/// hand-written regressor at its own theta against rbd's two-velocity RNEA plus friction, and
+/// rbd's regressor with the URDF's pi), each to 1e-12 (absolute; the entries are of order 1 to
+/// 60). Returns the largest difference of each over 200 states.
+fn differences<const N: usize, const P: usize>(name: &str, hand: &impl ArmModel<N, P>) -> [f64; 4] {
+    let arm = load_arm(robot(name), &LoadOptions::default()).unwrap();
+    let model = &arm.model;
+    assert_eq!(model.dof(), N);
+    assert!(arm.warnings.is_empty(), "{:?}", arm.warnings);
+    // The URDF's bodies are rigid bodies for rbd too (the Lewis arm's are point masses).
+    model.check_physical().unwrap_or_else(|e| panic!("{name}: {e}"));
+    let friction = if model.joints.iter().any(|j| j.viscous != 0.0) {
+        FrictionColumns::Viscous
+    } else {
+        FrictionColumns::None
+    };
+    let theta = model.theta(friction);
+    let mut ws = Workspace::new(model);
+    let mut reg = Regressor::new(model, friction);
+    let mut rng = rbd::sample::Rng::new(0x1da4);
+    let mut worst = [0.0f64; 4];
+    for _ in 0..200 {
+        let mut v = [[0.0; N]; 4];
+        rng.fill(&mut v[0], std::f64::consts::PI);
+        for x in &mut v[1..] {
+            rng.fill(x, 3.0);
+        }
+        let [q, qd, xi, zeta] = v;
+        let vq = |x: &[f64; N]| VecN::<N>::from_column_slice(x);
+        let mut m = JointMatrix::zeros();
+        rbd::crba(model, &mut ws, &q, &mut m);
+        let mut c = JointMatrix::zeros();
+        rbd::coriolis_matrix(model, &mut ws, &q, &qd, &mut c);
+        let mut g = [0.0; N];
+        rbd::gravity(model, &mut ws, &q, &mut g);
+        let (hm, hc, hg) = (
+            hand.mass_matrix(&vq(&q)),
+            hand.coriolis(&vq(&q), &vq(&qd)),
+            hand.gravity(&vq(&q)),
+        );
+        let hy = hand.regressor(&vq(&q), &vq(&qd), &vq(&xi), &vq(&zeta)) * hand.theta();
+        // M zeta + C xi + g + F xi from rbd, and Y(q, q', xi, zeta) pi.
+        let (mut tau, mut tau_f, mut y_pi) = ([0.0; N], [0.0; N], [0.0; N]);
+        rbd::rnea_two_velocity(model, &mut ws, &q, &qd, &xi, &zeta, &mut tau);
+        rbd::friction(model, &xi, &mut tau_f);
+        rbd::regressor(model, &mut ws, &q, &qd, &xi, &zeta, &mut reg);
+        reg.mul(&theta, &mut y_pi);
+        let d = [
+            (m.fixed_view::<N, N>(0, 0) - hm).abs().max(),
+            (c.fixed_view::<N, N>(0, 0) - hc).abs().max(),
+            max_abs_diff(&g, hg.as_slice()),
+            (0..N)
+                .map(|i| ((tau[i] + tau_f[i]) - hy[i]).abs().max((y_pi[i] - hy[i]).abs()))
+                .fold(0.0, f64::max),
+        ];
+        for (w, d) in worst.iter_mut().zip(d) {
+            *w = w.max(d);
+        }
+    }
+    worst
+}
+
+fn reproduces<const N: usize, const P: usize>(name: &str, hand: &impl ArmModel<N, P>) -> [f64; 4] {
+    let d = differences(name, hand);
+    println!(
+        "{name}: max |dM| {:.1e}, |dC| {:.1e}, |dg| {:.1e}, |dY theta| {:.1e}",
+        d[0], d[1], d[2], d[3]
+    );
+    assert!(
+        d.iter().all(|&d| d < 1e-12),
+        "{name}: |dM|, |dC|, |dg|, |dY theta| = {d:?}"
+    );
+    d
+}
+
 #[test]
 fn lewis_arm_reproduces_the_hand_written_model() {
-    let model = load(robot("lewis.urdf"), &LoadOptions::default()).unwrap();
     let hand = LewisArm {
         gravity: 9.81,
         ..LewisArm::lecture()
     };
-    for q in [[0.0, 0.0], [0.3, -0.7], [2.0, 1.1], [-1.3, 3.0]] {
-        let m = mass_matrix(&model, &q);
-        let want: MatN<2> = hand.mass_matrix(&VecN::<2>::from(q));
-        assert!((&m - want).abs().max() < 1e-12, "{m} vs {want}");
-        let g = gravity(&model, &q);
-        let want = hand.gravity(&VecN::<2>::from(q));
-        assert!(max_abs_diff(g.as_slice(), want.as_slice()) < 1e-12, "{g} vs {want}");
-    }
+    reproduces("lewis.urdf", &hand);
+    let model = load(robot("lewis.urdf"), &LoadOptions::default()).unwrap();
     assert!(model
         .joints
         .iter()
         .all(|j| j.viscous == 0.0 && j.limits.q_max.is_infinite()));
+    // The comparison sees a wrong mass: 0.1 kg more at the tip.
+    let d = differences("lewis.urdf", &LewisArm { m2: 2.4, ..hand });
+    assert!(d.iter().all(|&d| d > 0.01), "{d:?}");
 }
 
 #[test]
 fn slotine_li_arm_reproduces_the_hand_written_model() {
-    let model = load(robot("slotine_li.urdf"), &LoadOptions::default()).unwrap();
-    let hand = SlotineLiArm::textbook();
-    for q in [[0.0, 0.0], [0.3, -0.7], [2.0, 1.1], [-1.3, 3.0]] {
-        let m = mass_matrix(&model, &q);
-        let want: MatN<2> = hand.mass_matrix(&VecN::<2>::from(q));
-        assert!((&m - want).abs().max() < 1e-12, "{m} vs {want}");
-        // Horizontal: no gravity torque.
-        assert!(gravity(&model, &q).amax() < 1e-12);
-    }
+    // Horizontal: g compares zero with zero; M, C and Y theta carry the comparison.
+    reproduces("slotine_li.urdf", &SlotineLiArm::textbook());
 }
 
 #[test]
 fn link1_reproduces_the_hand_written_model() {
-    let model = load(robot("link1.urdf"), &LoadOptions::default()).unwrap();
     let hand = Link1::course();
+    let model = load(robot("link1.urdf"), &LoadOptions::default()).unwrap();
     assert_eq!(model.joints[0].viscous, hand.friction);
-    for q in [0.0, 0.4, -2.0, 3.0] {
-        let m = mass_matrix(&model, &[q]);
-        assert!((m[(0, 0)] - hand.inertia).abs() < 1e-12, "{m}");
-        let g = gravity(&model, &[q]);
-        assert!((g[0] - hand.gravity(&VecN::<1>::new(q))[0]).abs() < 1e-12, "{g}");
-    }
+    // Y theta includes the viscous friction F xi on both sides.
+    reproduces("link1.urdf", &hand);
 }
