@@ -10,6 +10,7 @@
 //! to `MAX_DOF` joints and [`MAX_PARAMS`] parameters ([`dynamic`]), so each law is compiled once,
 //! not once per arm and DOF.
 
+mod base;
 pub mod dynamic;
 mod experimental_2dof;
 mod lewis;
@@ -17,6 +18,7 @@ mod link1;
 mod rigid_body;
 mod slotine_li_arm;
 
+pub use base::BaseParamArm;
 pub use dynamic::{pad, pad_params, Arm, Joints, Padded, Params, MAX_DOF, MAX_PARAMS};
 pub use experimental_2dof::Experimental2Dof;
 pub use lewis::LewisArm;
