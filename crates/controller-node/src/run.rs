@@ -64,7 +64,7 @@ impl Runner<'_> {
             model_names.clone()
         };
         let truth = if names_p == model_names {
-            s.plant.theta.clone()
+            s.controller_truth()
         } else {
             Vec::new()
         };

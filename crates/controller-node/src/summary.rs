@@ -195,7 +195,12 @@ pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) 
     };
     // The model's parameter names and the controller's fixed values, without running anything.
     let (model_names, fixed): (Vec<String>, Vec<f64>) = (
-        s.arm.param_names().iter().map(|n| n.to_string()).collect(),
+        s.arm
+            .controller_arm()
+            .param_names()
+            .iter()
+            .map(|n| n.to_string())
+            .collect(),
         s.controller.theta.clone(),
     );
     let empty = || crate::recorder::TraceFile::empty(Vec::new());
@@ -207,7 +212,7 @@ pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) 
         (model_names.clone(), fixed.clone(), fixed)
     };
     let truth = if names == model_names {
-        s.plant.theta.clone()
+        s.controller_truth()
     } else {
         Vec::new()
     };

@@ -1,11 +1,18 @@
 //! `[arm]`: which arm a scenario runs, hand-written (the arms of the design sources) or any
 //! serial arm from its URDF, and the one model type every node runs it as ([`Arm`]).
+//!
+//! A URDF arm's controller may model it on its base parameters (`[arm] parameters = "base"`):
+//! theta_b = K theta, the identifiable combinations ([`BaseParamArm`]). The plant always
+//! simulates the full, physical model; [`ArmSpec::controller_arm`] is the arm in the
+//! controller's parameters and [`ArmSpec::controller_theta`] maps the plant's theta there.
 
 use crate::inertia::JointRange;
+use crate::Scenario;
 use arm_core::model::dynamic::intern;
-use arm_core::model::{Arm, ArmModel, Experimental2Dof, LewisArm, Link1, RigidBodyArm, SlotineLiArm};
-use rbd::FrictionColumns;
+use arm_core::model::{Arm, ArmModel, BaseParamArm, Experimental2Dof, LewisArm, Link1, RigidBodyArm, SlotineLiArm};
+use rbd::{BaseParameters, FrictionColumns};
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Which arm, with its fixed geometry.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +39,20 @@ pub struct UrdfSpec {
     pub arm: urdf_model::UrdfArm,
     /// Which friction parameters theta carries.
     pub friction: FrictionColumns,
+    /// The parameters the controller models and adapts (`[arm] parameters`).
+    pub parameters: ParameterSet,
+    /// Whether this spec's theta is the base parameters theta_b (the controller's view of an
+    /// arm with `parameters = "base"`, [`ArmSpec::controller_arm`]) rather than the full theta.
+    pub theta_is_base: bool,
+}
+
+/// `[arm] parameters`: what the controller's theta is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParameterSet {
+    /// Ten inertial parameters per body plus the friction columns (the default).
+    Full,
+    /// The base parameters theta_b = K theta (Gautier's QR, made once at load and shared).
+    Base(Arc<BaseParameters>),
 }
 
 impl ArmSpec {
@@ -58,13 +79,57 @@ impl ArmSpec {
     }
 
     /// The names of theta's entries: `m1`, `a3`, ..., or for a URDF arm `link3.m`, `link3.mc_x`,
-    /// ..., `joint3.fv` from the file.
+    /// ..., `joint3.fv` from the file (on base parameters: `link3.Izz`, `link2.IzzR`, ...,
+    /// see [`BaseParamArm`]).
     pub fn param_names(&self) -> Vec<&'static str> {
         match self {
             ArmSpec::Link1 => vec!["I", "F", "mgd"],
             ArmSpec::Lewis { .. } => vec!["m1", "m2"],
             ArmSpec::SlotineLi | ArmSpec::Experimental2Dof => vec!["a1", "a2", "a3", "a4"],
-            ArmSpec::Urdf(u) => u.arm.model.param_names(u.friction).iter().map(|n| intern(n)).collect(),
+            ArmSpec::Urdf(u) => match u.base_arm() {
+                Some(b) => b.param_names().to_vec(),
+                None => u.arm.model.param_names(u.friction).iter().map(|n| intern(n)).collect(),
+            },
+        }
+    }
+
+    /// The arm in the parameters its controller uses: itself, or for a URDF arm with
+    /// `parameters = "base"` the same arm with theta = theta_b.
+    pub fn controller_arm(&self) -> ArmSpec {
+        match self {
+            ArmSpec::Urdf(u) if matches!(u.parameters, ParameterSet::Base(_)) => ArmSpec::Urdf(Box::new(UrdfSpec {
+                theta_is_base: true,
+                ..(**u).clone()
+            })),
+            other => other.clone(),
+        }
+    }
+
+    /// A theta of this arm (the plant's, full) in the controller's parameters: itself, or
+    /// theta_b = K theta.
+    pub fn controller_theta(&self, theta: &[f64]) -> Vec<f64> {
+        match self {
+            ArmSpec::Urdf(u) if !u.theta_is_base => match &u.parameters {
+                ParameterSet::Base(base) => {
+                    let mut out = vec![0.0; base.rank];
+                    base.base_theta(theta, &mut out);
+                    out
+                }
+                ParameterSet::Full => theta.to_vec(),
+            },
+            _ => theta.to_vec(),
+        }
+    }
+
+    /// Each base parameter as its combination of the full parameters (in the controller's
+    /// theta order), for an arm with `parameters = "base"`; empty otherwise.
+    pub fn base_expressions(&self) -> Vec<String> {
+        match self {
+            ArmSpec::Urdf(u) => match &u.parameters {
+                ParameterSet::Base(_) => u.base_arm_of(true).map(|b| b.expressions()).unwrap_or_default(),
+                ParameterSet::Full => Vec::new(),
+            },
+            _ => Vec::new(),
         }
     }
 
@@ -83,7 +148,10 @@ impl ArmSpec {
             ArmSpec::Lewis { .. } => LewisArm::lecture().theta().as_slice().to_vec(),
             ArmSpec::SlotineLi => SlotineLiArm::textbook().theta().as_slice().to_vec(),
             ArmSpec::Experimental2Dof => Experimental2Dof::illustrative().theta().as_slice().to_vec(),
-            ArmSpec::Urdf(u) => u.arm.model.theta(u.friction),
+            ArmSpec::Urdf(u) => match u.base_arm() {
+                Some(b) => b.theta().as_slice()[..b.n_params()].to_vec(),
+                None => u.arm.model.theta(u.friction),
+            },
         }
     }
 
@@ -108,7 +176,10 @@ impl ArmSpec {
             }),
             ArmSpec::SlotineLi => Arm::padded(SlotineLiArm::textbook()),
             ArmSpec::Experimental2Dof => Arm::padded(Experimental2Dof::illustrative()),
-            ArmSpec::Urdf(u) => Arm::new(RigidBodyArm::new(u.arm.model.clone(), u.friction)),
+            ArmSpec::Urdf(u) => match u.base_arm() {
+                Some(b) => Arm::new(b),
+                None => Arm::new(RigidBodyArm::new(u.arm.model.clone(), u.friction)),
+            },
         };
         arm.with_theta(theta)
     }
@@ -131,6 +202,31 @@ impl ArmSpec {
                 }
             })
             .collect()
+    }
+}
+
+impl UrdfSpec {
+    /// The model on base parameters, at the URDF's, if this spec's theta is theta_b.
+    fn base_arm(&self) -> Option<BaseParamArm> {
+        self.base_arm_of(self.theta_is_base)
+    }
+
+    fn base_arm_of(&self, base: bool) -> Option<BaseParamArm> {
+        match (&self.parameters, base) {
+            (ParameterSet::Base(k), true) => Some(BaseParamArm::with_base(
+                RigidBodyArm::new(self.arm.model.clone(), self.friction),
+                k.clone(),
+            )),
+            _ => None,
+        }
+    }
+}
+
+impl Scenario {
+    /// The plant's true parameters in the controller's parameters (what its estimates are
+    /// compared with): `[plant] theta`, or its base parameters K theta.
+    pub fn controller_truth(&self) -> Vec<f64> {
+        self.arm.controller_theta(&self.plant.theta)
     }
 }
 

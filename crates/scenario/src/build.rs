@@ -25,9 +25,9 @@ impl Scenario {
     }
 
     /// The controller's model: the arm at `[controller] theta` (its parameters, nominal model
-    /// or initial estimates).
+    /// or initial estimates), on base parameters if `[arm] parameters = "base"`.
     pub fn controller_model(&self) -> Arm {
-        self.arm.model(&self.controller.theta)
+        self.arm.controller_arm().model(&self.controller.theta)
     }
 
     /// The control law of this scenario on the controller's model.

@@ -16,7 +16,7 @@ mod table;
 pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
 
-pub use arm::{ArmSpec, UrdfSpec};
+pub use arm::{ArmSpec, ParameterSet, UrdfSpec};
 pub use error::ConfigError;
 
 use arm_core::law::{LawId, OnSaturation};
@@ -607,7 +607,6 @@ impl Validator<'_> {
 
         let arm = self.arm(raw.arm)?;
         let n = arm.dof();
-        let np = arm.param_names().len();
 
         let p = raw.plant;
         let (theta_span, plant_theta) = match p.theta {
@@ -682,13 +681,16 @@ impl Validator<'_> {
             )?,
         };
 
-        let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
+        // The controller's parameters: the arm's, or its base parameters ([arm] parameters).
+        let carm = arm.controller_arm();
+        let truth = arm.controller_theta(&plant.theta);
+        let controller = self.controller(raw.controller, &carm, &truth, n, carm.param_names().len())?;
         let trajectory = self.trajectory(raw.trajectory, n)?;
         let realtime = self.realtime(raw.realtime)?;
         let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
         let mut safety = self.safety(raw.safety, n, &arm.limits())?;
-        adaptive::guard_defaults(&mut safety, norm_given, &arm, &controller, &plant.torque_limit);
+        adaptive::guard_defaults(&mut safety, norm_given, &carm, &controller, &plant.torque_limit);
         Ok(Scenario {
             name,
             description: raw.description.unwrap_or_default(),
@@ -736,6 +738,7 @@ impl Validator<'_> {
                 "arm.allow_triangle_violation",
                 a.allow_triangle_violation.as_ref().map(|v| v.span()),
             ),
+            ("arm.parameters", a.parameters.as_ref().map(|v| v.span())),
         ] {
             if let Some(span) = given {
                 return self.err(Some(span), k, "is only read for a URDF arm (arm.urdf)");
@@ -795,7 +798,8 @@ impl Validator<'_> {
     }
 
     /// `[arm] urdf = ...`: the file (relative to the scenario's directory), the chain, the locked
-    /// joints and the friction columns. The URDF's own errors keep its file:line:col.
+    /// joints, the friction columns and the parameters the controller uses (`parameters`). The
+    /// URDF's own errors keep its file:line:col.
     fn urdf_arm(&self, a: raw::RawArm) -> R<ArmSpec> {
         let file = a.urdf.expect("urdf given");
         for (k, v) in [("arm.a1", &a.a1), ("arm.a2", &a.a2)] {
@@ -837,10 +841,31 @@ impl Validator<'_> {
                 }
             },
         };
+        let parameters = match a.parameters {
+            None => ParameterSet::Full,
+            Some(p) => match p.get_ref().as_str() {
+                "full" => ParameterSet::Full,
+                // Gautier's QR on the regressor stacked at random states, once, here.
+                "base" => ParameterSet::Base(std::sync::Arc::new(rbd::base_parameters(
+                    &loaded.model,
+                    friction,
+                    rbd::BaseOptions::default(),
+                ))),
+                other => {
+                    return self.err(
+                        Some(p.span()),
+                        "arm.parameters",
+                        format!("expected \"full\" or \"base\", got {other:?}"),
+                    )
+                }
+            },
+        };
         Ok(ArmSpec::Urdf(Box::new(UrdfSpec {
             file: path,
             arm: loaded,
             friction,
+            parameters,
+            theta_is_base: false,
         })))
     }
 

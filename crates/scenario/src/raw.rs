@@ -78,6 +78,9 @@ pub struct RawArm {
     /// Accept link inertias that break the triangle inequality (published sets such as the
     /// PUMA 560's do), each reported as a warning.
     pub allow_triangle_violation: Option<Spanned<bool>>,
+    /// What the controller models and adapts: "full" (every parameter) or "base" (the
+    /// identifiable combinations); the plant always simulates the full model.
+    pub parameters: Option<Spanned<String>>,
 }
 
 pub type ParamTable = Spanned<BTreeMap<String, Spanned<f64>>>;

@@ -105,7 +105,7 @@ fn check_scenario(s: &Scenario) -> Result<(), TestCaseError> {
     // Known gap (see malformed.rs, `known_gap_theta_scale_overflow`): theta_scale times the true
     // parameters can overflow to inf and is accepted; only NaN is asserted absent here.
     prop_assert!(
-        c.theta.iter().all(|x| !x.is_nan()) && c.theta.len() == p.theta.len(),
+        c.theta.iter().all(|x| !x.is_nan()) && c.theta.len() == s.arm.controller_arm().param_names().len(),
         "controller theta {:?}",
         c.theta
     );
