@@ -161,7 +161,7 @@ const CASES: &[Case] = &[
     case("empty name", ADAPTIVE, "name = \"base\"", "name = \"\"", "name", Line("name = \"\""), "got 0 characters"),
     case("array for a scalar-only gain", ADAPTIVE, "gamma = 10.0", "gamma = 10.0\nsigma = [0.1, 0.1]", "controller.sigma", Line("sigma"), "must be a single number"),
     // --- missing required keys ---
-    case("missing arm.model", ADAPTIVE, "model = \"lewis\"\n", "", "arm.model", Line("[arm]"), "missing field `model`"),
+    case("missing arm.model", ADAPTIVE, "model = \"lewis\"\n", "", "arm.model", Line("[arm]"), "missing: give arm.model"),
     case("missing [arm]", ADAPTIVE, "[arm]\nmodel = \"lewis\"\na1 = 1.0\na2 = 1.0\ngravity = 9.8\n", "", "arm", Line("name = \"base\""), "missing field `arm`"),
     case("missing controller.law", ADAPTIVE, "law = \"slotine_li\"\n", "", "controller.law", Line("[controller]"), "missing field `law`"),
     case("missing controller.theta", ADAPTIVE, "theta = { m1 = 0.0, m2 = 0.0 }\n", "", "controller.theta", Line("[controller]"), "missing"),
@@ -182,7 +182,7 @@ const CASES: &[Case] = &[
     case("theta and theta_scale", PID, "theta_scale = 1.3", "theta_scale = 1.3\ntheta = { m1 = 1.0, m2 = 3.0 }", "controller.theta_scale", Line("theta_scale"), "not both"),
     case("unknown controller parameter", ADAPTIVE, "m1 = 0.0, m2 = 0.0", "m1 = 0.0, m3 = 0.0", "controller.theta.m3", Line("m3 = 0.0"), "unknown parameter for arm lewis"),
     case("non-finite plant parameter", ADAPTIVE, "m1 = 0.8, m2 = 2.3", "m1 = 0.8, m2 = inf", "plant.theta.m2", Line("m2 = inf"), "must be finite"),
-    case("negative gravity", ADAPTIVE, "gravity = 9.8", "gravity = -9.8", "arm.gravity", Line("gravity"), ">= 0"),
+    case("negative gravity", ADAPTIVE, "gravity = 9.8", "gravity = -9.8", "arm.gravity", Line("gravity"), "in 0..=1000 m/s^2, got -9.8"),
     case("zero link length", ADAPTIVE, "a2 = 1.0", "a2 = 0.0", "arm.a2", Line("a2 ="), "> 0"),
     // --- [run] ---
     case("rate zero", ADAPTIVE, "rate_hz = 1000", "rate_hz = 0", "run.rate_hz", Line("rate_hz = 0"), "must be a finite number > 0"),
