@@ -3,8 +3,8 @@
 //! builders stay generic over the sizes so the laws' own tests can use small ones. Joint
 //! vectors are padded with zeros, gains with ones (see `arm_core::model::dynamic`).
 
-use crate::{DisturbanceSpec, Scenario, SwitchingForm, TrajectorySpec};
-use arm_core::conditions::{Conditions, Disturbance, MeasurementNoise, ParameterChange};
+use crate::{Scenario, SwitchingForm, TrajectorySpec};
+use arm_core::conditions::Conditions;
 use arm_core::law::{
     diag, Adaptation, AdaptiveComputedTorque, AdaptiveGain, AdaptiveInverseDynamics, ComputedTorque,
     ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw, DesiredCompensation, LawId, NeuralNetwork, PdGravity,
@@ -13,7 +13,6 @@ use arm_core::law::{
 };
 use arm_core::model::dynamic::pad_with;
 use arm_core::model::{pad, pad_params, Arm, ArmModel, VecN};
-use arm_core::rng::SplitMix64;
 use arm_core::sim::Plant;
 use arm_core::trajectory::{Desired, Trajectory};
 use nalgebra::SVector;
@@ -207,42 +206,12 @@ impl Scenario {
     /// The true plant of this scenario: `truth` (the arm with the plant's parameters) from
     /// q0, q0' with the torque limits, RK4 substeps and conditions of `[plant]`/`[conditions]`.
     pub fn build_plant<const N: usize, const P: usize, M: ArmModel<N, P>>(&self, truth: M) -> Plant<N, P, M> {
-        let v = |x: &[f64]| pad::<N>(x);
-        let mut plant = Plant::new(
-            truth,
-            v(&self.plant.q0),
-            v(&self.plant.qd0),
-            pad_with::<N>(&self.plant.torque_limit, f64::INFINITY),
-            self.plant.substeps,
-        );
-        plant.conditions = self.build_conditions::<N, P>();
-        plant
+        crate::plant::build_plant(&self.plant, &self.conditions, truth)
     }
 
     /// The plant conditions of this scenario for an N-DOF, P-parameter arm.
     pub fn build_conditions<const N: usize, const P: usize>(&self) -> Conditions<N, P> {
-        let c = &self.conditions;
-        let v = |x: &[f64]| pad::<N>(x);
-        Conditions {
-            noise: (c.noise_q_std > 0.0 || c.noise_qd_std > 0.0)
-                .then(|| MeasurementNoise::new(c.noise_q_std, c.noise_qd_std, c.seed)),
-            disturbance: c.disturbance.as_ref().map(|d| match d {
-                DisturbanceSpec::Constant { torque } => Disturbance::Constant { torque: v(torque) },
-                DisturbanceSpec::Sinusoid { amplitude, omega } => Disturbance::Sinusoid {
-                    amplitude: v(amplitude),
-                    omega: *omega,
-                },
-                // A stream of its own, so adding noise does not change the disturbance sequence.
-                DisturbanceSpec::Noise { std } => Disturbance::Noise {
-                    std: v(std),
-                    rng: SplitMix64::new(c.seed ^ 0x5eed_d157),
-                },
-            }),
-            change: c.parameter_change.as_ref().map(|(at, theta)| ParameterChange {
-                at: *at,
-                theta: pad_params::<P>(theta),
-            }),
-        }
+        crate::plant::build_conditions(&self.conditions)
     }
 
     pub fn build_trajectory<const N: usize>(&self) -> Trajectory<N> {

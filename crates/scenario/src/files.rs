@@ -1,14 +1,22 @@
 //! Which scenario files a command or test means: a file as given, a directory as its `*.toml`
-//! files, and the shipped set (`config/` and `config/experiments/*/`).
+//! files (not the plant descriptions, `*.plant.toml`, its scenarios may name), and the shipped
+//! set (`config/` and `config/experiments/*/`).
 
 use std::path::{Path, PathBuf};
 
-/// The `*.toml` files of `dir`, sorted; an error names the directory.
+/// Whether `f` is a plant description by its name (`*.plant.toml`).
+pub fn is_plant_description(f: &Path) -> bool {
+    f.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.ends_with(crate::PLANT_SUFFIX))
+}
+
+/// The `*.toml` scenario files of `dir`, sorted; an error names the directory.
 fn tomls(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| format!("cannot read directory {}: {e}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+        .filter(|f| f.extension().is_some_and(|x| x == "toml") && !is_plant_description(f))
         .collect();
     v.sort();
     if v.is_empty() {
@@ -17,7 +25,7 @@ fn tomls(dir: &Path) -> Result<Vec<PathBuf>, String> {
     Ok(v)
 }
 
-/// Files as given; each directory replaced by its `*.toml` files (sorted).
+/// Files as given; each directory replaced by its `*.toml` scenario files (sorted).
 pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     let mut files = Vec::new();
     for p in inputs {
@@ -60,6 +68,15 @@ mod tests {
         std::fs::create_dir_all(&empty).unwrap();
         let e = expand(std::slice::from_ref(&empty)).unwrap_err();
         assert!(e.contains("no *.toml scenario"), "{e}");
-        let _ = std::fs::remove_dir(&empty);
+        // A directory with a plant description only has no scenario.
+        std::fs::write(empty.join("arm.plant.toml"), "[arm]\nmodel = \"lewis\"\n").unwrap();
+        let e = expand(std::slice::from_ref(&empty)).unwrap_err();
+        assert!(e.contains("no *.toml scenario"), "{e}");
+        std::fs::write(empty.join("run.toml"), "").unwrap();
+        assert_eq!(
+            expand(std::slice::from_ref(&empty)).unwrap(),
+            vec![empty.join("run.toml")]
+        );
+        let _ = std::fs::remove_dir_all(&empty);
     }
 }

@@ -1,6 +1,8 @@
 //! Scenario files: one TOML file describes a run (arm, true plant, controller, trajectory,
-//! timing). Parsing rejects unknown keys and bad values with file:line:column, the key and the
-//! reason, before any process starts. The validated [`Scenario`] builds the core objects.
+//! timing); the plant's part (arm, true plant, conditions, rate) may be a file of its own, a
+//! [`PlantDescription`] that simulators and bridges read alone. Parsing rejects unknown keys and
+//! bad values with file:line:column, the key and the reason, before any process starts. The
+//! validated [`Scenario`] builds the core objects.
 
 mod adaptive;
 mod arm;
@@ -10,6 +12,7 @@ pub mod files;
 pub mod inertia;
 pub mod laws;
 mod locate;
+mod plant;
 mod raw;
 mod read;
 mod table;
@@ -18,6 +21,7 @@ pub use table::Row as TableRow;
 
 pub use arm::{ArmSpec, UrdfSpec};
 pub use error::ConfigError;
+pub use plant::{load_plant, load_plant_of_scenario, parse_plant, PlantDescription, PLANT_SUFFIX};
 
 use arm_core::law::{LawId, OnSaturation};
 use error::Source;
@@ -252,6 +256,8 @@ pub struct Scenario {
     pub realtime: RealtimeSpec,
     pub conditions: ConditionsSpec,
     pub safety: SafetySpec,
+    /// The plant description file `[plant] description` names, if the plant is not inline.
+    pub plant_file: Option<PathBuf>,
 }
 
 impl Scenario {
@@ -268,24 +274,50 @@ impl Scenario {
     pub fn ticks(&self) -> u64 {
         (self.duration_s * self.rate_hz).round() as u64
     }
+
+    /// The plant's part of this scenario, as a plant reads it (with the run's duration).
+    pub fn plant_description(&self) -> PlantDescription {
+        let file = self.plant_file.clone().unwrap_or_else(|| self.file.clone());
+        PlantDescription {
+            name: match &self.plant_file {
+                Some(f) => default_name(f),
+                None => self.name.clone(),
+            },
+            description: self.description.clone(),
+            file,
+            rate_hz: self.rate_hz,
+            duration_s: Some(self.duration_s),
+            arm: self.arm.clone(),
+            plant: self.plant.clone(),
+            conditions: self.conditions.clone(),
+        }
+    }
 }
 
 /// Read and validate a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
+    let text = read_text(path, "scenario file")?;
+    parse(path, &text)
+}
+
+/// The text of `path` (`what` names the kind of file in messages): at most `MAX_FILE_BYTES`, and
+/// UTF-8. An error reading it has line 0; invalid UTF-8 is located at the first bad byte.
+pub(crate) fn read_text(path: &Path, what: &str) -> Result<String, ConfigError> {
     let bytes = read::read_capped(path).map_err(|e| ConfigError {
         file: path.to_path_buf(),
         line: 0,
         column: 0,
         key: String::new(),
         reason: match e {
-            read::ReadError::Io(e) => format!("cannot read scenario file: {e}"),
+            read::ReadError::Io(e) => format!("cannot read {what}: {e}"),
             too_large => too_large.to_string(),
         },
     })?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
+    String::from_utf8(bytes).map_err(|e| {
         // Located at the first bad byte, under the key being written there.
-        let good = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default();
-        let bad = bytes[e.valid_up_to()];
+        let bytes = e.as_bytes();
+        let valid = e.utf8_error().valid_up_to();
+        let good = std::str::from_utf8(&bytes[..valid]).unwrap_or_default();
         let src = Source {
             file: path,
             text: good,
@@ -295,16 +327,49 @@ pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
         src.error(
             Some(good.len()..good.len()),
             &key,
-            format!("invalid UTF-8 (byte 0x{bad:02x}): a scenario file is UTF-8 text"),
+            format!("invalid UTF-8 (byte 0x{:02x}): a {what} is UTF-8 text", bytes[valid]),
         )
-    })?;
-    parse(path, text)
+    })
 }
 
 /// Validate scenario text; `path` is used for messages and the default name.
 pub fn parse(path: &Path, text: &str) -> Result<Scenario, ConfigError> {
-    // The document first, for the span of every key: syntax errors are located from the text,
-    // type errors of the deserializer by their span in the document.
+    document(path, text, looks_like_a_plant_description, |v, raw: RawScenario| {
+        v.scenario(raw)
+    })
+}
+
+/// A file with `[arm]` but neither `[controller]` nor `[trajectory]` is most likely a plant
+/// description given where a scenario is expected: say so rather than "missing field".
+fn looks_like_a_plant_description(v: &Validator) -> R<()> {
+    let Some(doc) = v.src.doc else { return Ok(()) };
+    let t = doc.get_ref();
+    if t.get("arm").is_some() && t.get("controller").is_none() && t.get("trajectory").is_none() {
+        let what = if files::is_plant_description(v.src.file) {
+            "this file is a plant description".to_string()
+        } else {
+            format!("this file looks like a plant description (name it *{PLANT_SUFFIX})")
+        };
+        return v.err(
+            None,
+            "controller",
+            format!(
+                "missing: a scenario has [controller] and [trajectory]; {what}: a scenario names it with [plant] description = \"FILE\", and plant-sim-node reads it with --plant"
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// Parse TOML `text` into the raw structure `T` and validate it: syntax errors are located from
+/// the text, type errors of the deserializer by their span in the document; `check` sees the
+/// document first (for rules about which tables may appear at all).
+fn document<T: serde::de::DeserializeOwned, U>(
+    path: &Path,
+    text: &str,
+    check: impl FnOnce(&Validator) -> R<()>,
+    validate: impl FnOnce(&Validator, T) -> R<U>,
+) -> R<U> {
     let doc = toml::de::DeTable::parse(text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
         let src = Source {
@@ -323,7 +388,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Scenario, ConfigError> {
         text,
         doc: Some(&doc),
     };
-    let raw: RawScenario = toml::from_str(text).map_err(|e| {
+    let v = Validator { src };
+    check(&v)?;
+    let raw: T = toml::from_str(text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
         let message = e.message().trim();
         let mut key = locate::key_at(&doc, &span);
@@ -341,7 +408,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Scenario, ConfigError> {
         }
         src.error(Some(span), &key, message)
     })?;
-    Validator { src }.scenario(raw)
+    validate(&v, raw)
 }
 
 /// The path of the table whose span is exactly `span` (a missing field is reported there), the
@@ -578,22 +645,17 @@ impl Validator<'_> {
     }
 
     fn scenario(&self, raw: RawScenario) -> R<Scenario> {
-        let name = match raw.name {
-            Some(n) => match name_defect(n.get_ref()) {
-                None => n.into_inner(),
-                Some(why) => return self.err(Some(n.span()), "name", why),
-            },
-            None => default_name(self.src.file),
-        };
-        let rate_span = raw.run.rate_hz.as_ref().map(|r| r.span());
-        let rate_hz = self.positive(raw.run.rate_hz, "run.rate_hz", 1000.0)?;
-        if rate_hz > MAX_RATE_HZ {
-            return self.err(
-                rate_span,
-                "run.rate_hz",
-                format!("{rate_hz} Hz is above the supported {MAX_RATE_HZ} Hz"),
-            );
-        }
+        let name = self.name(raw.name)?;
+        // The plant's part: inline, or the description file [plant] description names.
+        let pd = self.scenario_plant(raw.run.rate_hz, raw.arm, raw.plant, raw.conditions)?;
+        let plant_file = (pd.file.as_path() != self.src.file).then(|| pd.file.clone());
+        let PlantDescription {
+            rate_hz,
+            arm,
+            plant,
+            conditions,
+            ..
+        } = pd;
         let duration_s = self.positive(raw.run.duration_s, "run.duration_s", 10.0)?;
         let status_span = raw.run.status_rate_hz.as_ref().map(|r| r.span());
         let status_rate_hz = self.positive(raw.run.status_rate_hz, "run.status_rate_hz", 50.0)?;
@@ -601,91 +663,22 @@ impl Validator<'_> {
             return self.err(
                 status_span,
                 "run.status_rate_hz",
-                format!("{status_rate_hz} Hz exceeds run.rate_hz {rate_hz} Hz"),
+                format!(
+                    "{status_rate_hz} Hz exceeds run.rate_hz {rate_hz} Hz{}",
+                    if plant_file.is_some() {
+                        " (the plant description's)"
+                    } else {
+                        ""
+                    }
+                ),
             );
         }
-
-        let arm = self.arm(raw.arm)?;
         let n = arm.dof();
         let np = arm.param_names().len();
-
-        let p = raw.plant;
-        let (theta_span, plant_theta) = match p.theta {
-            Some(t) => (Some(t.span()), self.theta(t, "plant.theta", &arm)?),
-            None => (None, arm.reference_theta()),
-        };
-        self.physical(&plant_theta, &arm, "plant.theta", theta_span)?;
-        let substeps = match p.substeps {
-            None => 4,
-            Some(s) if (1..=1000).contains(s.get_ref()) => *s.get_ref() as u32,
-            Some(s) => {
-                return self.err(
-                    Some(s.span()),
-                    "plant.substeps",
-                    format!("must be an integer in 1..=1000, got {}", s.get_ref()),
-                )
-            }
-        };
-        let torque_limit = match p.torque_limit {
-            // The actuators' effort limits (a URDF's <limit effort>), else none.
-            None => arm.limits().iter().map(|l| l.tau_max).collect(),
-            Some(g) => self.gain(g, "plant.torque_limit", n, "joint", false)?,
-        };
-        let watchdog = match p.watchdog {
-            None => WatchdogAction::Zero,
-            Some(w) => match w.get_ref().as_str() {
-                "zero" => WatchdogAction::Zero,
-                "hold" => WatchdogAction::HoldLast,
-                "damping" => WatchdogAction::Damping,
-                other => {
-                    return self.err(
-                        Some(w.span()),
-                        "plant.watchdog",
-                        format!("expected \"zero\", \"hold\" or \"damping\", got {other:?}"),
-                    )
-                }
-            },
-        };
-        let watchdog_damping = match (p.watchdog_damping, watchdog) {
-            (Some(g), WatchdogAction::Damping) => self.gain(g, "plant.watchdog_damping", n, "joint", false)?,
-            (Some(g), _) => {
-                return self.err(
-                    Some(g.span()),
-                    "plant.watchdog_damping",
-                    "is only used with watchdog = \"damping\"",
-                )
-            }
-            (None, WatchdogAction::Damping) => vec![2.0; n],
-            (None, _) => vec![0.0; n],
-        };
-        let plant = PlantSpec {
-            q0: self.vector(p.q0, "plant.q0", n, 0.0)?,
-            qd0: self.vector(p.qd0, "plant.qd0", n, 0.0)?,
-            theta: plant_theta,
-            substeps,
-            torque_limit,
-            command_timeout_s: self.timeout_ms(
-                p.command_timeout_ms,
-                "plant.command_timeout_ms",
-                5.0,
-                rate_hz,
-                MAX_TIMEOUT_MS,
-            )?,
-            watchdog,
-            watchdog_damping,
-            max_command_age_s: self.timeout_ms(
-                p.max_command_age_ms,
-                "plant.max_command_age_ms",
-                100.0,
-                rate_hz,
-                MAX_COMMAND_AGE_MS,
-            )?,
-        };
 
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
         let trajectory = self.trajectory(raw.trajectory, n)?;
         let realtime = self.realtime(raw.realtime)?;
-        let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
         let mut safety = self.safety(raw.safety, n, &arm.limits())?;
         adaptive::guard_defaults(&mut safety, norm_given, &arm, &controller, &plant.torque_limit);
@@ -703,6 +696,7 @@ impl Validator<'_> {
             realtime,
             conditions,
             safety,
+            plant_file,
         })
     }
 

@@ -13,17 +13,66 @@ pub struct RawScenario {
     pub description: Option<String>,
     #[serde(default)]
     pub run: RawRun,
-    pub arm: RawArm,
+    /// Absent when `plant.description` names a plant description file (which has it).
+    pub arm: Option<RawArm>,
     #[serde(default)]
     pub plant: RawPlant,
     pub controller: RawController,
     pub trajectory: RawTrajectory,
     #[serde(default)]
     pub realtime: RawRealtime,
-    #[serde(default)]
-    pub conditions: RawConditions,
+    /// Absent when `plant.description` names a plant description file (which has them).
+    pub conditions: Option<RawConditions>,
     #[serde(default)]
     pub safety: RawSafety,
+}
+
+/// A plant description file: the arm, the true plant and its conditions, and the rate, with
+/// nothing of the controller's (the tables that belong in a scenario are refused before this is
+/// read, with a reason that says so).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlantDescription {
+    pub name: Option<Spanned<String>>,
+    pub description: Option<String>,
+    #[serde(default)]
+    pub run: RawPlantRun,
+    pub arm: RawArm,
+    #[serde(default)]
+    pub plant: RawPlant,
+    #[serde(default)]
+    pub conditions: RawConditions,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlantRun {
+    pub rate_hz: Option<Spanned<f64>>,
+}
+
+/// A scenario as its plant reads it: the plant's tables (or `plant.description`) and the run's
+/// rate and length; the controller's tables are skipped unparsed, so a plant never fails on (or
+/// depends on) the controller's gains.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenarioPlant {
+    pub name: Option<Spanned<String>>,
+    pub description: Option<String>,
+    #[serde(default)]
+    pub run: RawRun,
+    pub arm: Option<RawArm>,
+    #[serde(default)]
+    pub plant: RawPlant,
+    pub conditions: Option<RawConditions>,
+    // Accepted and skipped (never read), so that a scenario's own tables are not unknown keys.
+    #[allow(dead_code)]
+    pub controller: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    pub trajectory: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    pub realtime: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    pub safety: Option<serde::de::IgnoredAny>,
 }
 
 /// The controller's protections.
@@ -85,6 +134,9 @@ pub type ParamTable = Spanned<BTreeMap<String, Spanned<f64>>>;
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawPlant {
+    /// A plant description file (relative to the scenario) holding `[arm]`, `[plant]` and
+    /// `[conditions]`; then no other `[plant]` key is given here.
+    pub description: Option<Spanned<String>>,
     pub theta: Option<ParamTable>,
     pub q0: Option<Spanned<Vec<f64>>>,
     pub qd0: Option<Spanned<Vec<f64>>>,
@@ -96,6 +148,27 @@ pub struct RawPlant {
     pub watchdog_damping: Option<Spanned<Gain>>,
     /// Commands answering a state older than this are rejected, ms.
     pub max_command_age_ms: Option<Spanned<f64>>,
+}
+
+impl RawPlant {
+    /// The keys given other than `description`, with their spans.
+    pub fn given(&self) -> Vec<(&'static str, std::ops::Range<usize>)> {
+        let span = |s: Option<std::ops::Range<usize>>, k: &'static str| s.map(|s| (k, s));
+        [
+            span(self.theta.as_ref().map(|v| v.span()), "theta"),
+            span(self.q0.as_ref().map(|v| v.span()), "q0"),
+            span(self.qd0.as_ref().map(|v| v.span()), "qd0"),
+            span(self.substeps.as_ref().map(|v| v.span()), "substeps"),
+            span(self.torque_limit.as_ref().map(|v| v.span()), "torque_limit"),
+            span(self.command_timeout_ms.as_ref().map(|v| v.span()), "command_timeout_ms"),
+            span(self.watchdog.as_ref().map(|v| v.span()), "watchdog"),
+            span(self.watchdog_damping.as_ref().map(|v| v.span()), "watchdog_damping"),
+            span(self.max_command_age_ms.as_ref().map(|v| v.span()), "max_command_age_ms"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
 }
 
 /// A gain or limit: one number for every joint (or parameter), or one per joint.
