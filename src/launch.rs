@@ -184,19 +184,20 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     ctrlc::set_handler(move || s2.store(true, Ordering::SeqCst))
         .map_err(|e| format!("cannot install signal handler: {e}"))?;
 
+    // The controller reads the scenario; a plant (simulator or bridge) only the plant's part:
+    // the description file the scenario names, else the scenario's own tables.
     let config = a.scenario.display().to_string();
-    let mut common = vec![
-        "--config".to_string(),
-        config,
-        "--instance".to_string(),
-        instance.clone(),
-    ];
+    let plant_input = match &scenario.plant_file {
+        Some(f) => ["--plant".to_string(), f.display().to_string()],
+        None => ["--config".to_string(), config.clone()],
+    };
+    let mut common = vec!["--instance".to_string(), instance.clone()];
     common.extend(["--wait".into(), a.wait.clone()]);
     if a.lockstep {
         common.push("--lockstep".into());
     }
-    let mut plant_args = common.clone();
-    let mut ctl_args = common;
+    let mut plant_args = [plant_input.to_vec(), common.clone()].concat();
+    let mut ctl_args = [vec!["--config".to_string(), config], common].concat();
     if let Some(c) = &a.clock {
         ctl_args.extend(["--clock".into(), c.clone()]);
     }
@@ -205,9 +206,12 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     }
     if let Some(d) = a.duration {
         ctl_args.extend(["--duration".into(), d.to_string()]);
-        if a.lockstep {
-            plant_args.extend(["--duration".into(), d.to_string()]);
-        }
+    }
+    if a.lockstep {
+        // A lockstep plant's last state (END_OF_RUN) is the run's: a plant description has no
+        // duration of its own.
+        let d = a.duration.unwrap_or(scenario.duration_s);
+        plant_args.extend(["--duration".into(), d.to_string()]);
     }
     ctl_args.extend(["--out".into(), out.display().to_string()]);
 
@@ -235,19 +239,10 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             "udp" => {
                 let (dev, br) = free_udp_ports()?;
                 let (dev, br) = (format!("127.0.0.1:{dev}"), format!("127.0.0.1:{br}"));
-                let cfg = a.scenario.display().to_string();
-                let device = ["--config", &cfg, "--listen", &dev, "--bridge", &br, "--wait", &a.wait];
+                let [input, file] = &plant_input;
+                let device = [input, file, "--listen", &dev, "--bridge", &br, "--wait", &a.wait];
                 procs.push(spawn(UDP_SIM_DEVICE, &device.map(String::from))?);
-                let bridge = [
-                    "--config",
-                    &cfg,
-                    "--instance",
-                    &instance,
-                    "--device",
-                    &dev,
-                    "--listen",
-                    &br,
-                ];
+                let bridge = [input, file, "--instance", &instance, "--device", &dev, "--listen", &br];
                 procs.push(spawn(UDP_BRIDGE, &bridge.map(String::from))?);
             }
             "skeleton" => {

@@ -98,6 +98,23 @@ fn main() -> ExitCode {
         Cmd::Check { files } => {
             let mut ok = true;
             for f in &files {
+                // A plant description (*.plant.toml) is checked as one.
+                if scenario::files::is_plant_description(f) {
+                    match scenario::load_plant(f) {
+                        Ok(p) => println!(
+                            "{}: ok (plant description: {}, {} DOF at {} Hz)",
+                            f.display(),
+                            p.arm.name(),
+                            p.dof(),
+                            p.rate_hz
+                        ),
+                        Err(e) => {
+                            eprintln!("{e}");
+                            ok = false;
+                        }
+                    }
+                    continue;
+                }
                 match scenario::load(f) {
                     Ok(s) => println!(
                         "{}: ok ({} on {}, {} DOF)",

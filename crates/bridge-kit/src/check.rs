@@ -54,8 +54,8 @@ impl CommandCheck {
         }
     }
 
-    /// From the scenario's `plant.max_command_age_ms`.
-    pub fn from_scenario(s: &scenario::Scenario) -> Self {
+    /// From the plant's `plant.max_command_age_ms`.
+    pub fn from_plant(s: &scenario::PlantDescription) -> Self {
         Self::new(s.dof(), (s.plant.max_command_age_s * 1e9) as u64)
     }
 

@@ -7,11 +7,11 @@ use transport::wire::latency_summary as summary;
 /// States between two PlantTiming reports (with PlantInfo re-announced): 50 Hz at 1 kHz.
 pub const REPORT_EVERY: u64 = msgs::ANNOUNCE_EVERY_STATES;
 
-/// What the plant announces: the scenario's arm, rate and command timeout, so a controller can
-/// refuse a plant that is not the arm it was configured for, and its torque limit
-/// `plant.torque_limit` (the torque at which it saturates; +inf where the scenario gives none).
+/// What the plant announces: its description's arm, rate and command timeout, so a controller
+/// can refuse a plant that is not the arm it was configured for, and its torque limit
+/// `plant.torque_limit` (the torque at which it saturates; +inf where none is given).
 /// A simulator has no velocity or position limits: those are announced as none.
-pub fn plant_info(s: &scenario::Scenario, lockstep: bool) -> PlantInfo {
+pub fn plant_info(s: &scenario::PlantDescription, lockstep: bool) -> PlantInfo {
     PlantInfo::unlimited(
         s.arm.name(),
         s.dof(),
@@ -78,9 +78,9 @@ impl PlantStats {
 mod tests {
     use super::*;
 
-    fn lewis() -> scenario::Scenario {
+    fn lewis() -> scenario::PlantDescription {
         let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/lewis_pd.toml");
-        scenario::load(&f).unwrap_or_else(|e| panic!("{e}"))
+        scenario::load_plant_of_scenario(&f).unwrap_or_else(|e| panic!("{e}"))
     }
 
     #[test]

@@ -81,13 +81,13 @@ impl PlantSide {
     }
 
     /// Open the ports on `instance` as `<instance>/<role>`, with the checks, watchdog and
-    /// handshake the scenario describes (real time).
-    pub fn from_scenario(instance: &str, role: &str, s: &scenario::Scenario) -> Result<Self> {
+    /// handshake the plant's description gives (real time).
+    pub fn from_plant(instance: &str, role: &str, s: &scenario::PlantDescription) -> Result<Self> {
         Ok(Self::new(
             PlantPorts::open(instance, role)?,
             plant_info(s, false),
-            CommandCheck::from_scenario(s),
-            Watchdog::from_scenario(s),
+            CommandCheck::from_plant(s),
+            Watchdog::from_plant(s),
         ))
     }
 

@@ -73,8 +73,8 @@ impl Watchdog {
         }
     }
 
-    /// From the scenario's `plant.command_timeout_ms`, `plant.watchdog` and `watchdog_damping`.
-    pub fn from_scenario(s: &scenario::Scenario) -> Self {
+    /// From the plant's `plant.command_timeout_ms`, `plant.watchdog` and `watchdog_damping`.
+    pub fn from_plant(s: &scenario::PlantDescription) -> Self {
         Self::new(
             s.dof(),
             (s.plant.command_timeout_s * 1e9) as u64,

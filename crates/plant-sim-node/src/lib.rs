@@ -9,6 +9,9 @@
 //! FINAL (the controller ended its run), when the brakes go on again. Torques saturate at
 //! `plant.torque_limit`, which the plant announces as `PlantInfo::tau_max`.
 //! Lockstep mode: publish state n, wait for the command answering n, integrate one period.
+//!
+//! It reads the plant's description only (`--plant FILE`, or the plant's part of a scenario with
+//! `--config FILE`): the arm, the truth, the conditions, the rate; never the controller's gains.
 
 mod run;
 
@@ -23,18 +26,23 @@ use transport::process::{init_logging, EXIT_CONFIG};
     name = "plant-sim-node",
     about = "Simulated arm speaking the armctl wire contract"
 )]
+#[command(group = clap::ArgGroup::new("input").required(true).args(["config", "plant"]))]
 pub struct Args {
-    /// Scenario file (TOML).
+    /// Scenario file (TOML): its plant's part is read (inline, or the description it names).
     #[arg(long)]
-    pub config: PathBuf,
+    pub config: Option<PathBuf>,
+    /// Plant description file (TOML: [arm], [plant], [conditions], [run] rate_hz).
+    #[arg(long)]
+    pub plant: Option<PathBuf>,
     /// Instance name: services live under armctl/<instance>/.
     #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
     /// Lockstep: wait for the command answering each state before integrating.
     #[arg(long)]
     pub lockstep: bool,
-    /// Run length in seconds (lockstep: simulated; real time: wall). Real time without it:
-    /// until SIGINT/SIGTERM.
+    /// Run length in seconds (lockstep: simulated; real time: wall). Without it: lockstep, the
+    /// scenario's run.duration_s (with --config) or until the controller's FINAL command (with
+    /// --plant); real time, until SIGINT/SIGTERM.
     #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
     /// How to wait: real time, for the next deadline (block = clock_nanosleep, spin, hybrid =
@@ -56,8 +64,13 @@ pub fn main() -> ExitCode {
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
     init_logging("plant-sim-node");
-    let scenario = match scenario::load(&args.config) {
-        Ok(s) => s,
+    let loaded = match (&args.plant, &args.config) {
+        (Some(p), _) => scenario::load_plant(p),
+        (None, Some(c)) => scenario::load_plant_of_scenario(c),
+        (None, None) => unreachable!("clap requires --config or --plant"),
+    };
+    let plant = match loaded {
+        Ok(p) => p,
         Err(e) => {
             eprintln!("plant-sim-node: {e}");
             return ExitCode::from(EXIT_CONFIG);
@@ -67,5 +80,5 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         Ok(s) => s,
         Err(code) => return code,
     };
-    transport::process::finish("plant-sim-node", run::run(&scenario, &args, &stop))
+    transport::process::finish("plant-sim-node", run::run(&plant, &args, &stop))
 }

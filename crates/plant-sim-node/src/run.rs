@@ -7,8 +7,8 @@ use arm_core::sim::Plant;
 use arm_core::stats::Histogram;
 use bridge_kit::{plant_info, CommandCheck, PlantPorts, PlantSide, Transition, Watchdog, REPORT_EVERY};
 use core::time::Duration;
-use msgs::{pack, state_flags, JointState, PlantTiming};
-use scenario::Scenario;
+use msgs::{command_flags, pack, state_flags, JointState, PlantTiming};
+use scenario::PlantDescription;
 use std::fmt;
 use std::time::Instant;
 use transport::clock::{now_ns, Schedule};
@@ -38,12 +38,12 @@ impl fmt::Display for PlantSummary {
     }
 }
 
-pub fn run(s: &Scenario, args: &Args, stop: &StopFlag) -> Result<PlantSummary> {
+pub fn run(s: &PlantDescription, args: &Args, stop: &StopFlag) -> Result<PlantSummary> {
     Runner { s, args, stop }.run()
 }
 
 struct Runner<'a> {
-    s: &'a Scenario,
+    s: &'a PlantDescription,
     args: &'a Args,
     stop: &'a StopFlag,
 }
@@ -60,10 +60,11 @@ impl Runner<'_> {
         let side = PlantSide::new(
             PlantPorts::open(&self.args.instance, "plant")?,
             plant_info(s, self.args.lockstep),
-            CommandCheck::from_scenario(s),
-            Watchdog::from_scenario(s),
+            CommandCheck::from_plant(s),
+            Watchdog::from_plant(s),
         );
-        let duration = self.args.duration.unwrap_or(s.duration_s);
+        // Lockstep without a duration: until the controller's FINAL command.
+        let duration = self.args.duration.or(s.duration_s);
         tracing::info!(
             instance = %self.args.instance,
             arm = s.arm.name(),
@@ -85,7 +86,7 @@ impl Runner<'_> {
         };
         sim.side.announce()?;
         if self.args.lockstep {
-            let ticks = (duration * s.rate_hz).round() as u64;
+            let ticks = duration.map(|d| (d * s.rate_hz).round() as u64);
             sim.lockstep(ticks, s.period_ns(), Duration::from_secs_f64(self.args.peer_timeout))?;
         } else {
             let end = self.args.duration.map(|d| (d * 1e9) as u64);
@@ -103,7 +104,7 @@ impl Runner<'_> {
 }
 
 /// The true parameters for the log: each by name for a small arm, their count for a large one
-/// (a URDF arm has ten per body; they are all in the scenario).
+/// (a URDF arm has ten per body; they are all in the plant's description).
 fn describe_theta(names: &[&str], theta: &[f64]) -> String {
     if theta.len() <= 8 {
         let each: Vec<String> = names.iter().zip(theta).map(|(n, v)| format!("{n} = {v}")).collect();
@@ -168,19 +169,21 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
 
     /// State n -> wait for the command answering n -> integrate -> state n+1. The same state is
     /// re-sent if no answer comes (a controller that attached late missed it); its content is
-    /// identical, so the run stays deterministic.
-    fn lockstep(&mut self, ticks: u64, period_ns: u64, peer_timeout: Duration) -> Result<()> {
+    /// identical, so the run stays deterministic. The run ends after the answer to state
+    /// `ticks` (flagged END_OF_RUN) or, without `ticks`, after the controller's FINAL answer.
+    fn lockstep(&mut self, ticks: Option<u64>, period_ns: u64, peer_timeout: Duration) -> Result<()> {
         let mut applied = VecN::<N>::zeros();
         let mut saturated = false;
         // In lockstep the hand-over round trip (state sent -> its command received) is the
         // project's IPC round trip: wake-up of the controller, law, publish, wake-up of the plant.
         let mut round_trip = Histogram::new();
-        for n in 0..=ticks {
+        for n in 0.. {
+            let last = ticks == Some(n);
             let mut flags = state_flags::LOCKSTEP;
             if saturated {
                 flags |= state_flags::TORQUE_SATURATED;
             }
-            if n == ticks {
+            if last {
                 flags |= state_flags::END_OF_RUN;
             }
             let state = self.state(n, n * period_ns, flags, &applied);
@@ -208,7 +211,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 })?;
                 let answer = answer
                     .filter(|c| self.side.check.validate(c).is_ok())
-                    .map(|c| pad::<N>(&c.tau[..self.dof]));
+                    .map(|c| (pad::<N>(&c.tau[..self.dof]), c.flags & command_flags::FINAL != 0));
                 if let Some(t) = answer {
                     self.side.stats.commands += 1;
                     if self.summary.retransmits == 0 || n > 0 {
@@ -237,7 +240,9 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 let wake = next_resend.min(give_up).saturating_duration_since(now);
                 self.side.ports.command.wait_with(self.wait, wake.min(POLL_EVERY))?;
             };
-            if n.is_multiple_of(REPORT_EVERY) || n == ticks {
+            let (tau, ended) = tau;
+            let last = last || (ticks.is_none() && ended);
+            if n.is_multiple_of(REPORT_EVERY) || last {
                 // The one cadence of docs/WIRE.md: PlantInfo, then PlantTiming, every 20 states.
                 self.side.ports.info.send(self.side.info)?;
                 self.side.check.log_new_rejections();
@@ -254,7 +259,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                     lateness: Default::default(),
                 })?;
             }
-            if n == ticks {
+            if last {
                 break;
             }
             (applied, saturated) = self.step(&tau)?;

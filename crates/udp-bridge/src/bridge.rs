@@ -27,10 +27,15 @@ use transport::process::{init_logging, StopFlag, EXIT_CONFIG};
     name = "udp-bridge",
     about = "Bridge between the armctl wire contract and an arm speaking UDP"
 )]
+#[command(group = clap::ArgGroup::new("input").required(true).args(["config", "plant"]))]
 pub struct Args {
-    /// Scenario file (TOML): the arm's DOF, model, rate and timeouts (the handshake).
+    /// Scenario file (TOML): its plant's part (the arm's DOF, model, rate and timeouts: the
+    /// handshake).
     #[arg(long)]
-    pub config: PathBuf,
+    pub config: Option<PathBuf>,
+    /// Plant description file (TOML), in place of --config.
+    #[arg(long)]
+    pub plant: Option<PathBuf>,
     /// Instance name: services live under armctl/<instance>/.
     #[arg(long, default_value = "default", value_parser = transport::process::instance_name)]
     pub instance: String,
@@ -58,8 +63,13 @@ pub struct Args {
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
     init_logging("udp-bridge");
-    let scenario = match scenario::load(&args.config) {
-        Ok(s) => s,
+    let loaded = match (&args.plant, &args.config) {
+        (Some(p), _) => scenario::load_plant(p),
+        (None, Some(c)) => scenario::load_plant_of_scenario(c),
+        (None, None) => unreachable!("clap requires --config or --plant"),
+    };
+    let plant = match loaded {
+        Ok(p) => p,
         Err(e) => {
             eprintln!("udp-bridge: {e}");
             return ExitCode::from(EXIT_CONFIG);
@@ -76,7 +86,7 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         Ok(s) => s,
         Err(code) => return code,
     };
-    transport::process::finish("udp-bridge", run(&scenario, &args, device, listen, &stop))
+    transport::process::finish("udp-bridge", run(&plant, &args, device, listen, &stop))
 }
 
 /// HOST:PORT to one socket address, or an error naming the option.
@@ -182,7 +192,7 @@ impl Device {
 }
 
 pub fn run(
-    s: &scenario::Scenario,
+    s: &scenario::PlantDescription,
     a: &Args,
     device: SocketAddr,
     listen: SocketAddr,
@@ -202,7 +212,7 @@ pub fn run(
         Some(ms) => (ms * 1e6) as u64,
         None => (s.plant.command_timeout_s * 1e9) as u64,
     };
-    let mut side = PlantSide::from_scenario(&a.instance, "plant", s)?;
+    let mut side = PlantSide::from_plant(&a.instance, "plant", s)?;
     side.announce()?;
     tracing::info!(
         instance = %a.instance,

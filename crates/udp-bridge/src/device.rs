@@ -1,8 +1,9 @@
-//! udp-sim-device: the simulated arm (the scenario's true model, RK4, as in plant-sim-node)
+//! udp-sim-device: the simulated arm (the plant's true model, RK4, as in plant-sim-node)
 //! behind the UDP protocol, behaving as a real arm's controller box does: at rate_hz on absolute
 //! deadlines it sends a state datagram and applies the newest command datagram (zero-order hold,
 //! from the instant it arrived), holds its brakes until the first command, and applies zero
-//! torque on its own if no command datagram arrives for the scenario's command timeout.
+//! torque on its own if no command datagram arrives for the plant's command timeout. It reads the
+//! plant's description only (`--plant FILE`, or the plant's part of a scenario with `--config`).
 //!
 //! A receiver thread blocks on the socket and stamps each datagram at arrival, handing it to the
 //! loop through a wait-free ring; so the round trip it measures (state sent -> command answering
@@ -16,7 +17,7 @@ use arm_core::stats::{Histogram, Percentiles};
 use bridge_kit::Watchdog;
 use clap::Parser;
 use msgs::pack;
-use scenario::{Scenario, WatchdogAction};
+use scenario::{PlantDescription, WatchdogAction};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -32,10 +33,14 @@ use transport::process::{init_logging, StopFlag, EXIT_CONFIG};
     name = "udp-sim-device",
     about = "Simulated arm speaking the armctl UDP protocol"
 )]
+#[command(group = clap::ArgGroup::new("input").required(true).args(["config", "plant"]))]
 pub struct Args {
-    /// Scenario file (TOML): the true arm, its rate and command timeout.
+    /// Scenario file (TOML): its plant's part (the true arm, its rate and command timeout).
     #[arg(long)]
-    pub config: PathBuf,
+    pub config: Option<PathBuf>,
+    /// Plant description file (TOML: [arm], [plant], [conditions], [run] rate_hz).
+    #[arg(long)]
+    pub plant: Option<PathBuf>,
     /// Local address to receive commands on, HOST:PORT.
     #[arg(long)]
     pub listen: String,
@@ -56,8 +61,13 @@ pub struct Args {
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
     init_logging("udp-sim-device");
-    let scenario = match scenario::load(&args.config) {
-        Ok(s) => s,
+    let loaded = match (&args.plant, &args.config) {
+        (Some(p), _) => scenario::load_plant(p),
+        (None, Some(c)) => scenario::load_plant_of_scenario(c),
+        (None, None) => unreachable!("clap requires --config or --plant"),
+    };
+    let plant = match loaded {
+        Ok(p) => p,
         Err(e) => {
             eprintln!("udp-sim-device: {e}");
             return ExitCode::from(EXIT_CONFIG);
@@ -77,7 +87,7 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
         Err(code) => return code,
     };
     let result = Runner {
-        s: &scenario,
+        s: &plant,
         args: &args,
         listen,
         bridge,
@@ -175,7 +185,7 @@ impl std::fmt::Display for DeviceReport {
 }
 
 struct Runner<'a> {
-    s: &'a Scenario,
+    s: &'a PlantDescription,
     args: &'a Args,
     listen: SocketAddr,
     bridge: SocketAddr,
