@@ -31,7 +31,6 @@ fn every_binary_rejects_a_bad_scenario_with_its_location() {
     for (bin, args) in [
         (ARMCTL, vec!["run", p.to_str().unwrap(), "--instance", &inst]),
         (CONTROLLER, vec!["--config", p.to_str().unwrap(), "--instance", &inst]),
-        (PLANT, vec!["--config", p.to_str().unwrap(), "--instance", &inst]),
     ] {
         let o = Command::new(bin).args(&args).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{bin}: {}", text(&o));
@@ -39,6 +38,16 @@ fn every_binary_rejects_a_bad_scenario_with_its_location() {
         assert!(err.contains(&format!("bad.toml:{line}:")), "{bin}: {err}");
         assert!(err.contains("controller.kd") && err.contains("-20"), "{bin}: {err}");
     }
+    // The plant reads only the plant's part of a scenario (tests/plant_description.rs): a bad
+    // plant key is its bad input.
+    let p = bad_scenario("cli-substeps", "substeps = 4", "substeps = 0");
+    let o = Command::new(PLANT)
+        .args(["--config", p.to_str().unwrap(), "--instance", &inst])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.toml:") && err.contains("plant.substeps"), "{err}");
     assert_no_leftovers(&inst);
 }
 

@@ -166,6 +166,42 @@ fn a_plant_description_with_the_controllers_settings_is_refused() {
     assert_no_leftovers(&inst);
 }
 
+/// A plant started on a scenario whose controller gain is bad (`kd = -20`, which the controller
+/// refuses) reads only the plant's part: it starts, and in lockstep without a controller ends
+/// with its peer timeout (a runtime fault, exit 1), not with bad input.
+#[test]
+fn a_plant_never_parses_the_controllers_gains() {
+    let dir = out_dir("pd-gains");
+    let good = std::fs::read_to_string(scenario("lewis_slotine_li.toml")).unwrap();
+    let bad = dir.join("bad_kd.toml");
+    std::fs::write(&bad, good.replacen("kd = 20.0", "kd = -20.0", 1)).unwrap();
+    let inst = instance("pd-gains");
+    let ctl = Command::new(CONTROLLER)
+        .args(["--config", bad.to_str().unwrap(), "--instance", &inst, "--lockstep"])
+        .output()
+        .unwrap();
+    assert_eq!(ctl.status.code(), Some(2), "{}", text(&ctl));
+    let plant = Command::new(PLANT)
+        .args([
+            "--config",
+            bad.to_str().unwrap(),
+            "--instance",
+            &inst,
+            "--lockstep",
+            "--peer-timeout",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(plant.status.code(), Some(1), "{}", text(&plant));
+    assert!(
+        String::from_utf8_lossy(&plant.stderr).contains("no controller answered state 0"),
+        "{}",
+        text(&plant)
+    );
+    assert_no_leftovers(&inst);
+}
+
 #[test]
 fn a_scenario_naming_a_description_gives_the_same_trace_as_the_inline_one() {
     let dir = out_dir("pd-same-files");
@@ -189,4 +225,14 @@ fn a_scenario_naming_a_description_gives_the_same_trace_as_the_inline_one() {
     );
     assert!(ta == tb, "the split scenario's trace differs from the inline one's");
     assert_eq!(sa["estimates"], sb["estimates"]);
+    // armctl run gave plant-sim-node the description, and the controller the scenario.
+    let log = String::from_utf8_lossy(&ob.stderr);
+    let plant_up = log
+        .lines()
+        .find(|l| l.contains("plant up"))
+        .unwrap_or_else(|| panic!("{log}"));
+    assert!(
+        plant_up.contains(&format!("from={}", dir.join("lewis.plant.toml").display())),
+        "{plant_up}"
+    );
 }

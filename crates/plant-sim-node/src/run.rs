@@ -68,6 +68,7 @@ impl Runner<'_> {
         tracing::info!(
             instance = %self.args.instance,
             arm = s.arm.name(),
+            from = %s.file.display(),
             mode = if self.args.lockstep { "lockstep" } else { "realtime" },
             "plant up: {} joints at {} Hz, {} RK4 substeps per period, {}",
             dof,
