@@ -46,6 +46,16 @@ pub enum Trajectory<const N: usize> {
         start: f64,
         duration: f64,
     },
+    /// First motion of a real arm: hold the measured pose for `hold` s, then the minimum-jerk
+    /// move to `to` over `duration` s, then hold `to`. The start (trajectory time t_0 and pose
+    /// q_0 of the first valid state) is unknown until the arm reports it: the controller sets it
+    /// with [`Trajectory::start_from`] before its first tick. Not started, q_d = `to` at rest.
+    MoveTo {
+        to: VecN<N>,
+        hold: f64,
+        duration: f64,
+        start: Option<(f64, VecN<N>)>,
+    },
     /// Samples (t, q_d, q'_d, q''_d), linearly interpolated; held at the ends.
     Table {
         samples: std::sync::Arc<[(f64, Desired<N>)]>,
@@ -58,6 +68,23 @@ impl<const N: usize> Trajectory<N> {
         match self {
             Trajectory::SadeghHorowitz => Some(2),
             _ => None,
+        }
+    }
+
+    /// Whether this trajectory starts from the measured pose and has not been given it yet.
+    pub fn needs_start(&self) -> bool {
+        matches!(self, Trajectory::MoveTo { start: None, .. })
+    }
+
+    /// Anchor a [`Trajectory::MoveTo`] at the first valid state: pose `q` at trajectory time `t`.
+    /// Later calls, and other kinds, change nothing (the start is taken once). Allocation-free.
+    #[inline]
+    pub fn start_from(&mut self, t: f64, q: &VecN<N>) {
+        if let Trajectory::MoveTo {
+            start: start @ None, ..
+        } = self
+        {
+            *start = Some((t, *q));
         }
     }
 
@@ -140,24 +167,20 @@ impl<const N: usize> Trajectory<N> {
                 to,
                 start,
                 duration,
-            } => {
-                let u = ((t - start) / duration).clamp(0.0, 1.0);
-                let moving = t > *start && t < start + duration;
-                let (u2, u3) = (u * u, u * u * u);
-                let s = 10.0 * u3 - 15.0 * u3 * u + 6.0 * u3 * u2;
-                let (ds, dds) = if moving {
-                    let ds = (30.0 * u2 - 60.0 * u3 + 30.0 * u3 * u) / duration;
-                    (ds, (60.0 * u - 180.0 * u2 + 120.0 * u3) / (duration * duration))
-                } else {
-                    (0.0, 0.0)
-                };
-                let delta = to - from;
-                Desired {
-                    q: from + delta * s,
-                    qd: delta * ds,
-                    qdd: delta * dds,
-                }
-            }
+            } => minimum_jerk(from, to, *start, *duration, t),
+            Trajectory::MoveTo {
+                to,
+                hold,
+                duration,
+                start,
+            } => match start {
+                Some((t0, from)) => minimum_jerk(from, to, t0 + hold, *duration, t),
+                None => Desired {
+                    q: *to,
+                    qd: VecN::zeros(),
+                    qdd: VecN::zeros(),
+                },
+            },
             Trajectory::Table { samples } => {
                 let k = samples.partition_point(|(ts, _)| *ts <= t);
                 if k == 0 {
@@ -197,6 +220,35 @@ impl<const N: usize> Trajectory<N> {
             }
         }
     }
+}
+
+/// Minimum-jerk move from `from` to `to` over `duration` s from `start` s, at rest before and
+/// after: q = from + (to - from) s(u), s(u) = 10 u^3 - 15 u^4 + 6 u^5, u = (t - start) / duration
+/// (zero velocity and acceleration at both ends).
+#[inline]
+fn minimum_jerk<const N: usize>(from: &VecN<N>, to: &VecN<N>, start: f64, duration: f64, t: f64) -> Desired<N> {
+    let u = ((t - start) / duration).clamp(0.0, 1.0);
+    let moving = t > start && t < start + duration;
+    let (u2, u3) = (u * u, u * u * u);
+    let s = 10.0 * u3 - 15.0 * u3 * u + 6.0 * u3 * u2;
+    let (ds, dds) = if moving {
+        let ds = (30.0 * u2 - 60.0 * u3 + 30.0 * u3 * u) / duration;
+        (ds, (60.0 * u - 180.0 * u2 + 120.0 * u3) / (duration * duration))
+    } else {
+        (0.0, 0.0)
+    };
+    let delta = to - from;
+    Desired {
+        q: from + delta * s,
+        qd: delta * ds,
+        qdd: delta * dds,
+    }
+}
+
+/// Peak speed of a minimum-jerk move of `distance` over `duration` s: s'(1/2) = 15/8, so
+/// max |q'| = 15/8 |q_to - q_from| / T (reached at mid-move).
+pub fn minimum_jerk_peak_speed(distance: f64, duration: f64) -> f64 {
+    15.0 / 8.0 * distance.abs() / duration
 }
 
 #[cfg(test)]
@@ -305,6 +357,110 @@ mod tests {
         assert!((tr.eval(0.25).q[0] - 0.25).abs() < 1e-15);
         assert!((tr.eval(2.0).q[0] - 0.5).abs() < 1e-15 && (tr.eval(2.0).qd[0] - 1.0).abs() < 1e-15);
         assert_eq!(tr.eval(10.0).q[0], 0.0);
+    }
+
+    /// A first motion as the controller makes it: the start is the first valid state's time and pose.
+    fn move_to(t0: f64, from: [f64; 3]) -> (Trajectory<3>, VecN<3>, VecN<3>) {
+        let to = VecN::<3>::new(0.0, -0.785, 1.571);
+        let mut tr = Trajectory::<3>::MoveTo {
+            to,
+            hold: 2.0,
+            duration: 8.0,
+            start: None,
+        };
+        let from = VecN::<3>::from(from);
+        assert!(tr.needs_start());
+        tr.start_from(t0, &from);
+        assert!(!tr.needs_start());
+        (tr, from, to)
+    }
+
+    #[test]
+    fn move_to_holds_until_it_is_given_the_measured_pose_and_takes_it_once() {
+        let to = VecN::<2>::new(0.3, -0.4);
+        let mut tr = Trajectory::<2>::MoveTo {
+            to,
+            hold: 1.0,
+            duration: 2.0,
+            start: None,
+        };
+        // Not started: at rest at the target (the controller never ticks the law before the start).
+        let d = tr.eval(5.0);
+        assert_eq!((d.q, d.qd, d.qdd), (to, VecN::zeros(), VecN::zeros()));
+        let first = VecN::<2>::new(1.0, 2.0);
+        tr.start_from(0.5, &first);
+        // A later state does not move the start.
+        tr.start_from(0.7, &VecN::<2>::new(-1.0, -2.0));
+        assert_eq!(tr.eval(0.5).q, first);
+        assert_eq!(tr.eval(1.4).q, first);
+        // Other kinds have no start to take.
+        let mut hold = Trajectory::<2>::Hold { q: to };
+        assert!(!hold.needs_start());
+        hold.start_from(0.0, &first);
+        assert_eq!(hold, Trajectory::<2>::Hold { q: to });
+    }
+
+    #[test]
+    fn move_to_starts_at_the_measured_pose_at_rest_and_ends_at_the_target() {
+        let t0 = 3.25;
+        let (tr, from, to) = move_to(t0, [0.4, 0.2, -0.3]);
+        // The hold: exactly the measured pose, no velocity, no acceleration (no jerk at the start).
+        for t in [t0, t0 + 0.5, t0 + 1.999] {
+            let d = tr.eval(t);
+            assert_eq!((d.q, d.qd, d.qdd), (from, VecN::zeros(), VecN::zeros()), "t = {t}");
+        }
+        // Half-way through the move, half-way there (s(1/2) = 1/2).
+        let mid = tr.eval(t0 + 2.0 + 4.0);
+        assert!((mid.q - (from + to) / 2.0).amax() < 1e-15, "{:?}", mid.q);
+        // At and after the end: the target, at rest.
+        for t in [t0 + 10.0, t0 + 10.5, t0 + 100.0] {
+            let d = tr.eval(t);
+            assert!((d.q - to).amax() < 1e-15, "t = {t}: {:?}", d.q);
+            assert_eq!((d.qd, d.qdd), (VecN::zeros(), VecN::zeros()), "t = {t}");
+        }
+        check_derivatives(&tr);
+    }
+
+    #[test]
+    fn move_to_is_twice_continuously_differentiable_at_the_hold_and_the_end() {
+        let t0 = 0.013;
+        let (tr, _, to) = move_to(t0, [0.4, 0.2, -0.3]);
+        let delta = (to - VecN::<3>::new(0.4, 0.2, -0.3)).amax();
+        let (dur, h) = (8.0, 1e-7);
+        for edge in [t0 + 2.0, t0 + 10.0] {
+            let (a, b) = (tr.eval(edge - h), tr.eval(edge + h));
+            // Near u = 0 or 1: q changes by O(u^3), q' by O(u^2), q'' by O(u) (60 delta u / T^2).
+            let u = h / dur;
+            assert!((a.q - b.q).amax() < 20.0 * delta * u * u * u, "q jumps at {edge}");
+            assert!((a.qd - b.qd).amax() < 60.0 * delta * u * u / dur, "q' jumps at {edge}");
+            assert!(
+                (a.qdd - b.qdd).amax() < 120.0 * delta * u / (dur * dur),
+                "q'' jumps at {edge}"
+            );
+        }
+    }
+
+    #[test]
+    fn move_to_peak_speed_is_fifteen_eighths_of_the_mean_speed_at_mid_move() {
+        let t0 = 0.0;
+        let (tr, from, to) = move_to(t0, [0.4, 0.2, -0.3]);
+        for j in 0..3 {
+            let (mut peak, mut at) = (0.0f64, 0.0);
+            for k in 0..=100_000 {
+                let t = t0 + 2.0 + 8.0 * k as f64 / 100_000.0;
+                let v = tr.eval(t).qd[j].abs();
+                if v > peak {
+                    (peak, at) = (v, t);
+                }
+            }
+            let formula = minimum_jerk_peak_speed(to[j] - from[j], 8.0);
+            assert!(
+                (peak - formula).abs() < 1e-9 * formula,
+                "joint {j}: {peak} vs {formula}"
+            );
+            assert!((at - (t0 + 6.0)).abs() < 1e-3, "joint {j}: peak at {at}");
+        }
+        assert_eq!(minimum_jerk_peak_speed(-2.0, 3.0), 1.25);
     }
 
     #[test]
