@@ -291,6 +291,13 @@ impl Scenario {
                 start: *start,
                 duration: *duration,
             },
+            // Not started: the controller gives it the first valid state (`start_from`).
+            TrajectorySpec::MoveTo { to, hold, duration, .. } => Trajectory::MoveTo {
+                to: v(to),
+                hold: *hold,
+                duration: *duration,
+                start: None,
+            },
             TrajectorySpec::Table { samples, .. } => Trajectory::Table {
                 samples: samples
                     .iter()

@@ -167,14 +167,23 @@ pub enum TrajectorySpec {
         file: PathBuf,
         samples: Vec<TableRow>,
     },
+    /// First motion: hold the pose of the first valid state for `hold` s, then a minimum-jerk
+    /// move to the named pose `to` over `duration` s (the controller takes the start).
+    MoveTo {
+        pose: String,
+        to: Vec<f64>,
+        hold: f64,
+        duration: f64,
+    },
 }
 
-pub const TRAJECTORY_KINDS: [&str; 7] = [
+pub const TRAJECTORY_KINDS: [&str; 8] = [
     "hold",
     "sinusoid",
     "raised_cosine",
     "square_accel",
     "minimum_jerk",
+    "move_to",
     "table",
     "sadegh_horowitz",
 ];
@@ -252,6 +261,8 @@ pub struct Scenario {
     pub realtime: RealtimeSpec,
     pub conditions: ConditionsSpec,
     pub safety: SafetySpec,
+    /// `[poses]`: named joint configurations, each within the arm's joint limits.
+    pub poses: BTreeMap<String, Vec<f64>>,
 }
 
 impl Scenario {
@@ -683,12 +694,14 @@ impl Validator<'_> {
         };
 
         let controller = self.controller(raw.controller, &arm, &plant.theta, n, np)?;
-        let trajectory = self.trajectory(raw.trajectory, n)?;
+        let poses = self.poses(raw.poses, &arm)?;
         let realtime = self.realtime(raw.realtime)?;
         let conditions = self.conditions(raw.conditions, &arm, &plant.theta, n)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
         let mut safety = self.safety(raw.safety, n, &arm.limits())?;
         adaptive::guard_defaults(&mut safety, norm_given, &arm, &controller, &plant.torque_limit);
+        // After the safety limits: a move to a pose is checked against them.
+        let trajectory = self.trajectory(raw.trajectory, &arm, &poses, &safety)?;
         Ok(Scenario {
             name,
             description: raw.description.unwrap_or_default(),
@@ -703,6 +716,7 @@ impl Validator<'_> {
             realtime,
             conditions,
             safety,
+            poses,
         })
     }
 
@@ -1157,14 +1171,23 @@ impl Validator<'_> {
         Ok(())
     }
 
-    fn trajectory(&self, t: raw::RawTrajectory, n: usize) -> R<TrajectorySpec> {
-        let kind = t.kind.get_ref().as_str();
+    fn trajectory(
+        &self,
+        t: raw::RawTrajectory,
+        arm: &ArmSpec,
+        poses: &BTreeMap<String, Vec<f64>>,
+        safety: &SafetySpec,
+    ) -> R<TrajectorySpec> {
+        let n = arm.dof();
+        let kind_name = t.kind.get_ref().clone();
+        let kind = kind_name.as_str();
         let allowed: &[&str] = match kind {
             "hold" => &["q"],
             "sinusoid" => &["amplitude", "omega_rad_s", "phase_rad", "offset"],
             "raised_cosine" => &["amplitude", "omega_rad_s", "offset"],
             "square_accel" => &["amplitude", "period_s", "offset"],
             "minimum_jerk" => &["q_from", "q_to", "start_s", "move_s"],
+            "move_to" => &["pose", "hold_s", "move_s"],
             "table" => &["file"],
             "sadegh_horowitz" => &[],
             other => {
@@ -1190,6 +1213,8 @@ impl Validator<'_> {
             ("q_to", span_of(&t.q_to)),
             ("start_s", t.start_s.as_ref().map(|v| v.span())),
             ("move_s", t.move_s.as_ref().map(|v| v.span())),
+            ("pose", t.pose.as_ref().map(|v| v.span())),
+            ("hold_s", t.hold_s.as_ref().map(|v| v.span())),
             ("file", t.file.as_ref().map(|v| v.span())),
         ];
         for (k, sp) in given {
@@ -1259,6 +1284,7 @@ impl Validator<'_> {
                     Some(v) => self.positive(Some(v), "trajectory.move_s", 1.0)?,
                 },
             },
+            "move_to" => self.move_to(t, arm, poses, safety)?,
             "table" => {
                 let Some(f) = t.file else {
                     return self.err(None, "trajectory.file", "missing: table needs a CSV file");
@@ -1278,6 +1304,142 @@ impl Validator<'_> {
                 }
                 TrajectorySpec::SadeghHorowitz
             }
+        })
+    }
+
+    /// `[poses]`: one entry per joint, finite, within the joint limits the arm declares (a
+    /// URDF's `<limit>`).
+    fn poses(
+        &self,
+        p: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
+        arm: &ArmSpec,
+    ) -> R<BTreeMap<String, Vec<f64>>> {
+        let (n, limits, joints) = (arm.dof(), arm.limits(), arm.joint_names());
+        let mut out = BTreeMap::new();
+        for (name, v) in p.map(|p| p.into_inner()).unwrap_or_default() {
+            let (key, span) = (format!("poses.{name}"), v.span());
+            let q = self.vector(Some(v), &key, n, 0.0)?;
+            if let Some(j) = (0..n).find(|&j| q[j] < limits[j].q_min || q[j] > limits[j].q_max) {
+                return self.err(
+                    Some(span),
+                    &key,
+                    format!(
+                        "joint {} ({}): {} is outside the arm's joint limits [{}, {}]",
+                        j + 1,
+                        joints[j],
+                        q[j],
+                        limits[j].q_min,
+                        limits[j].q_max
+                    ),
+                );
+            }
+            out.insert(name, q);
+        }
+        Ok(out)
+    }
+
+    /// `kind = "move_to"`: the named pose must lie within the controller's position limits
+    /// (else the state at the target is rejected), and the move's peak speed, 15/8 |q_to - q_0| /
+    /// move_s, within `safety.qd_max` for every start q_0 the controller accepts: the first
+    /// valid state lies in `safety.q_min..q_max`, so |q_to - q_0| <= max(q_to - q_min, q_max - q_to).
+    fn move_to(
+        &self,
+        t: raw::RawTrajectory,
+        arm: &ArmSpec,
+        poses: &BTreeMap<String, Vec<f64>>,
+        safety: &SafetySpec,
+    ) -> R<TrajectorySpec> {
+        let joints = arm.joint_names();
+        let Some(pose) = t.pose else {
+            return self.err(
+                None,
+                "trajectory.pose",
+                "missing: move_to needs the name of a pose in [poses]",
+            );
+        };
+        let Some(to) = poses.get(pose.get_ref()) else {
+            let known: Vec<&str> = poses.keys().map(|k| k.as_str()).collect();
+            let have = if known.is_empty() {
+                "no pose is defined in [poses]".to_string()
+            } else {
+                format!("[poses] has {}", known.join(", "))
+            };
+            return self.err(
+                Some(pose.span()),
+                "trajectory.pose",
+                format!("unknown pose {:?}; {have}", pose.get_ref()),
+            );
+        };
+        let (lo, hi) = (&safety.q_min, &safety.q_max);
+        if let Some(j) = (0..to.len()).find(|&j| to[j] < lo[j] || to[j] > hi[j]) {
+            return self.err(
+                Some(pose.span()),
+                "trajectory.pose",
+                format!(
+                    "pose {:?}: joint {} ({}): {} is outside safety.q_min..q_max [{}, {}] (the state at the target would be rejected)",
+                    pose.get_ref(),
+                    j + 1,
+                    joints[j],
+                    to[j],
+                    lo[j],
+                    hi[j]
+                ),
+            );
+        }
+        let hold = match t.hold_s {
+            None => 2.0,
+            Some(v) if v.get_ref().is_finite() && *v.get_ref() >= 0.0 => *v.get_ref(),
+            Some(v) => {
+                return self.err(
+                    Some(v.span()),
+                    "trajectory.hold_s",
+                    format!("must be finite and >= 0, got {}", v.get_ref()),
+                )
+            }
+        };
+        let Some(move_s) = t.move_s else {
+            return self.err(None, "trajectory.move_s", "missing: move_to needs the move duration");
+        };
+        let span = move_s.span();
+        let duration = self.positive(Some(move_s), "trajectory.move_s", 1.0)?;
+        for (j, &q) in to.iter().enumerate() {
+            let qd_max = safety.qd_max[j];
+            if !qd_max.is_finite() {
+                continue;
+            }
+            let far = (q - lo[j]).max(hi[j] - q);
+            if !far.is_finite() {
+                return self.err(
+                    Some(span),
+                    "trajectory.move_s",
+                    format!(
+                        "joint {} ({}): safety.qd_max = {qd_max} rad/s bounds the move's speed, but with no finite safety.q_min/q_max the distance from the measured start has no bound; set them",
+                        j + 1,
+                        joints[j]
+                    ),
+                );
+            }
+            let peak = arm_core::trajectory::minimum_jerk_peak_speed(far, duration);
+            if peak > qd_max {
+                return self.err(
+                    Some(span),
+                    "trajectory.move_s",
+                    format!(
+                        "joint {} ({}): the move's peak speed 15/8 x {far:.4} / {duration} s = {peak:.4} rad/s exceeds safety.qd_max = {qd_max} rad/s (a start anywhere in safety.q_min..q_max [{}, {}] is accepted); make move_s >= {:.2} s or narrow safety.q_min/q_max",
+                        j + 1,
+                        joints[j],
+                        lo[j],
+                        hi[j],
+                        15.0 / 8.0 * far / qd_max
+                    ),
+                );
+            }
+        }
+        Ok(TrajectorySpec::MoveTo {
+            pose: pose.into_inner(),
+            to: to.clone(),
+            hold,
+            duration,
         })
     }
 

@@ -24,6 +24,8 @@ pub struct RawScenario {
     pub conditions: RawConditions,
     #[serde(default)]
     pub safety: RawSafety,
+    /// Named joint configurations (`ready = [...]`), one entry per joint, rad or m.
+    pub poses: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
 }
 
 /// The controller's protections.
@@ -243,6 +245,10 @@ pub struct RawTrajectory {
     pub q_to: Option<Spanned<Vec<f64>>>,
     pub start_s: Option<Spanned<f64>>,
     pub move_s: Option<Spanned<f64>>,
+    /// move_to: the name of the target in `[poses]`.
+    pub pose: Option<Spanned<String>>,
+    /// move_to: how long the measured pose is held before the move, s.
+    pub hold_s: Option<Spanned<f64>>,
     /// CSV of t, q_d (N), q'_d (N), q''_d (N); relative to the scenario file.
     pub file: Option<Spanned<String>>,
 }

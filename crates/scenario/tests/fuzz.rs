@@ -149,6 +149,10 @@ fn check_scenario(s: &Scenario) -> Result<(), TestCaseError> {
             prop_assert!(fin(from) && fin(to) && from.len() == n && to.len() == n);
             prop_assert!(start.is_finite() && *start >= 0.0 && duration.is_finite() && *duration > 0.0);
         }
+        TrajectorySpec::MoveTo { to, hold, duration, .. } => {
+            prop_assert!(fin(to) && to.len() == n && hold.is_finite() && *hold >= 0.0);
+            prop_assert!(duration.is_finite() && *duration > 0.0);
+        }
         TrajectorySpec::Table { samples, .. } => prop_assert!(samples.len() >= 2),
         TrajectorySpec::SadeghHorowitz => prop_assert_eq!(n, 2),
     }
