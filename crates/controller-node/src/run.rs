@@ -471,6 +471,16 @@ impl<const N: usize> Controller<N> {
         Ok(cmd)
     }
 
+    /// A trajectory that starts from the measured pose (`move_to`, a first motion) takes it from
+    /// the first valid state, before the law's first tick on it: the arm is held where it is,
+    /// never pulled to where a scenario guessed it would be. Once; no allocation.
+    #[inline]
+    fn start_trajectory(&mut self, first_valid: &JointState, t: f64) {
+        if self.traj.needs_start() {
+            self.traj.start_from(t, &pad::<N>(&first_valid.q[..self.dof]));
+        }
+    }
+
     /// Real time: the controller is ending its run on purpose; its last command (the safe
     /// action on the newest state) says so, so the plant's watchdog engaging next is expected.
     /// Lockstep flags the answer to the last state instead.
@@ -631,6 +641,9 @@ impl<const N: usize> Controller<N> {
             } else {
                 None
             };
+            if valid {
+                self.start_trajectory(&js, t);
+            }
             let flags = if end.is_some() { command_flags::FINAL } else { 0 };
             last_cmd = Some(self.tick(&latest.unwrap_or(js), &js, t, wake, 0, 0, flags)?);
             answered_seq = Some(js.seq);
@@ -786,6 +799,9 @@ impl<const N: usize> Controller<N> {
                 }
                 (None, _) => 0.0,
             };
+            if let Some(l) = latest {
+                self.start_trajectory(&l, t);
+            }
             let age = now.saturating_sub(ans.stamp_ns);
             self.tick(&used, &ans, t, now, lateness, age, 0)?;
             self.plant_reports(now)?;
