@@ -54,13 +54,16 @@ const BEAT_PD_EACH: f64 = 5.0;
 const PREDICTION_DROP: f64 = 0.4;
 
 /// Bounds of the non-adaptive classes (rad, every joint), from the model error each leaves:
-/// - computed torque (and its fixed-inertia form, and the robust terms on the Slotine-Li or CT
-///   structure): q~'' + K_d q~' + K_p q~ = M^^-1 (M^ - M) q'' + ... with M^ = 0.6 M leaves
-///   0.4/0.6 of (q''_d + M^-1 (C q'_d + g)) as a disturbance on omega_n^2 = 1600: 1e-2 to 3e-2
-///   rad on the joints that carry gravity (2, 4, 6). The bound 5e-2 is that floor with margin; it
-///   fails if a law is unstable, chatters or loses the model.
-/// - PD+: the same 40 % of the inverse dynamics on K_p = 500-600 N m/rad at the shoulder.
+/// - computed torque: with M^ = 0.6 M the error obeys q~'' + 0.6 (K_d q~' + K_p q~) =
+///   -0.4 (q''_d + M^-1 (C q'_d + g)) to first order, a disturbance of a few rad/s^2 on
+///   0.6 omega_n^2 = 960 1/s^2: ~1e-2 to 2.5e-2 rad on the joints that carry gravity (2, 4, 6),
+///   with or without the fixed inertia. Bound 5e-2: that floor with margin; it fails if a law is
+///   unstable, chatters or loses the model.
+/// - PD+: the same 40 % of the inverse dynamics on K_p = 500-600 N m/rad at the shoulder: 5e-2.
 /// - the integral (computed_torque_pid) removes the slowly varying part (mostly 0.4 g): 5e-3.
+/// - robust inverse dynamics: the CT floor, shrunk by the saturation term (~2x here): 2e-2.
+/// - robust passivity and robust saturation: uniformly ultimately bounded, the ball set by the
+///   layer eps that keeps the wrist inside 12 N m: 5e-2.
 /// - sliding mode: |q~_i| <= phi / lambda = 0.01 inside the boundary layer.
 /// - the network has no model at all: learning f = M q''_r + C q'_r + g on line at F = 1000 it
 ///   ends near 1.5e-3 rad; bound 5e-3, and at least 10x below PD + gravity's worst joint
