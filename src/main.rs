@@ -143,7 +143,9 @@ fn bad_input(cmd: &Cmd) -> Result<(), String> {
             valid(&a.scenario)
         }
         Cmd::Bench(b) => match b {
-            bench::BenchCmd::Compute { files, .. } => scenario::files::expand(files)?.iter().try_for_each(|f| valid(f)),
+            bench::BenchCmd::Compute { files, .. } | bench::BenchCmd::Plant { files, .. } => {
+                scenario::files::expand(files)?.iter().try_for_each(|f| valid(f))
+            }
             bench::BenchCmd::Ipc { scenario: s, .. }
             | bench::BenchCmd::Loop { scenario: s, .. }
             | bench::BenchCmd::Bridges { scenario: s, .. }

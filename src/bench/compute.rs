@@ -244,7 +244,7 @@ fn tick<const N: usize>(
 
 /// Warm up, record `ticks` timed ticks into `hist`, then time the batches. Returns the batch
 /// mean in ns and whether every torque was finite. Nothing after the pattern table allocates.
-fn measure<const N: usize>(
+pub(super) fn measure<const N: usize>(
     law: &mut dyn ControlLaw<N>,
     traj: &Trajectory<N>,
     dt: f64,

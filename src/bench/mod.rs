@@ -2,6 +2,8 @@
 //! absolute times on a shared machine mean little. Each prints a table and writes JSON.
 //!
 //! - `compute`: time per tick of every law on every arm (in process).
+//! - `plant`: per arm, the plant step, the arm's own rigid-body algorithms and the law's tick
+//!   in one run, with the unpadded and URDF-twin models of the hand-written arms (in process).
 //! - `ipc`: a raw iceoryx2 ping-pong with the same messages, then the project's
 //!   state -> controller -> torque -> plant round trip (lockstep hand-over), per wait strategy.
 //! - `loop`: a bare reference loop (same clock, settings and wait, no work) alternated with the
@@ -13,6 +15,7 @@
 mod bridges;
 pub mod compute;
 pub mod ipc_raw;
+pub mod plant;
 mod runs;
 
 use serde_json::{json, Value};
@@ -29,6 +32,13 @@ pub enum BenchCmd {
         #[arg(long, default_value_t = 100_000)]
         ticks: u64,
         #[arg(long, default_value = "out/bench/compute.json")]
+        out: PathBuf,
+    },
+    /// Per arm in one run: the plant step, the rbd algorithms and the law's tick.
+    Plant {
+        /// Scenario files or directories [default: the Panda's and the Lewis arm's Slotine-Li].
+        files: Vec<PathBuf>,
+        #[arg(long, default_value = "out/bench/plant.json")]
         out: PathBuf,
     },
     /// Raw iceoryx2 round trip vs the project's round trip, per wait strategy.
@@ -115,6 +125,17 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
                 write_json(&out, &compute::to_json(&rows)).map(|_| out)
             })
         }
+        BenchCmd::Plant { files, out } => {
+            let files = if files.is_empty() {
+                Ok(plant_default_files())
+            } else {
+                scenario::files::expand(&files)
+            };
+            files.and_then(|f| plant::run(&f)).and_then(|rows| {
+                print!("{}", plant::table(&rows));
+                write_json(&out, &plant::to_json(&rows)).map(|_| out)
+            })
+        }
         BenchCmd::Ipc {
             round_trips,
             strategies: list,
@@ -171,6 +192,16 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// `armctl bench plant`'s default: the 7-DOF Panda and the 2-DOF Lewis arm, Slotine-Li.
+pub fn plant_default_files() -> Vec<PathBuf> {
+    [
+        "config/experiments/panda/panda_slotine_li.toml",
+        "config/lewis_slotine_li.toml",
+    ]
+    .map(PathBuf::from)
+    .to_vec()
 }
 
 /// Percentiles of a summary.json timing entry, in us.
