@@ -140,15 +140,32 @@ impl<const P: usize> Adaptation<P> {
     /// The estimate before the step is kept until [`Self::command_sent`] decides on it.
     #[inline]
     pub fn step(&mut self, theta: &mut SVector<f64, P>, gradient: &SVector<f64, P>, error_norm: f64, dt: f64) {
+        self.step_active(theta, gradient, error_norm, dt, P)
+    }
+
+    /// [`Self::step`] on the first `active` entries only, for a padded model whose entries past
+    /// its p parameters are zero in theta and in the gradient (they would not move: the rate
+    /// there is -gamma (0 + 0 leak) = 0, and the box contains 0). The same arithmetic per entry,
+    /// so the result is that of `step`.
+    #[inline]
+    pub fn step_active(
+        &mut self,
+        theta: &mut SVector<f64, P>,
+        gradient: &SVector<f64, P>,
+        error_norm: f64,
+        dt: f64,
+        active: usize,
+    ) {
         self.before = None;
         if error_norm <= self.dead_zone || dt <= 0.0 {
             return;
         }
         self.before = Some(*theta);
         let leak = self.sigma + self.e_mod * error_norm;
-        let rate = -self.gamma.component_mul(&(gradient + *theta * leak));
-        *theta += rate * dt;
-        self.project(theta);
+        for i in 0..active.min(P) {
+            let rate = -(self.gamma[i] * (gradient[i] + theta[i] * leak));
+            theta[i] = (theta[i] + rate * dt).clamp(self.lower[i], self.upper[i]);
+        }
     }
 
     /// Clamp onto the box (the Euclidean projection for a box, so V does not increase when the

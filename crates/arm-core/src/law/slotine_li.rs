@@ -18,6 +18,8 @@ pub struct SlotineLi<const N: usize, const P: usize, M: ArmModel<N, P>> {
     /// Gamma and the drift protections.
     pub adapt: Adaptation<P>,
     theta_hat: SVector<f64, P>,
+    /// The model's parameters in use (p <= P): Y's columns past p are zero.
+    p: usize,
 }
 
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
@@ -33,12 +35,14 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> SlotineLi<N, P, M> {
         adapt: Adaptation<P>,
         theta0: SVector<f64, P>,
     ) -> Self {
+        let p = model.n_params();
         Self {
             model,
             kd,
             lambda,
             adapt,
             theta_hat: theta0,
+            p,
         }
     }
 
@@ -57,9 +61,25 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> ControlLaw<N> for Slotin
         let qr_dd = x.desired.qdd - self.lambda * ed;
         let s = ed + self.lambda * e;
         let y = self.model.regressor(&x.q, &x.qd, &qr_d, &qr_dd);
+        // Y is zero outside its top-left n x p block and s past n, so both products run over
+        // the p columns in use only; over all N rows (fixed length, no bounds checks), whose
+        // padded terms add exact zeros. Summed in nalgebra's order: bit-identical to
+        // Y^T s and Y theta^ over the whole matrix.
+        let p = self.p;
+        let cols = y.as_slice(); // column-major: column k is cols[k N..(k + 1) N]
+        let mut yts = SVector::<f64, P>::zeros();
+        for (k, col) in cols.chunks_exact(N).take(p).enumerate() {
+            yts[k] = col.iter().zip(s.iter()).fold(0.0, |acc, (y, s)| acc + y * s);
+        }
         // Explicit Euler over the real elapsed time, using this sample's information first.
-        self.adapt.step(&mut self.theta_hat, &(y.transpose() * s), s.norm(), dt);
-        let tau = y * self.theta_hat - self.kd * s;
+        self.adapt.step_active(&mut self.theta_hat, &yts, s.norm(), dt, p);
+        let mut y_theta = VecN::<N>::zeros();
+        for (col, t) in cols.chunks_exact(N).take(p).zip(self.theta_hat.iter()) {
+            for (acc, y) in y_theta.iter_mut().zip(col) {
+                *acc += y * t;
+            }
+        }
+        let tau = y_theta - self.kd * s;
         LawOutput { tau, s }
     }
     fn estimates(&self) -> &[f64] {
