@@ -138,9 +138,13 @@ impl BodyRegressor {
         let b = a.lin + ww.cross(&v.lin);
         let al = a.ang - wv.cross(ww) * 0.5;
         let d = wv.dot(ww);
-        let p = [0, 1, 2].map(|k| (ww * wv[k] + wv * ww[k]) * 0.5);
+        // Arrays written out rather than `[0, 1, 2].map(..)`, which the compiler left as calls
+        // in the hot loop (same arithmetic).
+        let pk = |k: usize| (ww * wv[k] + wv * ww[k]) * 0.5;
+        let p = [pk(0), pk(1), pk(2)];
         let e = [Vector3::x(), Vector3::y(), Vector3::z()];
-        let h = [0, 1, 2].map(|k| Force::new(e[k].cross(&b), al.cross(&e[k]) + p[k] - e[k] * d));
+        let hk = |k: usize| Force::new(e[k].cross(&b), al.cross(&e[k]) + p[k] - e[k] * d);
+        let h = [hk(0), hk(1), hk(2)];
         let diag = |k: usize| e[k] * al[k] + p[k].cross(&e[k]);
         let off = |k: usize, l: usize| e[k] * al[l] + e[l] * al[k] + p[l].cross(&e[k]) + p[k].cross(&e[l]);
         let i = [diag(0), off(0, 1), diag(1), off(0, 2), off(1, 2), diag(2)];
@@ -150,9 +154,20 @@ impl BodyRegressor {
     /// S_jᵀ F for a joint axis s expressed in this body's frame: row j's ten entries.
     #[inline]
     fn project(&self, s: &Motion) -> [f64; BODY_PARAMS] {
-        let h = self.h.map(|f| s.dot(&f));
-        let i = self.i.map(|f| s.ang.dot(&f));
-        [s.lin.dot(&self.m), h[0], h[1], h[2], i[0], i[1], i[2], i[3], i[4], i[5]]
+        let (h, i) = (&self.h, &self.i);
+        let w = &s.ang;
+        [
+            s.lin.dot(&self.m),
+            s.dot(&h[0]),
+            s.dot(&h[1]),
+            s.dot(&h[2]),
+            w.dot(&i[0]),
+            w.dot(&i[1]),
+            w.dot(&i[2]),
+            w.dot(&i[3]),
+            w.dot(&i[4]),
+            w.dot(&i[5]),
+        ]
     }
 }
 
