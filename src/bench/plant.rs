@@ -326,6 +326,9 @@ fn urdf_twin(s: &Scenario, urdf: &Path) -> Result<Scenario, String> {
         file: urdf.to_path_buf(),
         arm,
         friction,
+        allow_triangle_violation: false,
+        parameters: scenario::ParameterSet::Full,
+        theta_is_base: false,
     }));
     let truth = t.arm.reference_theta();
     let p = truth.len();
