@@ -64,11 +64,7 @@ pub fn main() -> ExitCode {
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
     init_logging("plant-sim-node");
-    let loaded = match (&args.plant, &args.config) {
-        (Some(p), _) => scenario::load_plant(p),
-        (None, Some(c)) => scenario::load_plant_of_scenario(c),
-        (None, None) => unreachable!("clap requires --config or --plant"),
-    };
+    let loaded = scenario::load_plant_given(args.plant.as_deref(), args.config.as_deref());
     let plant = match loaded {
         Ok(p) => p,
         Err(e) => {

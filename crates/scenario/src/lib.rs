@@ -22,7 +22,7 @@ pub use table::Row as TableRow;
 
 pub use arm::{ArmSpec, ParameterSet, UrdfSpec};
 pub use error::ConfigError;
-pub use plant::{load_plant, load_plant_of_scenario, parse_plant, PlantDescription, PLANT_SUFFIX};
+pub use plant::{load_plant, load_plant_given, load_plant_of_scenario, parse_plant, PlantDescription, PLANT_SUFFIX};
 
 use arm_core::law::{LawId, OnSaturation};
 use error::Source;

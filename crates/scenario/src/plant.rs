@@ -120,6 +120,22 @@ pub fn parse_plant(path: &Path, text: &str) -> Result<PlantDescription, ConfigEr
     })
 }
 
+/// The plant of a process started with `--plant DESCRIPTION` or `--config SCENARIO` (exactly one
+/// given; the argument parser enforces it): every plant-side executable reads its plant so.
+pub fn load_plant_given(plant: Option<&Path>, scenario: Option<&Path>) -> Result<PlantDescription, ConfigError> {
+    match (plant, scenario) {
+        (Some(p), _) => load_plant(p),
+        (None, Some(c)) => load_plant_of_scenario(c),
+        (None, None) => Err(ConfigError {
+            file: Default::default(),
+            line: 0,
+            column: 0,
+            key: String::new(),
+            reason: "give --plant DESCRIPTION or --config SCENARIO".into(),
+        }),
+    }
+}
+
 /// The plant's part of a scenario file, as a plant reads it: its `[arm]`, `[plant]`,
 /// `[conditions]` and `[run]`, or the description file `[plant] description` names. The
 /// controller's tables are skipped unparsed.
