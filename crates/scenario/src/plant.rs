@@ -158,9 +158,10 @@ pub fn load_plant_of_scenario(path: &Path) -> Result<PlantDescription, ConfigErr
 }
 
 /// Keys of a scenario that have no place in a plant description, and what they are.
-const SCENARIO_ONLY: [(&str, &str); 6] = [
+const SCENARIO_ONLY: [(&str, &str); 7] = [
     ("controller", "the control law and its gains"),
     ("trajectory", "the desired motion"),
+    ("poses", "the named poses of the desired motion"),
     ("safety", "the controller's protections"),
     ("realtime", "the controller's scheduling"),
     ("run.duration_s", "the run's length"),

@@ -75,6 +75,8 @@ pub struct RawScenarioPlant {
     pub realtime: Option<serde::de::IgnoredAny>,
     #[allow(dead_code)]
     pub safety: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    pub poses: Option<serde::de::IgnoredAny>,
 }
 
 /// The controller's protections.

@@ -435,3 +435,15 @@ q = [0.0, -1.0, 1.0, 0.0, 0.0, 0.0]
     // The same arm with its own inertias loads, without a sweep (every body strictly positive).
     crate::parse(&file, &text.replace("theta = { \"forearm_link.m\" = -2.0 }\n", "")).unwrap();
 }
+
+#[test]
+fn every_shipped_scenario_gives_its_plant_part() {
+    // The plant processes read a scenario's plant part only, skipping the controller's tables:
+    // a table the scenario gains ([poses], ...) must be skipped there too.
+    let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    for path in crate::files::shipped(&config).unwrap() {
+        let s = crate::load(&path).unwrap();
+        let p = crate::load_plant_of_scenario(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(p.plant, s.plant, "{}", path.display());
+    }
+}
