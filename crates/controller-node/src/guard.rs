@@ -125,6 +125,8 @@ pub struct Guard<const N: usize> {
     pub supervisor: Supervisor,
     action: SafeAction<N>,
     out: OutputLimits<N>,
+    /// The safe action adds g^(q) (`safety.safe_action = "gravity_damping"`).
+    gravity_compensation: bool,
     estimates: EstimateGuard,
     stale_periods: u32,
     stale_run: u32,
@@ -314,6 +316,7 @@ impl<const N: usize> Guard<N> {
                 .as_ref()
                 .map_or(SafeAction::Zero, |d| SafeAction::Damping(v(d, 0.0))),
             out: OutputLimits::new(v(&tau_max, inf), v(&s.tau_rate_max, inf)),
+            gravity_compensation: s.gravity_compensation,
             estimates: s.estimate_guard(),
             stale_periods: s.stale_periods,
             stale_run: 0,
@@ -485,7 +488,9 @@ impl<const N: usize> Guard<N> {
     }
 
     /// The command of this tick: the law's output if it is sound, else the safe action on
-    /// `qd`; then the output limits. Returns (tau, clipped, safe).
+    /// `qd` (plus `gravity()`, g^(q) of the controller's model, when the scenario's safe action
+    /// compensates gravity; evaluated only then); then the output limits. Returns
+    /// (tau, clipped, safe).
     #[inline]
     pub fn command(
         &mut self,
@@ -494,6 +499,7 @@ impl<const N: usize> Guard<N> {
         qd: &VecN<N>,
         dt: f64,
         now: u64,
+        gravity: impl FnOnce() -> VecN<N>,
     ) -> (VecN<N>, bool, bool) {
         if let Some(out) = law {
             if !out.tau.iter().all(|x| x.is_finite()) {
@@ -510,7 +516,7 @@ impl<const N: usize> Guard<N> {
                 self.report.safe_ticks += 1;
                 // A velocity that is not finite (a rejected state) damps nothing.
                 let qd = qd.map(|x| if x.is_finite() { x } else { 0.0 });
-                (self.action.torque(&qd), true)
+                (self.safe_torque(&qd, gravity), true)
             }
         };
         let (tau, clipped) = self.out.apply(&tau, dt);
@@ -519,10 +525,26 @@ impl<const N: usize> Guard<N> {
 
     /// The safe action on `qd` within the torque limit, outside the tick (the last command of a
     /// run): no fault, no counters.
-    pub fn safe_command(&self, qd: &VecN<N>) -> VecN<N> {
+    pub fn safe_command(&self, qd: &VecN<N>, gravity: impl FnOnce() -> VecN<N>) -> VecN<N> {
         let qd = qd.map(|x| if x.is_finite() { x } else { 0.0 });
-        let tau = self.action.torque(&qd);
+        let tau = self.safe_torque(&qd, gravity);
         VecN::<N>::from_fn(|j, _| tau[j].clamp(-self.out.tau_max[j], self.out.tau_max[j]))
+    }
+
+    /// The safe action on a finite `qd`: -K q' or 0, plus g^(q) when it compensates gravity. A
+    /// non-finite g^ (a model gone bad) is left out rather than sent.
+    #[inline]
+    fn safe_torque(&self, qd: &VecN<N>, gravity: impl FnOnce() -> VecN<N>) -> VecN<N> {
+        let tau = self.action.torque(qd);
+        if !self.gravity_compensation {
+            return tau;
+        }
+        let g = gravity();
+        if g.iter().all(|x| x.is_finite()) {
+            tau + g
+        } else {
+            tau
+        }
     }
 
     /// Close the logger and fill in the report.
@@ -572,6 +594,7 @@ mod tests {
 
     fn spec(tau_max: f64) -> SafetySpec {
         SafetySpec {
+            gravity_compensation: false,
             stale_periods: 5,
             damping: Some(vec![10.0, 10.0]),
             resume_after: Some(3),
@@ -609,6 +632,32 @@ mod tests {
     }
 
     #[test]
+    fn a_gravity_compensating_safe_action_holds_the_arm_within_the_limits() {
+        // In the safe state: tau = g^(q) - K q' (clipped), so an arm under gravity is held.
+        let mut s = spec(50.0);
+        s.gravity_compensation = true;
+        let mut g = Guard::<2>::new(&s, &info([50.0, 50.0]), false).unwrap();
+        let qd = VecN::<2>::new(0.5, -0.2);
+        let (tau, _, safe) = g.command(None, &[], &qd, 1e-3, 0, || VecN::<2>::new(30.0, 49.0));
+        assert!(safe);
+        assert_eq!(
+            tau,
+            VecN::<2>::new(30.0 - 5.0, 50.0),
+            "g - K q' = (25, 51), clipped at 50 N m"
+        );
+        assert_eq!(
+            g.safe_command(&qd, || VecN::<2>::new(30.0, 45.0)),
+            VecN::<2>::new(25.0, 47.0)
+        );
+        // A non-finite g^ is left out, never sent; without compensation g^ is not even asked.
+        let (tau, _, _) = g.command(None, &[], &qd, 1e-3, 0, || VecN::<2>::new(f64::NAN, 1.0));
+        assert_eq!(tau, VecN::<2>::new(-5.0, 2.0));
+        let mut plain = Guard::<2>::new(&spec(50.0), &info([50.0, 50.0]), false).unwrap();
+        let (tau, _, _) = plain.command(None, &[], &qd, 1e-3, 0, || panic!("gravity asked for"));
+        assert_eq!(tau, VecN::<2>::new(-5.0, 2.0));
+    }
+
+    #[test]
     fn the_torque_limit_is_the_tighter_of_scenario_and_plant_and_one_is_required() {
         let g = Guard::<2>::new(&spec(100.0), &info([50.0, f64::INFINITY]), false).unwrap();
         assert_eq!(g.report.tau_max_nm, vec![50.0, 100.0]);
@@ -622,10 +671,10 @@ mod tests {
             tau: VecN::<2>::new(2e200, -5.7e7),
             s: VecN::<2>::zeros(),
         };
-        let (tau, clipped, safe) = g.command(Some(&out), &[], &VecN::<2>::zeros(), 1e-3, 0);
+        let (tau, clipped, safe) = g.command(Some(&out), &[], &VecN::<2>::zeros(), 1e-3, 0, VecN::zeros);
         assert_eq!((tau, clipped, safe), (VecN::<2>::new(50.0, -100.0), true, false));
         g.supervisor.fault(SafeReason::Stale);
-        let (tau, _, safe) = g.command(None, &[], &VecN::<2>::new(-1e9, f64::NAN), 1e-3, 0);
+        let (tau, _, safe) = g.command(None, &[], &VecN::<2>::new(-1e9, f64::NAN), 1e-3, 0, VecN::zeros);
         assert_eq!((tau, safe), (VecN::<2>::new(50.0, 0.0), true));
     }
 

@@ -7,7 +7,7 @@ use crate::timing::LoopStats;
 use crate::Args;
 use anyhow::{bail, Result};
 use arm_core::law::{ControlLaw, LawInput, LawOutput};
-use arm_core::model::{pad, ArmModel, MAX_DOF};
+use arm_core::model::{pad, Arm, ArmModel, MAX_DOF};
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
@@ -54,6 +54,7 @@ impl Runner<'_> {
         let n = model.dof();
         let model_names: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
         let fixed_theta = model.theta_vec();
+        let gravity = model.clone();
         let law = s.build_law(model);
         let adaptive = !law.estimates().is_empty();
         // What the estimates are: model parameters (comparable with the plant's truth), or the
@@ -144,8 +145,9 @@ impl Runner<'_> {
         );
 
         let status_every = ((s.rate_hz / s.status_rate_hz).round() as u64).max(1);
-        let mut ctl = Controller::<N> {
+        let mut ctl = Controller {
             law,
+            gravity,
             dof: n,
             traj: s.build_trajectory::<N>(),
             io,
@@ -306,8 +308,11 @@ impl End {
     }
 }
 
-struct Controller<const N: usize> {
+struct Controller {
     law: Box<dyn ControlLaw<N>>,
+    /// The controller's model at its scenario parameters (fixed, or the initial estimates):
+    /// g^(q) for a safe action that compensates gravity.
+    gravity: Arm,
     /// The arm's joints, <= N (the rest of every vector is padding).
     dof: usize,
     traj: Trajectory<N>,
@@ -362,7 +367,7 @@ fn trace_bits(safe: bool, stale: bool, clipped: bool, state_flags: u32, rejected
     .fold(0, |acc, (on, bit)| if *on { acc | bit } else { acc })
 }
 
-impl<const N: usize> Controller<N> {
+impl Controller {
     /// One control step at trajectory time `t`: the law on `used` (the newest valid state),
     /// the command paired with `answer` (the newest state received, which a rejected state
     /// makes differ from `used`: it is answered with the safe action, so the plant applies it).
@@ -397,12 +402,14 @@ impl<const N: usize> Controller<N> {
             desired: self.traj.eval(t),
         };
         let law_out = allowed.then(|| self.law.compute(&input, dt));
+        let gravity = &self.gravity;
         let (tau, clipped, safe) = self.guard.command(
             law_out.as_ref(),
             self.law.estimates(),
             &pad::<N>(&answer.qd[..self.dof]),
             self.period_ns as f64 * 1e-9,
             wake_ns,
+            || gravity.gravity(&input.q),
         );
         if let Some(o) = &law_out {
             // Saturation-aware adaptation: the law learns what went out (see ControlLaw::saturated).
@@ -488,7 +495,11 @@ impl<const N: usize> Controller<N> {
         let (Some(answer), false) = (self.answered, self.lockstep) else {
             return Ok(());
         };
-        let tau = self.guard.safe_command(&pad::<N>(&answer.qd[..self.dof]));
+        let q = pad::<N>(&answer.q[..self.dof]);
+        let gravity = &self.gravity;
+        let tau = self
+            .guard
+            .safe_command(&pad::<N>(&answer.qd[..self.dof]), || gravity.gravity(&q));
         self.io.command.send_and_notify(TorqueCommand {
             seq: self.seq,
             stamp_ns: now_ns(),
@@ -960,7 +971,8 @@ mod alloc_tests {
                 plant_timing: ep.subscriber(names::PLANT_TIMING).unwrap(),
                 plant_info: ep.subscriber(names::PLANT_INFO).unwrap(),
             };
-            let mut ctl = Controller::<N> {
+            let mut ctl = Controller {
+                gravity: model.clone(),
                 law: self.s.build_law(model),
                 dof: n,
                 traj: self.s.build_trajectory::<N>(),

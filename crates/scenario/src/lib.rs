@@ -76,6 +76,10 @@ pub struct SafetySpec {
     pub stale_periods: u32,
     /// Per-joint damping of the safe action; `None` = zero torque.
     pub damping: Option<Vec<f64>>,
+    /// The safe action adds the controller model's gravity torque g^(q) (`safe_action =
+    /// "gravity_damping"`, the default for a URDF arm): a real arm under gravity is held, not
+    /// let fall, while the law is off.
+    pub gravity_compensation: bool,
     /// `None` = never resume.
     pub resume_after: Option<u32>,
     pub q_min: Vec<f64>,
@@ -731,7 +735,7 @@ impl Validator<'_> {
         let poses = self.poses(raw.poses, &arm)?;
         let realtime = self.realtime(raw.realtime)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
-        let mut safety = self.safety(raw.safety, n, &arm.limits())?;
+        let mut safety = self.safety(raw.safety, n, &arm.limits(), matches!(arm, ArmSpec::Urdf(_)))?;
         adaptive::guard_defaults(&mut safety, norm_given, &carm, &controller, &plant.torque_limit);
         // After the safety limits: a move to a pose is checked against them.
         let trajectory = self.trajectory(raw.trajectory, &arm, &poses, &safety)?;
@@ -1727,7 +1731,8 @@ impl Validator<'_> {
         Ok((at, theta))
     }
 
-    fn safety(&self, r: raw::RawSafety, n: usize, limits: &[rbd::Limits]) -> R<SafetySpec> {
+    /// `urdf`: the arm is a URDF arm (a real arm: its safe action compensates gravity by default).
+    fn safety(&self, r: raw::RawSafety, n: usize, limits: &[rbd::Limits], urdf: bool) -> R<SafetySpec> {
         let count = |v: Option<Spanned<i64>>, key: &str, default: u32| -> R<u32> {
             match v {
                 None => Ok(default),
@@ -1740,8 +1745,13 @@ impl Validator<'_> {
             }
         };
         let stale_periods = count(r.stale_periods, "safety.stale_periods", 5)?;
-        let damping = match r.safe_action.as_ref().map(|a| (a.get_ref().as_str(), a.span())) {
-            None | Some(("damping", _)) => match r.damping {
+        let action = r.safe_action.as_ref().map(|a| (a.get_ref().as_str(), a.span()));
+        let gravity_compensation = match action {
+            None => urdf,
+            Some((a, _)) => a == "gravity_damping",
+        };
+        let damping = match action {
+            None | Some(("damping" | "gravity_damping", _)) => match r.damping {
                 Some(g) => Some(self.gain(g, "safety.damping", n, "joint", false)?),
                 None => Some(vec![2.0; n]),
             },
@@ -1750,7 +1760,7 @@ impl Validator<'_> {
                     return self.err(
                         Some(g.span()),
                         "safety.damping",
-                        "is only used with safe_action = \"damping\"",
+                        "is only used with safe_action = \"damping\" or \"gravity_damping\"",
                     );
                 }
                 None
@@ -1759,7 +1769,7 @@ impl Validator<'_> {
                 return self.err(
                     Some(sp),
                     "safety.safe_action",
-                    format!("expected \"damping\" or \"zero\", got {other:?}"),
+                    format!("expected \"gravity_damping\", \"damping\" or \"zero\", got {other:?}"),
                 )
             }
         };
@@ -1815,6 +1825,7 @@ impl Validator<'_> {
         Ok(SafetySpec {
             stale_periods,
             damping,
+            gravity_compensation,
             resume_after,
             q_min,
             q_max,

@@ -85,7 +85,8 @@ pub struct RawScenarioPlant {
 pub struct RawSafety {
     /// Periods without a fresh state before the safe state.
     pub stale_periods: Option<Spanned<i64>>,
-    /// "damping" (tau = -K q') or "zero".
+    /// "gravity_damping" (tau = g^(q) - K q'; the default for a URDF arm), "damping"
+    /// (tau = -K q'; the default for the hand-written arms) or "zero".
     pub safe_action: Option<Spanned<String>>,
     pub damping: Option<Spanned<Gain>>,
     /// "auto" (after `resume_after` good samples) or "never".
