@@ -622,10 +622,17 @@ fn armctl_writes_the_summary_of_a_controller_killed_in_real_time_and_fails() {
     let s = read_summary(&out);
     assert_eq!(s["ended_by"], "controller killed by signal 9", "{s}");
     assert!(s["recovered"].as_str().is_some(), "{s}");
-    let (_, rows) = complete_rows(&out.join("trace.csv"));
+    let (header, rows) = complete_rows(&out.join("trace.csv"));
     assert_eq!(s["ticks"].as_u64(), Some(rows.len() as u64));
     assert!(rows.len() >= 1000, "{} rows", rows.len());
-    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0), "{s}");
+    // The recovered final estimates are the last complete row's.
+    let last = rows.last().unwrap();
+    let theta: Vec<f64> = (0..header.len())
+        .filter(|&i| header[i].starts_with("theta_"))
+        .map(|i| last[i])
+        .collect();
+    assert_eq!(nums(&s["estimates"]["final"]), theta, "{s}");
+    assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
     // The printed summary is the one rendered from it, and `armctl report` reads it too.
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("ended by controller killed by signal 9"), "{stdout}");

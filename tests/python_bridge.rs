@@ -332,7 +332,10 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
         "tail max |q~| {tp} rad, max {max_err} rad; stale {stale}/{ticks}, stalls {}, bridge {b}",
         s["stalls"]
     );
-    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
+    assert!(
+        estimates_moved(&out.join("ctl").join("trace.csv")),
+        "estimates never moved"
+    );
     eprintln!(
         "python bridge, real time: tail max |q~| {tp:.2e} rad, stale {stale}/{ticks}, controller state_age p50 {} us p99 {} us, bridge sensor-to-actuation p50 {} ns p99 {} ns",
         s["timing"]["state_age_us"]["p50"],

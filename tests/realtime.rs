@@ -26,8 +26,7 @@ fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
     }
     assert!(s["missed_ticks"].as_u64().is_some());
     // Torques answered states: the arm moved and the estimates changed.
-    let fin = nums(&s["estimates"]["final"]);
-    assert!(fin.iter().any(|x| *x != 0.0), "estimates never moved: {fin:?}");
+    assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
     assert!(s["preflight"]["policy"].as_str().is_some());
     let lines = std::fs::read_to_string(out.join("trace.csv")).unwrap().lines().count() as u64;
     assert_eq!(lines, ticks + 1 - s["trace_records_dropped"].as_u64().unwrap());
@@ -76,7 +75,7 @@ fn plant_clocked_loop_ticks_once_per_state_published() {
         ticks as f64 >= 0.8 * published as f64,
         "{ticks} ticks on {published} states: the plant did not pace the loop"
     );
-    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
+    assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
 }
 
 /// Ctrl-C (SIGINT) to armctl stops every process cleanly: the controller still writes its

@@ -146,7 +146,7 @@ fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
         s["stale_ticks"], s["timing"]["plant_sensor_to_actuation_us"]
     );
     assert!(tail.iter().all(|e| *e < 0.05), "tail max |q~| = {tail:?} rad");
-    assert!(nums(&s["estimates"]["final"]).iter().any(|x| *x != 0.0));
+    assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
     // The bridge's PlantTiming reached the controller: its handshake and report work.
     assert_plant_timing_reached(&s);
 

@@ -299,3 +299,13 @@ pub fn complete_rows(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
         .collect();
     (header, rows)
 }
+
+/// Whether the adaptive estimates changed during the run: some `theta_*` column of the trace
+/// leaves its first row's value. (The final estimate alone can sit back on its start, e.g. a
+/// mass projected onto its lower bound 0 after an overshoot on a loaded machine.)
+pub fn estimates_moved(trace: &Path) -> bool {
+    let (header, rows) = complete_rows(trace);
+    let cols: Vec<usize> = (0..header.len()).filter(|&i| header[i].starts_with("theta_")).collect();
+    assert!(!cols.is_empty(), "{}: no theta_ column in {header:?}", trace.display());
+    rows.iter().any(|r| cols.iter().any(|&c| r[c] != rows[0][c]))
+}

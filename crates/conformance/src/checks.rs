@@ -443,9 +443,15 @@ pub fn plant_timing(r: &Record) -> Check {
         })
         .count();
     let gap = r.timing.windows(2).map(|w| w[1].0 - w[0].0).max().unwrap_or(0);
-    let (t0, first) = r.timing[0];
+    let (_, first) = r.timing[0];
     let (t1, last) = *r.timing.last().unwrap();
-    let seen = r.states_between(t0, t1).count() as u64;
+    // The states the plant stamped between its two reports (its own clock, so the window is
+    // the counters' own: a delivery delay or a stall of this probe moves no state across it).
+    let seen = r
+        .states
+        .iter()
+        .filter(|s| s.stamp_ns > first.stamp_ns && s.stamp_ns <= last.stamp_ns)
+        .count() as u64;
     let silent_at_end = r.states.last().map_or(0, |s| s.recv_ns.saturating_sub(t1));
     let counted = last.states.saturating_sub(first.states);
     check(
