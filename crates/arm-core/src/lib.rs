@@ -10,6 +10,7 @@ pub mod rng;
 pub mod safety;
 pub mod sim;
 pub mod stats;
+pub mod task;
 pub mod trajectory;
 
 pub use model::{MatN, VecN};

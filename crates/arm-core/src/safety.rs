@@ -232,6 +232,10 @@ pub enum SafeReason {
     /// The plant's announcement (PlantInfo) changed from the one accepted at start: it is no
     /// longer the arm of the scenario. Latched until the accepted announcement returns.
     PlantChanged = 5,
+    /// The law's task map does not hold at this state (a task-space law near a type-1 or
+    /// type-2 singularity, or a closed chain that does not assemble). Latched: the trajectory
+    /// led the arm there.
+    Singularity = 6,
 }
 
 impl SafeReason {
@@ -243,6 +247,7 @@ impl SafeReason {
             SafeReason::Estimates,
             SafeReason::NonFiniteTorque,
             SafeReason::PlantChanged,
+            SafeReason::Singularity,
         ]
         .into_iter()
         .find(|r| *r as u32 == v)
@@ -255,6 +260,7 @@ impl SafeReason {
             SafeReason::Estimates => "estimates out of bounds",
             SafeReason::NonFiniteTorque => "non-finite torque",
             SafeReason::PlantChanged => "plant changed its announcement",
+            SafeReason::Singularity => "near a singularity",
         }
     }
 }
@@ -307,7 +313,7 @@ impl Supervisor {
     pub fn fault(&mut self, reason: SafeReason) -> Option<Transition> {
         self.good = 0;
         let rank = |r: SafeReason| match r {
-            SafeReason::Estimates | SafeReason::NonFiniteTorque => 2,
+            SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity => 2,
             SafeReason::PlantChanged => 1,
             _ => 0,
         };
@@ -343,7 +349,7 @@ impl Supervisor {
         if self.held {
             return None;
         }
-        if matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque) {
+        if matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity) {
             return None;
         }
         match self.resume {
@@ -478,6 +484,7 @@ mod tests {
             SafeReason::Estimates,
             SafeReason::NonFiniteTorque,
             SafeReason::PlantChanged,
+            SafeReason::Singularity,
         ] {
             assert_eq!(SafeReason::from_wire(r as u32), Some(r));
         }

@@ -40,6 +40,8 @@ pub enum What {
     PlantChanged,
     PlantInvalid(InfoDefect),
     PlantRestored,
+    /// The law's own fault (why it entered the safe state with [`SafeReason::Singularity`]).
+    LawFault(arm_core::law::LawFault),
 }
 
 impl What {
@@ -53,6 +55,7 @@ impl What {
             What::PlantChanged => (4, 0, (0, 0, 0)),
             What::PlantInvalid(_) => (5, 0, (0, 0, 0)),
             What::PlantRestored => (6, 0, (0, 0, 0)),
+            What::LawFault(_) => (7, 0, (0, 0, 0)),
         }
     }
 }
@@ -158,6 +161,10 @@ fn describe(w: &What) -> (&'static str, String) {
         What::PlantChanged => ("plant_changed", String::new()),
         What::PlantInvalid(d) => ("plant_invalid", d.to_string()),
         What::PlantRestored => ("plant_restored", String::new()),
+        What::LawFault(f) => (
+            "law_fault",
+            format!("{}: measure {:.3e} below its threshold {:.3e}", f.reason, f.measure, f.threshold),
+        ),
     }
 }
 
@@ -167,6 +174,7 @@ fn log_line(w: &What, detail: &str, repeated: Option<(u64, f64)>) {
     });
     match *w {
         What::Safe(_) => tracing::error!("entering the safe state: {detail}{rep}"),
+        What::LawFault(_) => tracing::error!("the law cannot run here: {detail}{rep}"),
         What::Resumed => tracing::warn!("leaving the safe state: fresh valid states again{rep}"),
         What::Rejected { .. } => tracing::error!("rejected joint state {detail}{rep}"),
         What::PlantRestarted { .. } => {
@@ -495,13 +503,20 @@ impl<const N: usize> Guard<N> {
     pub fn command(
         &mut self,
         law: Option<&LawOutput<N>>,
+        fault: Option<arm_core::law::LawFault>,
         estimates: &[f64],
         qd: &VecN<N>,
         dt: f64,
         now: u64,
         gravity: impl FnOnce() -> VecN<N>,
     ) -> (VecN<N>, bool, bool) {
-        if let Some(out) = law {
+        if let (Some(_), Some(f)) = (law, fault) {
+            let t = self.supervisor.fault(SafeReason::Singularity);
+            if t.is_some() {
+                self.event(now, What::LawFault(f));
+            }
+            self.transition(t, now);
+        } else if let Some(out) = law {
             if !out.tau.iter().all(|x| x.is_finite()) {
                 let t = self.supervisor.fault(SafeReason::NonFiniteTorque);
                 self.transition(t, now);
@@ -569,7 +584,10 @@ impl<const N: usize> Guard<N> {
                 .map_or(0.0, |t| now_ns().saturating_sub(t) as f64 * 1e-9);
             r.final_safe_latched = self.supervisor.held()
                 || self.supervisor.resume == Resume::Never
-                || matches!(reason, SafeReason::Estimates | SafeReason::NonFiniteTorque);
+                || matches!(
+                    reason,
+                    SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity
+                );
         }
         let logger = self.logger.take();
         drop(self);
@@ -580,12 +598,13 @@ impl<const N: usize> Guard<N> {
     }
 }
 
-const ALL_REASONS: [SafeReason; 5] = [
+const ALL_REASONS: [SafeReason; 6] = [
     SafeReason::Stale,
     SafeReason::BadState,
     SafeReason::Estimates,
     SafeReason::NonFiniteTorque,
     SafeReason::PlantChanged,
+    SafeReason::Singularity,
 ];
 
 #[cfg(test)]
@@ -638,7 +657,7 @@ mod tests {
         s.gravity_compensation = true;
         let mut g = Guard::<2>::new(&s, &info([50.0, 50.0]), false).unwrap();
         let qd = VecN::<2>::new(0.5, -0.2);
-        let (tau, _, safe) = g.command(None, &[], &qd, 1e-3, 0, || VecN::<2>::new(30.0, 49.0));
+        let (tau, _, safe) = g.command(None, None, &[], &qd, 1e-3, 0, || VecN::<2>::new(30.0, 49.0));
         assert!(safe);
         assert_eq!(
             tau,
@@ -650,10 +669,10 @@ mod tests {
             VecN::<2>::new(25.0, 47.0)
         );
         // A non-finite g^ is left out, never sent; without compensation g^ is not even asked.
-        let (tau, _, _) = g.command(None, &[], &qd, 1e-3, 0, || VecN::<2>::new(f64::NAN, 1.0));
+        let (tau, _, _) = g.command(None, None, &[], &qd, 1e-3, 0, || VecN::<2>::new(f64::NAN, 1.0));
         assert_eq!(tau, VecN::<2>::new(-5.0, 2.0));
         let mut plain = Guard::<2>::new(&spec(50.0), &info([50.0, 50.0]), false).unwrap();
-        let (tau, _, _) = plain.command(None, &[], &qd, 1e-3, 0, || panic!("gravity asked for"));
+        let (tau, _, _) = plain.command(None, None, &[], &qd, 1e-3, 0, || panic!("gravity asked for"));
         assert_eq!(tau, VecN::<2>::new(-5.0, 2.0));
     }
 
@@ -671,10 +690,10 @@ mod tests {
             tau: VecN::<2>::new(2e200, -5.7e7),
             s: VecN::<2>::zeros(),
         };
-        let (tau, clipped, safe) = g.command(Some(&out), &[], &VecN::<2>::zeros(), 1e-3, 0, VecN::zeros);
+        let (tau, clipped, safe) = g.command(Some(&out), None, &[], &VecN::<2>::zeros(), 1e-3, 0, VecN::zeros);
         assert_eq!((tau, clipped, safe), (VecN::<2>::new(50.0, -100.0), true, false));
         g.supervisor.fault(SafeReason::Stale);
-        let (tau, _, safe) = g.command(None, &[], &VecN::<2>::new(-1e9, f64::NAN), 1e-3, 0, VecN::zeros);
+        let (tau, _, safe) = g.command(None, None, &[], &VecN::<2>::new(-1e9, f64::NAN), 1e-3, 0, VecN::zeros);
         assert_eq!((tau, safe), (VecN::<2>::new(50.0, 0.0), true));
     }
 

@@ -403,8 +403,10 @@ impl Controller {
         };
         let law_out = allowed.then(|| self.law.compute(&input, dt));
         let gravity = &self.gravity;
+        let fault = if law_out.is_some() { self.law.fault() } else { None };
         let (tau, clipped, safe) = self.guard.command(
             law_out.as_ref(),
+            fault,
             self.law.estimates(),
             &pad::<N>(&answer.qd[..self.dof]),
             self.period_ns as f64 * 1e-9,

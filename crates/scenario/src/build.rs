@@ -176,6 +176,7 @@ impl Scenario {
                 },
                 c.scalar(EPS),
             )),
+            id => unreachable!("{} is a task-space law (built by build_task_law)", id.name()),
         }
     }
 

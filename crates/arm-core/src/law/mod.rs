@@ -60,10 +60,20 @@ pub enum LawId {
     RobustInverseDynamics = 12,
     NeuralNetwork = 13,
     RobustSaturation = 14,
+    TaskPd = 15,
+    TaskPdGravity = 16,
+    TaskIdcPid = 17,
+    TaskApproxIdcRobust = 18,
+    TaskApproxIdcHinf = 19,
+    TaskAdaptiveIdc = 20,
+    TaskPassivity = 21,
+    TaskRobustPassivity = 22,
+    TaskAdaptivePassivity = 23,
+    CartesianImpedance = 24,
 }
 
 impl LawId {
-    pub const ALL: [LawId; 14] = [
+    pub const ALL: [LawId; 24] = [
         LawId::PdGravity,
         LawId::ComputedTorque,
         LawId::SlotineLi,
@@ -78,7 +88,22 @@ impl LawId {
         LawId::RobustInverseDynamics,
         LawId::NeuralNetwork,
         LawId::RobustSaturation,
+        LawId::TaskPd,
+        LawId::TaskPdGravity,
+        LawId::TaskIdcPid,
+        LawId::TaskApproxIdcRobust,
+        LawId::TaskApproxIdcHinf,
+        LawId::TaskAdaptiveIdc,
+        LawId::TaskPassivity,
+        LawId::TaskRobustPassivity,
+        LawId::TaskAdaptivePassivity,
+        LawId::CartesianImpedance,
     ];
+
+    /// Whether the law works in task space (a [`crate::task::TaskLaw`]).
+    pub fn is_task_space(self) -> bool {
+        self as u32 >= LawId::TaskPd as u32
+    }
 
     /// The name used in scenario files and reports.
     pub fn name(self) -> &'static str {
@@ -97,6 +122,16 @@ impl LawId {
             LawId::RobustInverseDynamics => "robust_inverse_dynamics",
             LawId::NeuralNetwork => "neural_network",
             LawId::RobustSaturation => "robust_saturation",
+            LawId::TaskPd => "task_pd",
+            LawId::TaskPdGravity => "task_pd_gravity",
+            LawId::TaskIdcPid => "task_idc_pid",
+            LawId::TaskApproxIdcRobust => "task_approx_idc_robust",
+            LawId::TaskApproxIdcHinf => "task_approx_idc_hinf",
+            LawId::TaskAdaptiveIdc => "task_adaptive_idc",
+            LawId::TaskPassivity => "task_passivity",
+            LawId::TaskRobustPassivity => "task_robust_passivity",
+            LawId::TaskAdaptivePassivity => "task_adaptive_passivity",
+            LawId::CartesianImpedance => "cartesian_impedance",
         }
     }
     pub fn from_u32(v: u32) -> Option<LawId> {
@@ -160,6 +195,19 @@ pub trait ControlLaw<const N: usize>: Send {
     /// undo this tick's update on either (see [`SaturationGate`]); the default does nothing.
     /// Allocation-free.
     fn saturated(&mut self, _asked: &VecN<N>, _applied: &VecN<N>, _plant_saturated: bool) {}
+    /// A fault of the law's own at the last `compute` (a task-space law near a singularity):
+    /// its torque must not be sent; the guard enters the safe state with this reason.
+    fn fault(&self) -> Option<LawFault> {
+        None
+    }
+}
+
+/// Why a law's last output is unusable, with the measure that tripped and its threshold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawFault {
+    pub reason: &'static str,
+    pub measure: f64,
+    pub threshold: f64,
 }
 
 /// Diagonal gain matrix from per-joint values.
