@@ -56,6 +56,29 @@ pub enum Trajectory<const N: usize> {
         duration: f64,
         start: Option<(f64, VecN<N>)>,
     },
+    /// A circle of `radius` about `center` in the plane of coordinates `axes` (the others held
+    /// at `center`): angle theta = phase + omega rho(t), starting at rest, its speed ramped up
+    /// over `ramp` s by a minimum-jerk profile (see [`ramped_time`]).
+    Circle {
+        center: VecN<N>,
+        radius: f64,
+        omega: f64,
+        phase: f64,
+        axes: (usize, usize),
+        ramp: f64,
+    },
+    /// A rectangle of `size` (along `axes`) about `center`, its corners blended by quarter
+    /// circles of radius `blend` (velocity continuous, acceleration v^2 / blend in the arcs),
+    /// traversed counter-clockwise at `speed` from the middle of its first side, the speed
+    /// ramped up over `ramp` s as for the circle.
+    Rectangle {
+        center: VecN<N>,
+        size: (f64, f64),
+        blend: f64,
+        speed: f64,
+        axes: (usize, usize),
+        ramp: f64,
+    },
     /// Samples (t, q_d, q'_d, q''_d), linearly interpolated; held at the ends.
     Table {
         samples: std::sync::Arc<[(f64, Desired<N>)]>,
@@ -202,6 +225,59 @@ impl<const N: usize> Trajectory<N> {
                     qdd: a.qdd + (b.qdd - a.qdd) * w,
                 }
             }
+            Trajectory::Circle {
+                center,
+                radius,
+                omega,
+                phase,
+                axes,
+                ramp,
+            } => {
+                let (rho, rho_d, rho_dd) = ramped_time(t, *ramp);
+                let th = phase + omega * rho;
+                let (thd, thdd) = (omega * rho_d, omega * rho_dd);
+                let (s, c) = th.sin_cos();
+                let mut d = Desired {
+                    q: *center,
+                    qd: VecN::zeros(),
+                    qdd: VecN::zeros(),
+                };
+                let (a, b) = *axes;
+                d.q[a] += radius * c;
+                d.q[b] += radius * s;
+                d.qd[a] = -radius * s * thd;
+                d.qd[b] = radius * c * thd;
+                d.qdd[a] = -radius * (c * thd * thd + s * thdd);
+                d.qdd[b] = radius * (-s * thd * thd + c * thdd);
+                d
+            }
+            Trajectory::Rectangle {
+                center,
+                size,
+                blend,
+                speed,
+                axes,
+                ramp,
+            } => {
+                let (rho, rho_d, rho_dd) = ramped_time(t, *ramp);
+                let (p, tangent, curvature) = rounded_rectangle(size.0, size.1, *blend, speed * rho);
+                let (sd, sdd) = (speed * rho_d, speed * rho_dd);
+                // p'' = T s'' + kappa n s'^2, n the inward normal (T turned +90 degrees).
+                let normal = (-tangent.1, tangent.0);
+                let mut d = Desired {
+                    q: *center,
+                    qd: VecN::zeros(),
+                    qdd: VecN::zeros(),
+                };
+                let (a, b) = *axes;
+                d.q[a] += p.0;
+                d.q[b] += p.1;
+                d.qd[a] = tangent.0 * sd;
+                d.qd[b] = tangent.1 * sd;
+                d.qdd[a] = tangent.0 * sdd + curvature * normal.0 * sd * sd;
+                d.qdd[b] = tangent.1 * sdd + curvature * normal.1 * sd * sd;
+                d
+            }
             Trajectory::SadeghHorowitz => {
                 let mut d = Desired {
                     q: VecN::zeros(),
@@ -245,6 +321,83 @@ fn minimum_jerk<const N: usize>(from: &VecN<N>, to: &VecN<N>, start: f64, durati
     }
 }
 
+/// Path time with a smooth start: rho(t) with rho' = s(t / T) rising from 0 to 1 over the ramp
+/// T by the minimum-jerk profile s(u) = 10 u^3 - 15 u^4 + 6 u^5, then rho' = 1. Integrated:
+/// rho = T (5/2 u^4 - 3 u^5 + u^6) during the ramp, t - T/2 after it. Returns (rho, rho', rho'').
+/// Zero `ramp`: rho = t.
+#[inline]
+pub fn ramped_time(t: f64, ramp: f64) -> (f64, f64, f64) {
+    if t <= 0.0 {
+        return (0.0, 0.0, 0.0);
+    }
+    if ramp <= 0.0 {
+        return (t, 1.0, 0.0);
+    }
+    if t >= ramp {
+        return (t - 0.5 * ramp, 1.0, 0.0);
+    }
+    let u = t / ramp;
+    let (u2, u3) = (u * u, u * u * u);
+    let rho = ramp * (2.5 * u2 * u2 - 3.0 * u3 * u2 + u3 * u3);
+    let rho_d = 10.0 * u3 - 15.0 * u3 * u + 6.0 * u3 * u2;
+    let rho_dd = (30.0 * u2 - 60.0 * u3 + 30.0 * u3 * u) / ramp;
+    (rho, rho_d, rho_dd)
+}
+
+/// The point at arc length `s` (wrapped) along a w x h rectangle centred on the origin, corners
+/// rounded with radius r (0 <= r <= min(w, h)/2), counter-clockwise from the middle of the
+/// bottom side: (point, unit tangent, curvature: 1/r in the arcs, 0 on the sides).
+#[inline]
+pub fn rounded_rectangle(w: f64, h: f64, r: f64, s: f64) -> ((f64, f64), (f64, f64), f64) {
+    let (a, b) = (0.5 * w - r, 0.5 * h - r); // half lengths of the straight parts
+    let arc = 0.5 * std::f64::consts::PI * r;
+    let perimeter = 4.0 * (a + b) + 4.0 * arc;
+    if perimeter <= 0.0 {
+        return ((0.0, 0.0), (1.0, 0.0), 0.0);
+    }
+    let mut s = s.rem_euclid(perimeter);
+    // Side k (k = 0 bottom, 1 right, 2 top, 3 left), each followed by its corner arc; the
+    // pieces of side 0 are split at its middle (the start).
+    let sides = [(a, (0.0, -0.5 * h), (1.0, 0.0)), (b, (0.5 * w, 0.0), (0.0, 1.0))];
+    let piece = |k: usize| -> (f64, (f64, f64), (f64, f64)) {
+        // The half length, centre point and direction of side k (k mod 4), by symmetry.
+        let (half, c, d) = sides[k % 2];
+        if k >= 2 {
+            (half, (-c.0, -c.1), (-d.0, -d.1))
+        } else {
+            (half, c, d)
+        }
+    };
+    // First half of side 0.
+    for k in 0..4 {
+        let (half, c, d) = piece(k);
+        let run = if k == 0 { half } else { 2.0 * half };
+        let from = if k == 0 { 0.0 } else { -half };
+        if s <= run {
+            let x = from + s;
+            return ((c.0 + d.0 * x, c.1 + d.1 * x), d, 0.0);
+        }
+        s -= run;
+        // The corner after side k: centre inside the corner, from direction d turning left.
+        if s <= arc {
+            let end = (c.0 + d.0 * half, c.1 + d.1 * half);
+            let inward = (-d.1, d.0);
+            let centre = (end.0 + inward.0 * r, end.1 + inward.1 * r);
+            let phi = s / r.max(f64::MIN_POSITIVE);
+            // Radius vector from the centre starts at -inward and turns by phi.
+            let (sp, cp) = phi.sin_cos();
+            let rv = (-inward.0 * cp + d.0 * sp, -inward.1 * cp + d.1 * sp);
+            let tangent = (d.0 * cp + inward.0 * sp, d.1 * cp + inward.1 * sp);
+            return ((centre.0 + r * rv.0, centre.1 + r * rv.1), tangent, 1.0 / r);
+        }
+        s -= arc;
+    }
+    // The second half of side 0, back to the start.
+    let (_, c, d) = piece(0);
+    let x = -a + s;
+    ((c.0 + d.0 * x, c.1 + d.1 * x), d, 0.0)
+}
+
 /// Peak speed of a minimum-jerk move of `distance` over `duration` s: s'(1/2) = 15/8, so
 /// max |q'| = 15/8 |q_to - q_from| / T (reached at mid-move).
 pub fn minimum_jerk_peak_speed(distance: f64, duration: f64) -> f64 {
@@ -264,6 +417,66 @@ mod tests {
             assert!(((p.q - m.q) / (2.0 * h) - c.qd).amax() < 1e-6, "qd at t={t}");
             assert!(((p.qd - m.qd) / (2.0 * h) - c.qdd).amax() < 1e-5, "qdd at t={t}");
         }
+    }
+
+    #[test]
+    fn a_circle_starts_at_rest_on_its_circle_and_matches_its_derivatives() {
+        let tr = Trajectory::<3>::Circle {
+            center: VecN::<3>::new(0.1, 0.2, 0.3),
+            radius: 0.05,
+            omega: 2.0,
+            phase: 0.4,
+            axes: (0, 2),
+            ramp: 0.8,
+        };
+        check_derivatives(&tr);
+        let d0 = tr.eval(0.0);
+        assert_eq!(d0.qd, VecN::<3>::zeros());
+        for k in 0..100 {
+            let d = tr.eval(0.05 * k as f64);
+            let r = ((d.q[0] - 0.1).powi(2) + (d.q[2] - 0.3).powi(2)).sqrt();
+            assert!((r - 0.05).abs() < 1e-15 && d.q[1] == 0.2, "off the circle at {k}");
+        }
+        // After the ramp: the full speed r omega.
+        let v = tr.eval(2.0).qd.norm();
+        assert!((v - 0.1).abs() < 1e-12, "speed {v}");
+    }
+
+    #[test]
+    fn a_rounded_rectangle_is_a_closed_smooth_path_at_constant_speed() {
+        let (w, h, r) = (0.2, 0.1, 0.02);
+        let tr = Trajectory::<2>::Rectangle {
+            center: VecN::<2>::new(1.0, -1.0),
+            size: (w, h),
+            blend: r,
+            speed: 0.1,
+            axes: (0, 1),
+            ramp: 0.5,
+        };
+        // Velocity everywhere the derivative of the position (acceleration jumps where a side
+        // meets an arc: checked only through the velocity).
+        let dt = 1e-5;
+        for k in 0..400 {
+            let t = 0.0123 * k as f64;
+            let (m, p, c) = (tr.eval(t - dt), tr.eval(t + dt), tr.eval(t));
+            assert!(((p.q - m.q) / (2.0 * dt) - c.qd).amax() < 1e-6, "qd at t={t}");
+            assert!((c.q[0] - 1.0).abs() <= w / 2.0 + 1e-12 && (c.q[1] + 1.0).abs() <= h / 2.0 + 1e-12);
+            if t > 0.5 {
+                assert!((c.qd.norm() - 0.1).abs() < 1e-9, "speed {} at {t}", c.qd.norm());
+                let a = c.qdd.norm();
+                assert!(a < 0.1 * 0.1 / r + 1e-9, "acceleration {a} above v^2/r");
+            }
+        }
+        // Closed: one perimeter later (at full speed) the same point.
+        let perimeter = 2.0 * (w - 2.0 * r) + 2.0 * (h - 2.0 * r) + std::f64::consts::TAU * r;
+        let (a, b) = (tr.eval(1.0), tr.eval(1.0 + perimeter / 0.1));
+        assert!((a.q - b.q).amax() < 1e-12 && (a.qd - b.qd).amax() < 1e-9);
+        // Starts at rest at the middle of the first side.
+        let d = tr.eval(0.0);
+        assert!((d.q - VecN::<2>::new(1.0, -1.0 - h / 2.0)).amax() < 1e-15 && d.qd == VecN::<2>::zeros());
+        // Sharp corners (r = 0) stay on the rectangle too.
+        let ((x, y), _, _) = rounded_rectangle(w, h, 0.0, 0.1 + 0.05);
+        assert!((x - 0.1).abs() < 1e-12 && (y - 0.0).abs() < 1e-12, "({x}, {y})");
     }
 
     #[test]
