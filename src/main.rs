@@ -193,6 +193,7 @@ fn laws_table() -> String {
                     Dim::Joint => "[joint]",
                     Dim::Param => "[param]",
                     Dim::Scalar => "",
+                    Dim::Task => "[task]",
                 };
                 match k.default {
                     None => format!("{}{dim}", k.name),

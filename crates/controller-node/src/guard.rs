@@ -35,8 +35,13 @@ pub struct Event {
 pub enum What {
     Safe(SafeReason),
     Resumed,
-    Rejected { seq: u64, why: Rejection },
-    PlantRestarted { seq: u64 },
+    Rejected {
+        seq: u64,
+        why: Rejection,
+    },
+    PlantRestarted {
+        seq: u64,
+    },
     PlantChanged,
     PlantInvalid(InfoDefect),
     PlantRestored,
@@ -163,7 +168,10 @@ fn describe(w: &What) -> (&'static str, String) {
         What::PlantRestored => ("plant_restored", String::new()),
         What::LawFault(f) => (
             "law_fault",
-            format!("{}: measure {:.3e} below its threshold {:.3e}", f.reason, f.measure, f.threshold),
+            format!(
+                "{}: measure {:.3e} below its threshold {:.3e}",
+                f.reason, f.measure, f.threshold
+            ),
         ),
     }
 }

@@ -13,6 +13,7 @@
 //! `armctl run` applies it to the files of a controller that died.)
 
 use anyhow::{Context, Result};
+use arm_core::task::MAX_TASK;
 use msgs::{MAX_DOF, MAX_PARAMS};
 use serde::Serialize;
 use std::fs::File;
@@ -54,8 +55,12 @@ pub struct TraceRecord {
     pub state_seq: u64,
     pub q: [f64; MAX_DOF],
     pub qd: [f64; MAX_DOF],
+    /// The law's reference: q_d (joint-space law) or x_d (task-space law, first m entries).
     pub q_des: [f64; MAX_DOF],
     pub qd_des: [f64; MAX_DOF],
+    /// Task-space laws: x and x' of the state used (zero for joint-space laws).
+    pub x: [f64; MAX_TASK],
+    pub xd: [f64; MAX_TASK],
     pub tau: [f64; MAX_DOF],
     pub theta: [f64; MAX_PARAMS],
     pub lateness_ns: u64,
@@ -75,6 +80,8 @@ impl TraceRecord {
         qd: [0.0; MAX_DOF],
         q_des: [0.0; MAX_DOF],
         qd_des: [0.0; MAX_DOF],
+        x: [0.0; MAX_TASK],
+        xd: [0.0; MAX_TASK],
         tau: [0.0; MAX_DOF],
         theta: [0.0; MAX_PARAMS],
         lateness_ns: 0,
@@ -88,6 +95,9 @@ impl TraceRecord {
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Tracking {
     pub samples: u64,
+    /// "joint": the errors below are q~ per joint (rad or m); "task": x~ per task coordinate
+    /// of a task-space law (m, or rad for an angle).
+    pub space: &'static str,
     pub rms_rad: Vec<f64>,
     pub tail_max_abs_rad: Vec<f64>,
     pub max_abs_rad: Vec<f64>,
@@ -110,9 +120,12 @@ impl Recorder {
     /// `out`: directory for trace.csv (none: statistics only). `theta_names` label the
     /// estimate columns.
     /// `planned_s`: the planned run length (the tail is its last 20 %).
+    /// `task`: the task dimension m of a task-space law (0: a joint-space law): its rows record
+    /// x, x' and the reference x_d, x'_d, and the tracking statistics are those of x~.
     pub fn start(
         out: Option<&Path>,
         dof: usize,
+        task: usize,
         theta_names: &[String],
         blocking: bool,
         planned_s: f64,
@@ -125,7 +138,7 @@ impl Recorder {
         let file = match out {
             Some(dir) => {
                 let mut sink = Sink::create(dir)?;
-                write_header(&mut sink.trace.pending, dof, theta_names)?;
+                write_header(&mut sink.trace.pending, dof, task, theta_names)?;
                 writeln!(sink.timing.pending, "{TIMING_HEADER}")?;
                 sink.hand_off()?;
                 Some(sink)
@@ -135,7 +148,7 @@ impl Recorder {
         let n_theta = theta_names.len();
         let writer = std::thread::Builder::new()
             .name("trace-writer".into())
-            .spawn(move || writer_loop(consumer, file, dof, n_theta, planned_s))
+            .spawn(move || writer_loop(consumer, file, dof, task, n_theta, planned_s))
             .context("cannot start the trace writer thread")?;
         Ok(Self {
             producer,
@@ -241,10 +254,23 @@ impl Sink {
     }
 }
 
-fn write_header(w: &mut impl Write, dof: usize, theta_names: &[String]) -> std::io::Result<()> {
+fn write_header(w: &mut impl Write, dof: usize, task: usize, theta_names: &[String]) -> std::io::Result<()> {
     write!(w, "t,seq,state_seq")?;
-    for prefix in ["q", "qd", "q_des", "qd_des", "tau"] {
-        for j in 1..=dof {
+    let columns: &[(&str, usize)] = if task == 0 {
+        &[("q", dof), ("qd", dof), ("q_des", dof), ("qd_des", dof), ("tau", dof)]
+    } else {
+        &[
+            ("q", dof),
+            ("qd", dof),
+            ("x", task),
+            ("xd", task),
+            ("x_des", task),
+            ("xd_des", task),
+            ("tau", dof),
+        ]
+    };
+    for (prefix, n) in columns {
+        for j in 1..=*n {
             write!(w, ",{prefix}{j}")?;
         }
     }
@@ -259,11 +285,31 @@ fn write_row(
     timing: &mut impl Write,
     r: &TraceRecord,
     dof: usize,
+    task: usize,
     n_theta: usize,
 ) -> std::io::Result<()> {
     write!(w, "{},{},{}", r.t, r.seq, r.state_seq)?;
-    for v in [&r.q, &r.qd, &r.q_des, &r.qd_des, &r.tau] {
-        for x in &v[..dof] {
+    let columns: &[&[f64]] = if task == 0 {
+        &[
+            &r.q[..dof],
+            &r.qd[..dof],
+            &r.q_des[..dof],
+            &r.qd_des[..dof],
+            &r.tau[..dof],
+        ]
+    } else {
+        &[
+            &r.q[..dof],
+            &r.qd[..dof],
+            &r.x[..task],
+            &r.xd[..task],
+            &r.q_des[..task],
+            &r.qd_des[..task],
+            &r.tau[..dof],
+        ]
+    };
+    for v in columns {
+        for x in *v {
             write!(w, ",{x}")?;
         }
     }
@@ -287,6 +333,8 @@ fn write_row(
 /// block (for the tail of a run that ended before its planned duration).
 struct TrackingAcc {
     dof: usize,
+    /// Task dimension m of a task-space law (its errors are x~), 0 for a joint-space law.
+    task: usize,
     planned_s: f64,
     t_first: Option<f64>,
     t_last: f64,
@@ -304,10 +352,11 @@ struct TrackingAcc {
 const BLOCK_S: f64 = 0.1;
 
 impl TrackingAcc {
-    fn new(dof: usize, planned_s: f64) -> Self {
+    fn new(dof: usize, task: usize, planned_s: f64) -> Self {
         let z = [0.0; MAX_DOF];
         Self {
             dof,
+            task,
             planned_s,
             t_first: None,
             t_last: 0.0,
@@ -333,14 +382,21 @@ impl TrackingAcc {
         }
         let in_tail = r.t >= t0 + 0.8 * self.planned_s;
         let block = &mut self.blocks.last_mut().expect("pushed above").1;
-        for j in 0..self.dof {
-            let e = (r.q[j] - r.q_des[j]).abs();
+        let coords = if self.task > 0 { self.task } else { self.dof };
+        for j in 0..coords {
+            let e = if self.task > 0 {
+                (r.x[j] - r.q_des[j]).abs()
+            } else {
+                (r.q[j] - r.q_des[j]).abs()
+            };
             self.err_sq[j] += e * e;
             self.err_max[j] = self.err_max[j].max(e);
             block[j] = block[j].max(e);
             if in_tail {
                 self.tail_planned[j] = self.tail_planned[j].max(e);
             }
+        }
+        for j in 0..self.dof {
             self.tau_sq[j] += r.tau[j] * r.tau[j];
             self.tau_peak[j] = self.tau_peak[j].max(r.tau[j].abs());
         }
@@ -366,11 +422,13 @@ impl TrackingAcc {
             (start, m)
         };
         let d = self.dof;
+        let e = if self.task > 0 { self.task } else { d };
         Tracking {
             samples: self.n,
-            rms_rad: self.err_sq[..d].iter().map(|x| (x / n).sqrt()).collect(),
-            tail_max_abs_rad: tail[..d].to_vec(),
-            max_abs_rad: self.err_max[..d].to_vec(),
+            space: if self.task > 0 { "task" } else { "joint" },
+            rms_rad: self.err_sq[..e].iter().map(|x| (x / n).sqrt()).collect(),
+            tail_max_abs_rad: tail[..e].to_vec(),
+            max_abs_rad: self.err_max[..e].to_vec(),
             tail_start_s: tail_start,
             tail_exact: complete,
             tau_peak_nm: self.tau_peak[..d].to_vec(),
@@ -383,10 +441,11 @@ fn writer_loop(
     mut rx: rtrb::Consumer<TraceRecord>,
     mut file: Option<Sink>,
     dof: usize,
+    task: usize,
     n_theta: usize,
     planned_s: f64,
 ) -> Result<Tracking> {
-    let mut acc = TrackingAcc::new(dof, planned_s);
+    let mut acc = TrackingAcc::new(dof, task, planned_s);
     loop {
         let mut got = 0;
         while let Ok(r) = rx.pop() {
@@ -394,7 +453,7 @@ fn writer_loop(
             acc.add(&r);
             if let Some(f) = file.as_mut() {
                 // Formatting into a Vec cannot fail.
-                write_row(&mut f.trace.pending, &mut f.timing.pending, &r, dof, n_theta)?;
+                write_row(&mut f.trace.pending, &mut f.timing.pending, &r, dof, task, n_theta)?;
                 if f.due() {
                     f.hand_off()?;
                 }
@@ -508,8 +567,11 @@ pub fn read_back(dir: &Path, planned_s: f64, period_s: f64) -> Result<TraceFile>
         .filter_map(|h| h.strip_prefix("theta_").map(String::from))
         .collect();
     let n_theta = theta_names.len().min(MAX_PARAMS);
+    let task = (1..=MAX_TASK)
+        .take_while(|j| col(&format!("x_des{j}")).is_some())
+        .count();
     let flags_col = col("flags");
-    let mut acc = TrackingAcc::new(dof, planned_s);
+    let mut acc = TrackingAcc::new(dof, task, planned_s);
     let mut tf = TraceFile::empty(theta_names);
     let (mut prev_seq, mut prev_t): (Option<u64>, Option<f64>) = (None, None);
     for (n, line) in lines.enumerate() {
@@ -523,16 +585,35 @@ pub fn read_back(dir: &Path, planned_s: f64, period_s: f64) -> Result<TraceFile>
         r.t = x(0)?;
         r.seq = x(1)? as u64;
         r.state_seq = x(2)? as u64;
-        for (k, dst) in [&mut r.q, &mut r.qd, &mut r.q_des, &mut r.qd_des, &mut r.tau]
-            .into_iter()
-            .enumerate()
-        {
-            for (j, d) in dst.iter_mut().take(dof).enumerate() {
-                *d = x(3 + k * dof + j)?;
+        // The column blocks in the order write_header wrote them.
+        let blocks: Vec<(&mut [f64], usize)> = if task == 0 {
+            vec![
+                (&mut r.q[..], dof),
+                (&mut r.qd[..], dof),
+                (&mut r.q_des[..], dof),
+                (&mut r.qd_des[..], dof),
+                (&mut r.tau[..], dof),
+            ]
+        } else {
+            vec![
+                (&mut r.q[..], dof),
+                (&mut r.qd[..], dof),
+                (&mut r.x[..], task),
+                (&mut r.xd[..], task),
+                (&mut r.q_des[..], task),
+                (&mut r.qd_des[..], task),
+                (&mut r.tau[..], dof),
+            ]
+        };
+        let mut c = 3;
+        for (dst, len) in blocks {
+            for d in dst.iter_mut().take(len) {
+                *d = x(c)?;
+                c += 1;
             }
         }
         for (j, d) in r.theta.iter_mut().take(n_theta).enumerate() {
-            *d = x(3 + 5 * dof + j)?;
+            *d = x(c + j)?;
         }
         r.flags = match flags_col {
             Some(c) => v[c].parse().map_err(|e| bad(format!("flags: {e}")))?,
@@ -601,6 +682,8 @@ mod tests {
             qd: [0.0; MAX_DOF],
             q_des: [0.0; MAX_DOF],
             qd_des: [0.0; MAX_DOF],
+            x: [0.0; MAX_TASK],
+            xd: [0.0; MAX_TASK],
             tau: q,
             theta: [0.0; MAX_PARAMS],
             lateness_ns: 0,
@@ -614,7 +697,7 @@ mod tests {
     fn tail_is_the_last_fifth_and_every_record_is_written() {
         let dir = std::env::temp_dir().join(format!("armctl-rec-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let mut r = Recorder::start(Some(&dir), 1, &["m".into()], true, 10.0).unwrap();
+        let mut r = Recorder::start(Some(&dir), 1, 0, &["m".into()], true, 10.0).unwrap();
         // error 1.0 for t < 8, 0.01 afterwards; 3 x the ring capacity to exercise blocking.
         let n = 3 * RING_CAPACITY;
         for k in 0..n {
@@ -640,7 +723,7 @@ mod tests {
     #[test]
     fn interrupted_run_takes_the_tail_of_what_ran() {
         // Planned 20 s, stopped at 10 s: tail = from 8 s, to the 100 ms block.
-        let mut r = Recorder::start(None, 1, &[], true, 20.0).unwrap();
+        let mut r = Recorder::start(None, 1, 0, &[], true, 20.0).unwrap();
         for k in 0..=10_000 {
             let t = k as f64 * 1e-3;
             r.push(rec(t, if t < 7.95 { 1.0 } else { 0.01 }));
@@ -674,7 +757,7 @@ mod tests {
         // appear in both files without finish(), each one complete. A buffered writer that
         // flushes only at the end leaves both files empty here.
         let dir = temp_dir("handoff");
-        let mut r = Recorder::start(Some(&dir), 2, &["m1".into(), "m2".into()], false, 10.0).unwrap();
+        let mut r = Recorder::start(Some(&dir), 2, 0, &["m1".into(), "m2".into()], false, 10.0).unwrap();
         for k in 0..300u64 {
             let mut x = rec(k as f64 * 1e-3, 0.1);
             x.seq = k;
@@ -713,7 +796,7 @@ mod tests {
         // numbers the writer itself computed, and count the flags.
         let dir = temp_dir("readback");
         let planned = 2.0;
-        let mut r = Recorder::start(Some(&dir), 1, &["m".into()], true, planned).unwrap();
+        let mut r = Recorder::start(Some(&dir), 1, 0, &["m".into()], true, planned).unwrap();
         let n = 1500u64;
         for k in 0..n {
             let t = k as f64 * 1e-3;

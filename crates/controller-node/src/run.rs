@@ -8,6 +8,7 @@ use crate::Args;
 use anyhow::{bail, Result};
 use arm_core::law::{ControlLaw, LawInput, LawOutput};
 use arm_core::model::{pad, Arm, ArmModel, MAX_DOF};
+use arm_core::task::MAX_TASK;
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
@@ -119,6 +120,7 @@ impl Runner<'_> {
         let recorder = Recorder::start(
             args.out.as_deref(),
             n,
+            s.task.as_ref().map_or(0, |t| t.dim()),
             if adaptive { &names_p } else { &[] },
             args.lockstep,
             s.duration_s,
@@ -461,6 +463,14 @@ impl Controller {
             qd: used.qd,
             q_des: pack(input.desired.q.as_slice()),
             qd_des: pack(input.desired.qd.as_slice()),
+            x: self
+                .law
+                .task_state()
+                .map_or([0.0; MAX_TASK], |st| pack(st.x.as_slice())),
+            xd: self
+                .law
+                .task_state()
+                .map_or([0.0; MAX_TASK], |st| pack(st.xd.as_slice())),
             tau: cmd.tau,
             theta: pack(self.law.estimates()),
             lateness_ns,
@@ -979,7 +989,7 @@ mod alloc_tests {
                 dof: n,
                 traj: self.s.build_trajectory::<N>(),
                 io,
-                recorder: Recorder::start(None, n, &[], false, 1.0).unwrap(),
+                recorder: Recorder::start(None, n, 0, &[], false, 1.0).unwrap(),
                 stats: LoopStats::default(),
                 seq: 0,
                 status_seq: 0,
@@ -1050,6 +1060,8 @@ mod alloc_tests {
                         qd: [0.0; msgs::MAX_DOF],
                         q_des: [0.0; msgs::MAX_DOF],
                         qd_des: [0.0; msgs::MAX_DOF],
+                        x: [0.0; MAX_TASK],
+                        xd: [0.0; MAX_TASK],
                         tau: pack(out.tau.as_slice()),
                         theta: pack(ctl.law.estimates()),
                         lateness_ns: 0,

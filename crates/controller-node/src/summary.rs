@@ -309,7 +309,7 @@ mod tests {
         let cfg = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/lewis_slotine_li.toml");
         let s = scenario::load(&cfg).unwrap();
         let d = dir("recover");
-        let mut r = Recorder::start(Some(&d), 2, &["m1".into(), "m2".into()], true, 10.0).unwrap();
+        let mut r = Recorder::start(Some(&d), 2, 0, &["m1".into(), "m2".into()], true, 10.0).unwrap();
         for k in 0..2000u64 {
             let mut x = TraceRecord::BLANK;
             x.t = k as f64 * 1e-3;

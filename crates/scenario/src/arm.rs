@@ -72,6 +72,15 @@ impl ArmSpec {
         }
     }
 
+    /// The task coordinates of an arm whose task is its own (a parallel manipulator's platform,
+    /// a planar arm's end point), for a task-space law without `[task]`.
+    pub fn natural_task_coordinates(&self) -> Option<Vec<&'static str>> {
+        match self {
+            ArmSpec::Lewis { .. } | ArmSpec::SlotineLi => Some(vec!["x", "y"]),
+            _ => None,
+        }
+    }
+
     pub fn dof(&self) -> usize {
         match self {
             ArmSpec::Link1 => 1,

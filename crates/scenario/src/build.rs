@@ -253,6 +253,48 @@ impl Scenario {
                 start: *start,
                 duration: *duration,
             },
+            TrajectorySpec::Line {
+                from,
+                to,
+                start,
+                duration,
+            } => Trajectory::MinimumJerk {
+                // Resolved at load (the task coordinates at the plant's start) when not given.
+                from: v(from.as_deref().unwrap_or(to)),
+                to: v(to),
+                start: *start,
+                duration: *duration,
+            },
+            TrajectorySpec::Circle {
+                center,
+                radius,
+                omega,
+                phase,
+                axes,
+                ramp,
+            } => Trajectory::Circle {
+                center: v(center),
+                radius: *radius,
+                omega: *omega,
+                phase: *phase,
+                axes: *axes,
+                ramp: *ramp,
+            },
+            TrajectorySpec::Rectangle {
+                center,
+                size,
+                blend,
+                speed,
+                axes,
+                ramp,
+            } => Trajectory::Rectangle {
+                center: v(center),
+                size: *size,
+                blend: *blend,
+                speed: *speed,
+                axes: *axes,
+                ramp: *ramp,
+            },
             // Not started: the controller gives it the first valid state (`start_from`).
             TrajectorySpec::MoveTo { to, hold, duration, .. } => Trajectory::MoveTo {
                 to: v(to),

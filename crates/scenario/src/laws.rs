@@ -13,12 +13,16 @@ pub enum Dim {
     Param,
     /// One number.
     Scalar,
+    /// One per task coordinate (or one number for all): the task-space laws' gains.
+    Task,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Sign {
     Positive,
     NonNegative,
+    /// Any finite value (an offset such as H_c).
+    Any,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -159,6 +163,55 @@ pub const V_B: Key = opt(
 );
 pub const F_B: Key = opt("f_b", Dim::Scalar, Sign::NonNegative, 0.0, "bound F(x): f_B >= ||F_v||");
 
+// The task-space laws' keys: the same names as in joint space, one value per task coordinate.
+const fn task(name: &'static str, doc: &'static str) -> Key {
+    req(name, Dim::Task, doc)
+}
+pub const T_KP: Key = task("kp", "task-space position gain K_p (K_0)");
+pub const T_KD: Key = task("kd", "task-space velocity gain K_d (K_1), or K on r");
+pub const T_KI: Key = task("ki", "task-space integral gain K_i");
+pub const T_INTEGRAL_LIMIT: Key = Key {
+    dim: Dim::Task,
+    ..INTEGRAL_LIMIT
+};
+pub const T_LAMBDA: Key = task("lambda", "task-space slope Lambda of r = x~' + Lambda x~");
+pub const T_Q_POS: Key = Key {
+    dim: Dim::Task,
+    ..Q_POS
+};
+pub const T_Q_VEL: Key = Key {
+    dim: Dim::Task,
+    ..Q_VEL
+};
+pub const H_C: Key = Key {
+    name: "h_c",
+    dim: Dim::Task,
+    sign: Sign::Any,
+    default: Some(0.0),
+    doc: "approximate IDC: the fixed H_c used instead of C_x(x, x') x'",
+};
+pub const HINF_GAMMA: Key = opt(
+    "hinf_gamma",
+    Dim::Scalar,
+    Sign::NonNegative,
+    0.0,
+    "H-infinity attenuation level gamma (0: the smallest feasible times 1.1)",
+);
+pub const STIFFNESS_T: Key = opt(
+    "stiffness_translational",
+    Dim::Scalar,
+    Sign::Positive,
+    150.0,
+    "Cartesian stiffness, N/m (damping 2 sqrt(K))",
+);
+pub const STIFFNESS_R: Key = opt(
+    "stiffness_rotational",
+    Dim::Scalar,
+    Sign::Positive,
+    10.0,
+    "Cartesian rotational stiffness, N m/rad (damping 2 sqrt(K))",
+);
+
 /// How the law uses `controller.theta`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ModelUse {
@@ -199,7 +252,7 @@ const fn entry(id: LawId, keys: &'static [Key], bounds: bool, model: ModelUse) -
 const ADAPT: [Key; 3] = [SIGMA, E_MOD, DEAD_ZONE];
 
 /// Every law, in `LawId::ALL`'s order.
-pub const REGISTRY: [LawEntry; 14] = [
+pub const REGISTRY: [LawEntry; 24] = [
     entry(LawId::PdGravity, &[KP, KD], false, ModelUse::Physical),
     entry(LawId::ComputedTorque, &[KP, KD], false, ModelUse::Physical),
     entry(
@@ -294,6 +347,71 @@ pub const REGISTRY: [LawEntry; 14] = [
         false,
         ModelUse::Physical,
     ),
+    entry(LawId::TaskPd, &[T_KP, T_KD], false, ModelUse::None),
+    entry(LawId::TaskPdGravity, &[T_KP, T_KD], false, ModelUse::Physical),
+    entry(
+        LawId::TaskIdcPid,
+        &[T_KP, T_KD, T_KI, T_INTEGRAL_LIMIT],
+        false,
+        ModelUse::Physical,
+    ),
+    LawEntry {
+        extra: &["inertia=\"full\"|\"fixed\""],
+        ..entry(
+            LawId::TaskApproxIdcRobust,
+            &[T_KP, T_KD, T_Q_POS, T_Q_VEL, RHO, EPS, H_C],
+            false,
+            ModelUse::Physical,
+        )
+    },
+    LawEntry {
+        extra: &["inertia=\"full\"|\"fixed\""],
+        ..entry(
+            LawId::TaskApproxIdcHinf,
+            &[T_Q_POS, T_Q_VEL, HINF_GAMMA, H_C],
+            false,
+            ModelUse::Physical,
+        )
+    },
+    entry(
+        LawId::TaskAdaptiveIdc,
+        &[
+            T_KP,
+            T_KD,
+            T_Q_POS,
+            T_Q_VEL,
+            GAMMA,
+            ACCEL_CUTOFF_HZ,
+            MIN_INERTIA_EIG,
+            ADAPT[0],
+            ADAPT[1],
+            ADAPT[2],
+        ],
+        true,
+        ModelUse::Physical,
+    ),
+    entry(LawId::TaskPassivity, &[T_KD, T_LAMBDA], false, ModelUse::Physical),
+    entry(
+        LawId::TaskRobustPassivity,
+        &[T_KD, T_LAMBDA, RHO, EPS],
+        false,
+        ModelUse::AnyEstimate,
+    ),
+    entry(
+        LawId::TaskAdaptivePassivity,
+        &[T_KD, T_LAMBDA, GAMMA, ADAPT[0], ADAPT[1], ADAPT[2]],
+        true,
+        ModelUse::AnyEstimate,
+    ),
+    LawEntry {
+        extra: &["gravity=true|false (true)"],
+        ..entry(
+            LawId::CartesianImpedance,
+            &[STIFFNESS_T, STIFFNESS_R],
+            false,
+            ModelUse::Physical,
+        )
+    },
 ];
 
 /// The registry entry of `law`.

@@ -17,8 +17,10 @@ mod plant;
 mod raw;
 mod read;
 mod table;
+mod task;
 pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
+pub use task::{TaskKind, TaskSpec};
 
 pub use arm::{ArmSpec, ParameterSet, UrdfSpec};
 pub use error::ConfigError;
@@ -131,6 +133,10 @@ pub struct ControllerSpec {
     pub hidden: usize,
     pub rbf_width: f64,
     pub seed: u64,
+    /// Approximate IDC: the fixed M^ = 2/(M_max + M_min) I of source 003 eq. 14, not M^_x(x).
+    pub fixed_task_inertia: bool,
+    /// Cartesian impedance: add g^(q).
+    pub impedance_gravity: bool,
 }
 
 impl ControllerSpec {
@@ -190,6 +196,32 @@ pub enum TrajectorySpec {
     Table {
         file: PathBuf,
         samples: Vec<TableRow>,
+    },
+    /// Task space: a minimum-jerk move along the segment from `from` (the task coordinates
+    /// the arm starts at, when not given) to `to`.
+    Line {
+        from: Option<Vec<f64>>,
+        to: Vec<f64>,
+        start: f64,
+        duration: f64,
+    },
+    /// Task space: a circle in two coordinates (`axes`), at angular rate `omega`.
+    Circle {
+        center: Vec<f64>,
+        radius: f64,
+        omega: f64,
+        phase: f64,
+        axes: (usize, usize),
+        ramp: f64,
+    },
+    /// Task space: a rectangle with blended corners in two coordinates (`axes`).
+    Rectangle {
+        center: Vec<f64>,
+        size: (f64, f64),
+        blend: f64,
+        speed: f64,
+        axes: (usize, usize),
+        ramp: f64,
     },
     /// First motion: hold the pose of the first valid state for `hold` s, then a minimum-jerk
     /// move to the named pose `to` over `duration` s (the controller takes the start).
@@ -289,6 +321,8 @@ pub struct Scenario {
     pub plant_file: Option<PathBuf>,
     /// `[poses]`: named joint configurations, each within the arm's joint limits.
     pub poses: BTreeMap<String, Vec<f64>>,
+    /// The task of a task-space law (`[task]`; `None` for a joint-space law).
+    pub task: Option<TaskSpec>,
 }
 
 impl Scenario {
@@ -600,6 +634,26 @@ impl Validator<'_> {
         Ok(v)
     }
 
+    /// Offsets: one number for every axis, or one per axis, each finite (any sign).
+    fn offsets(&self, g: Spanned<Gain>, key: &str, n: usize, what: &str) -> R<Vec<f64>> {
+        let span = g.span();
+        let v = match g.into_inner() {
+            Gain::Scalar(x) => vec![x; n],
+            Gain::PerAxis(v) if v.len() == n => v,
+            Gain::PerAxis(v) => {
+                return self.err(
+                    Some(span),
+                    key,
+                    format!("needs 1 or {n} entries (one per {what}), got {}", v.len()),
+                )
+            }
+        };
+        if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+            return self.err(Some(span), key, format!("every entry must be finite, got {bad}"));
+        }
+        Ok(v)
+    }
+
     fn theta(&self, t: ParamTable, key: &str, arm: &ArmSpec) -> R<Vec<f64>> {
         let names = arm.param_names();
         let span = t.span();
@@ -728,17 +782,37 @@ impl Validator<'_> {
         }
         let n = arm.dof();
 
+        // A task-space law's task (its coordinates size the law's gains and the trajectory).
+        let task_law = LawId::from_name(raw.controller.law.get_ref()).is_some_and(|l| l.is_task_space());
+        let task = match (task_law, raw.task) {
+            (true, t) => Some(self.task(t, &arm)?),
+            (false, Some(t)) => {
+                return self.err(
+                    Some(t.span()),
+                    "task",
+                    format!(
+                        "is only read for a task-space law (law {} works in joint space)",
+                        raw.controller.law.get_ref()
+                    ),
+                )
+            }
+            (false, None) => None,
+        };
+        let m = task.as_ref().map_or(0, |t| t.dim());
         // The controller's parameters: the arm's, or its base parameters ([arm] parameters).
         let carm = arm.controller_arm();
         let truth = arm.controller_theta(&plant.theta);
-        let controller = self.controller(raw.controller, &carm, &truth, n, carm.param_names().len())?;
+        let controller = self.controller(raw.controller, &carm, &truth, n, m, carm.param_names().len())?;
         let poses = self.poses(raw.poses, &arm)?;
         let realtime = self.realtime(raw.realtime)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
         let mut safety = self.safety(raw.safety, n, &arm.limits(), matches!(arm, ArmSpec::Urdf(_)))?;
         adaptive::guard_defaults(&mut safety, norm_given, &carm, &controller, &plant.torque_limit);
         // After the safety limits: a move to a pose is checked against them.
-        let trajectory = self.trajectory(raw.trajectory, &arm, &poses, &safety)?;
+        let trajectory = match &task {
+            Some(task) => self.task_trajectory(raw.trajectory, task)?,
+            None => self.trajectory(raw.trajectory, &arm, &poses, &safety)?,
+        };
         let s = Scenario {
             name,
             description: raw.description.unwrap_or_default(),
@@ -755,6 +829,7 @@ impl Validator<'_> {
             safety,
             plant_file,
             poses,
+            task,
         };
         self.within_limits(&s)?;
         Ok(s)
@@ -928,6 +1003,7 @@ impl Validator<'_> {
         arm: &ArmSpec,
         truth: &[f64],
         n: usize,
+        m: usize,
         np: usize,
     ) -> R<ControllerSpec> {
         let law_name = c.law.get_ref().as_str();
@@ -1015,21 +1091,25 @@ impl Validator<'_> {
                         laws::Dim::Joint => n,
                         laws::Dim::Param => np,
                         laws::Dim::Scalar => 1,
+                        laws::Dim::Task => m,
                     };
                     let what = match k.dim {
                         laws::Dim::Joint => "joint",
                         laws::Dim::Param => "parameter",
                         laws::Dim::Scalar => "value",
+                        laws::Dim::Task => "task coordinate",
                     };
                     if k.dim == laws::Dim::Scalar {
                         if let Gain::PerAxis(_) = g.get_ref() {
                             return self.err(Some(g.span()), &key, "must be a single number");
                         }
                     }
-                    values.insert(
-                        k.name,
-                        self.gain(g, &key, len, what, k.sign == laws::Sign::NonNegative)?,
-                    );
+                    let v = if k.sign == laws::Sign::Any {
+                        self.offsets(g, &key, len, what)?
+                    } else {
+                        self.gain(g, &key, len, what, k.sign == laws::Sign::NonNegative)?
+                    };
+                    values.insert(k.name, v);
                 }
                 (Some(k), None) => match k.default {
                     Some(d) => {
@@ -1037,6 +1117,7 @@ impl Validator<'_> {
                             laws::Dim::Joint => n,
                             laws::Dim::Param => np,
                             laws::Dim::Scalar => 1,
+                            laws::Dim::Task => m,
                         };
                         values.insert(k.name, vec![d; len]);
                     }
@@ -1149,6 +1230,39 @@ impl Validator<'_> {
             }
             (None, _) => None,
         };
+        let approx = matches!(law, LawId::TaskApproxIdcRobust | LawId::TaskApproxIdcHinf);
+        let fixed_task_inertia = match (c.inertia.take(), approx) {
+            (None, _) => false,
+            (Some(i), true) => match i.get_ref().as_str() {
+                "full" => false,
+                "fixed" => true,
+                other => {
+                    return self.err(
+                        Some(i.span()),
+                        "controller.inertia",
+                        format!("expected \"full\" (M^_x(x)) or \"fixed\" (2/(M_max + M_min) I), got {other:?}"),
+                    )
+                }
+            },
+            (Some(i), false) => {
+                return self.err(
+                    Some(i.span()),
+                    "controller.inertia",
+                    format!("is not used by law {}", law.name()),
+                )
+            }
+        };
+        let impedance_gravity = match (c.gravity.take(), law) {
+            (None, _) => true,
+            (Some(g), LawId::CartesianImpedance) => *g.get_ref(),
+            (Some(g), _) => {
+                return self.err(
+                    Some(g.span()),
+                    "controller.gravity",
+                    format!("is not used by law {}", law.name()),
+                )
+            }
+        };
         let nn_only = [
             ("controller.hidden", c.hidden.as_ref().map(|h| h.span())),
             ("controller.rbf_width", c.rbf_width.as_ref().map(|h| h.span())),
@@ -1193,6 +1307,8 @@ impl Validator<'_> {
             hidden,
             rbf_width,
             seed,
+            fixed_task_inertia,
+            impedance_gravity,
         };
         self.law_consistency(&spec)?;
         Ok(spec)

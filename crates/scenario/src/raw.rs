@@ -27,6 +27,8 @@ pub struct RawScenario {
     pub safety: RawSafety,
     /// Named joint configurations (`ready = [...]`), one entry per joint, rad or m.
     pub poses: Option<Spanned<BTreeMap<String, Spanned<Vec<f64>>>>>,
+    /// The task of a task-space law.
+    pub task: Option<Spanned<RawTask>>,
 }
 
 /// A plant description file: the arm, the true plant and its conditions, and the rate, with
@@ -77,6 +79,8 @@ pub struct RawScenarioPlant {
     pub safety: Option<serde::de::IgnoredAny>,
     #[allow(dead_code)]
     pub poses: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    pub task: Option<serde::de::IgnoredAny>,
 }
 
 /// The controller's protections.
@@ -271,6 +275,14 @@ pub struct RawController {
     pub mu2: Option<Spanned<Gain>>,
     pub v_b: Option<Spanned<Gain>>,
     pub f_b: Option<Spanned<Gain>>,
+    pub h_c: Option<Spanned<Gain>>,
+    pub hinf_gamma: Option<Spanned<Gain>>,
+    pub stiffness_translational: Option<Spanned<Gain>>,
+    pub stiffness_rotational: Option<Spanned<Gain>>,
+    /// Approximate IDC: "full" (M^_x(x)) or "fixed" (M^ = 2/(M_max + M_min) I, source 003 eq. 14).
+    pub inertia: Option<Spanned<String>>,
+    /// Cartesian impedance: add g^(q) (the plant does not compensate gravity itself).
+    pub gravity: Option<Spanned<bool>>,
 }
 
 impl RawController {
@@ -306,6 +318,10 @@ impl RawController {
             ("mu2", self.mu2.take()),
             ("v_b", self.v_b.take()),
             ("f_b", self.f_b.take()),
+            ("h_c", self.h_c.take()),
+            ("hinf_gamma", self.hinf_gamma.take()),
+            ("stiffness_translational", self.stiffness_translational.take()),
+            ("stiffness_rotational", self.stiffness_rotational.take()),
         ]
     }
 }
@@ -330,6 +346,45 @@ pub struct RawTrajectory {
     pub hold_s: Option<Spanned<f64>>,
     /// CSV of t, q_d (N), q'_d (N), q''_d (N); relative to the scenario file.
     pub file: Option<Spanned<String>>,
+    /// Task space (a task-space law): the set point of `hold`.
+    pub x: Option<Spanned<Vec<f64>>>,
+    /// `line`: from (default: where the arm starts) and to, task coordinates.
+    pub x_from: Option<Spanned<Vec<f64>>>,
+    pub x_to: Option<Spanned<Vec<f64>>>,
+    /// `circle` / `rectangle`: the centre, task coordinates.
+    pub center: Option<Spanned<Vec<f64>>>,
+    pub radius: Option<Spanned<f64>>,
+    /// `rectangle`: its sides along the two coordinates of `plane`.
+    pub size: Option<Spanned<Vec<f64>>>,
+    /// `rectangle`: radius of the quarter circles blending its corners.
+    pub blend: Option<Spanned<f64>>,
+    /// `circle` / `rectangle`: speed along the path after the ramp, m/s (or coordinate units/s).
+    pub speed: Option<Spanned<f64>>,
+    /// `circle` / `rectangle`: the two task coordinates the path moves in (names).
+    pub plane: Option<Spanned<Vec<String>>>,
+    /// `circle` / `rectangle`: the speed ramps up from rest over this long, s.
+    pub ramp_s: Option<Spanned<f64>>,
+    /// `circle`: the angle of the start point on the circle, rad.
+    pub start_angle_rad: Option<Spanned<f64>>,
+}
+
+/// `[task]`: the task a task-space law controls.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTask {
+    /// Serial arms: the link whose frame is the task frame (a URDF link; the end point of a
+    /// planar 2-link arm needs none).
+    pub frame: Option<Spanned<String>>,
+    /// A point fixed in that frame, m.
+    pub point: Option<Spanned<Vec<f64>>>,
+    /// "position" (3-D) or "pose" (position and orientation); planar arms: their own.
+    pub kind: Option<Spanned<String>>,
+    /// Redundant arms: the null-space posture q_n, tau_0 = -K_n (q - q_n) - D_n q'.
+    pub posture: Option<Spanned<Vec<f64>>>,
+    pub posture_kp: Option<Spanned<Gain>>,
+    pub posture_kd: Option<Spanned<Gain>>,
+    /// Override of the model's singularity threshold (its dimensionless measure).
+    pub singularity_threshold: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

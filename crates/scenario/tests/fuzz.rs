@@ -110,12 +110,44 @@ fn check_scenario(s: &Scenario) -> Result<(), TestCaseError> {
         c.theta
     );
     for (k, v) in &c.values {
-        prop_assert!(v.iter().all(|x| *x >= 0.0), "controller.{k} = {v:?}");
+        // h_c is an offset (any sign); every other numeric key a gain or a bound.
+        prop_assert!(*k == "h_c" || v.iter().all(|x| *x >= 0.0), "controller.{k} = {v:?}");
     }
+    // A task-space law's trajectory is in its m task coordinates.
+    let n = s.task.as_ref().map_or(n, |t| t.dim());
     if let Some((lo, hi)) = &c.bounds {
         prop_assert!(lo.iter().zip(hi).all(|(l, h)| l <= h), "bounds {lo:?} {hi:?}");
     }
     match &s.trajectory {
+        TrajectorySpec::Line {
+            from,
+            to,
+            start,
+            duration,
+        } => {
+            prop_assert!(from.as_ref().is_none_or(|f| fin(f) && f.len() == n) && fin(to) && to.len() == n);
+            prop_assert!(start.is_finite() && *start >= 0.0 && duration.is_finite() && *duration > 0.0);
+        }
+        TrajectorySpec::Circle {
+            center,
+            radius,
+            omega,
+            ramp,
+            ..
+        } => {
+            prop_assert!(fin(center) && center.len() == n && *radius > 0.0 && omega.is_finite() && *ramp >= 0.0)
+        }
+        TrajectorySpec::Rectangle {
+            center,
+            size,
+            blend,
+            speed,
+            ramp,
+            ..
+        } => {
+            prop_assert!(fin(center) && center.len() == n && size.0 > 0.0 && size.1 > 0.0);
+            prop_assert!(*blend >= 0.0 && *blend <= 0.5 * size.0.min(size.1) && *speed > 0.0 && *ramp >= 0.0);
+        }
         TrajectorySpec::Hold { q } => prop_assert!(fin(q) && q.len() == n),
         TrajectorySpec::Sinusoid {
             amplitude,

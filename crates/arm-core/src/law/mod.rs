@@ -200,6 +200,11 @@ pub trait ControlLaw<const N: usize>: Send {
     fn fault(&self) -> Option<LawFault> {
         None
     }
+    /// A task-space law's task state of the last `compute` (x, x', J, M_x, ...), for the
+    /// recorder; `None` for joint-space laws.
+    fn task_state(&self) -> Option<&crate::task::TaskState> {
+        None
+    }
 }
 
 /// Why a law's last output is unusable, with the measure that tripped and its threshold.

@@ -95,6 +95,9 @@ impl ControlLaw<MAX_DOF> for TaskSpace {
     fn saturated(&mut self, asked: &Joints, applied: &Joints, plant_saturated: bool) {
         self.law.saturated(asked, applied, plant_saturated)
     }
+    fn task_state(&self) -> Option<&TaskState> {
+        Some(&self.st)
+    }
     fn fault(&self) -> Option<LawFault> {
         self.fault.map(|s| match s {
             Singularity::Type1 { measure, threshold } | Singularity::Type2 { measure, threshold } => LawFault {
