@@ -19,6 +19,7 @@ mod robust_passivity;
 mod robust_saturation;
 mod sliding_mode;
 mod slotine_li;
+pub mod task;
 
 pub use accel_estimator::AccelEstimator;
 pub use adaptation::{Adaptation, OnSaturation, SaturationGate};

@@ -1,0 +1,39 @@
+//! Task-space control laws (source 003, section 6.1, and libfranka's Cartesian impedance), one
+//! file each, on any [`crate::task::TaskModel`]:
+//!
+//!   M_x(x) x'' + C_x(x, x') x' + g_x(x) = u,   tau = J^T u.
+//!
+//! Signs as in the joint-space laws (docs/EQUATIONS.md): x~ = x - x_d, v = x'_d - Lambda x~,
+//! a = x''_d - Lambda x~', r = x' - v = x~' + Lambda x~. (Source 003 writes r = x~' - Lambda x~
+//! next to r = x' - v, a sign slip: with v = x'_d - Lambda x~ it is x~' + Lambda x~, used here.)
+//! Gains are per task coordinate ([`TaskVec`], padded with 1 past the task's m coordinates, where
+//! x~ = 0 and J = 0, so they act on nothing).
+
+mod task_adaptive_passivity;
+mod task_passivity;
+mod task_pd;
+mod task_pd_gravity;
+
+pub use task_adaptive_passivity::TaskAdaptivePassivity;
+pub use task_passivity::TaskPassivity;
+pub use task_pd::TaskPd;
+pub use task_pd_gravity::TaskPdGravity;
+
+use crate::model::dynamic::Joints;
+use crate::task::{TaskModel, TaskState, TaskVec, MAX_TASK};
+
+/// Gains from one value per task coordinate, padded with 1.
+pub fn task_gains(v: &[f64]) -> TaskVec {
+    crate::model::dynamic::pad_with::<MAX_TASK>(v, 1.0)
+}
+
+/// tau = J^T u, no null-space torque (the adapter adds the posture).
+#[inline]
+fn jt(model: &dyn TaskModel, st: &TaskState, u: &TaskVec) -> Joints {
+    model.joint_torque(st, u, &Joints::zeros())
+}
+
+#[cfg(test)]
+mod alloc_tests;
+#[cfg(test)]
+pub(crate) mod test_model;
