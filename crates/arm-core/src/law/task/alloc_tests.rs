@@ -79,6 +79,14 @@ pub(super) fn every_law() -> Vec<Box<dyn TaskLaw>> {
             Params::repeat(5.0),
             pad_params(&[0.1, 0.2]),
         )),
+        Box::new(TaskRobustPassivity::new(
+            &model,
+            k,
+            l,
+            pad_params(&[0.4, 1.1]),
+            1.3,
+            0.5,
+        )),
     ]
 }
 

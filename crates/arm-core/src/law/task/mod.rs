@@ -13,11 +13,13 @@ mod task_adaptive_passivity;
 mod task_passivity;
 mod task_pd;
 mod task_pd_gravity;
+mod task_robust_passivity;
 
 pub use task_adaptive_passivity::TaskAdaptivePassivity;
 pub use task_passivity::TaskPassivity;
 pub use task_pd::TaskPd;
 pub use task_pd_gravity::TaskPdGravity;
+pub use task_robust_passivity::TaskRobustPassivity;
 
 use crate::model::dynamic::Joints;
 use crate::task::{TaskModel, TaskState, TaskVec, MAX_TASK};

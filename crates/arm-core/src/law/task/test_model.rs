@@ -247,6 +247,7 @@ pub struct Tick<'a> {
     /// The law's composite error r.
     pub r: V2,
     pub qd: V2,
+    pub tau: V2,
     /// The task state the law saw.
     pub st: &'a TaskState,
     pub law: &'a TaskSpace,
@@ -284,6 +285,7 @@ pub fn run(
             x_err: V2::new(st.x[0] - input.desired.q[0], st.x[1] - input.desired.q[1]),
             r: head(&out.s),
             qd: plant.qd,
+            tau,
             st: &st,
             law: &ctrl,
         });
