@@ -69,6 +69,7 @@ pub(super) fn every_law() -> Vec<Box<dyn TaskLaw>> {
     let (k, l) = (task_gains(&[30.0, 30.0]), task_gains(&[8.0, 8.0]));
     vec![
         Box::new(TaskPd::new(k, l)),
+        Box::new(TaskIdcPid::new(&model, k, l, task_gains(&[10.0, 10.0]), task_gains(&[0.1, 0.1])).unwrap()),
         Box::new(TaskPd::industrial(k, l)),
         Box::new(TaskPdGravity::new(k, l)),
         Box::new(TaskPassivity::new(k, l)),

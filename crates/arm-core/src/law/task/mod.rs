@@ -10,12 +10,14 @@
 //! x~ = 0 and J = 0, so they act on nothing).
 
 mod task_adaptive_passivity;
+mod task_idc_pid;
 mod task_passivity;
 mod task_pd;
 mod task_pd_gravity;
 mod task_robust_passivity;
 
 pub use task_adaptive_passivity::TaskAdaptivePassivity;
+pub use task_idc_pid::TaskIdcPid;
 pub use task_passivity::TaskPassivity;
 pub use task_pd::TaskPd;
 pub use task_pd_gravity::TaskPdGravity;
