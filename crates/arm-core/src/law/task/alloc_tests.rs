@@ -6,7 +6,7 @@ use super::*;
 use crate::law::{ControlLaw, LawInput};
 use crate::model::dynamic::{Joints, Params};
 use crate::model::pad_params;
-use crate::task::{TaskLaw, TaskSpace};
+use crate::task::{TaskLaw, TaskSpace, TaskVec};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -67,8 +67,13 @@ fn allocations_of(law: Box<dyn TaskLaw>) -> u64 {
 pub(super) fn every_law() -> Vec<Box<dyn TaskLaw>> {
     let model = LewisTask::new(lewis(true));
     let (k, l) = (task_gains(&[30.0, 30.0]), task_gains(&[8.0, 8.0]));
+    let robust = |inertia| {
+        TaskApproxIdcRobust::new(k, l, l, l, inertia, TaskVec::zeros(), RobustBound::Constant(5.0), 0.1).unwrap()
+    };
     vec![
         Box::new(TaskPd::new(k, l)),
+        Box::new(robust(ApproxInertia::Full)),
+        Box::new(robust(ApproxInertia::Fixed { m_min: 0.1, m_max: 1.0 })),
         Box::new(TaskIdcPid::new(&model, k, l, task_gains(&[10.0, 10.0]), task_gains(&[0.1, 0.1])).unwrap()),
         Box::new(TaskPd::industrial(k, l)),
         Box::new(TaskPdGravity::new(k, l)),
