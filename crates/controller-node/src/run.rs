@@ -56,7 +56,7 @@ impl Runner<'_> {
         let model_names: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
         let fixed_theta = model.theta_vec();
         let gravity = model.clone();
-        let law = s.build_law(model);
+        let law = s.controller_law().map_err(|e| anyhow::anyhow!("{e}"))?;
         let adaptive = !law.estimates().is_empty();
         // What the estimates are: model parameters (comparable with the plant's truth), or the
         // law's own quantities (switching gains, network weight norms).
@@ -985,7 +985,7 @@ mod alloc_tests {
             };
             let mut ctl = Controller {
                 gravity: model.clone(),
-                law: self.s.build_law(model),
+                law: self.s.controller_law().unwrap(),
                 dof: n,
                 traj: self.s.build_trajectory::<N>(),
                 io,

@@ -13,7 +13,13 @@ use arm_core::law::{
     Switching, UncertaintyBound, NN_INPUT_BLOCKS,
 };
 use arm_core::model::dynamic::pad_with;
+use arm_core::law::task::{
+    inverse_inertia_bounds, task_gains, ApproxInertia, RobustBound, TaskAdaptivePassivity, TaskApproxIdcRobust,
+    TaskIdcPid, TaskPassivity, TaskPd, TaskPdGravity, TaskRobustPassivity,
+};
+use arm_core::model::dynamic::{Joints, MAX_DOF, MAX_PARAMS};
 use arm_core::model::{pad, pad_params, Arm, ArmModel, VecN};
+use arm_core::task::{task_desired, Posture, Singularity, TaskLaw, TaskModel, TaskSpace, TaskState, TaskVec, MAX_TASK};
 use arm_core::sim::Plant;
 use arm_core::trajectory::{Desired, Trajectory};
 use nalgebra::SVector;
@@ -320,3 +326,131 @@ impl Scenario {
         }
     }
 }
+
+/// The task-space side: the controller's model seen in task space, the task-space law on it,
+/// and the two as one joint-space law for the controller node ([`TaskSpace`]).
+impl Scenario {
+    /// The controller's law, in joint space or task space (built and checked at load, so an
+    /// error here is a bug of the loader).
+    pub fn controller_law(&self) -> Result<Box<dyn ControlLaw<MAX_DOF>>, String> {
+        if !self.controller.law.is_task_space() {
+            return Ok(self.build_law(self.controller_model()));
+        }
+        let task = self.task.as_ref().ok_or("a task-space law without [task]")?;
+        let mut model = self.task_model(&self.controller.theta)?;
+        let law = self.build_task_law(model.as_mut())?;
+        let posture = task.posture.as_ref().map(|(q, kp, kd)| Posture {
+            // Not given: the start pose.
+            q: pad::<MAX_DOF>(if q.is_empty() { &self.plant.q0 } else { q }),
+            kp: pad::<MAX_DOF>(kp),
+            kd: pad::<MAX_DOF>(kd),
+        });
+        Ok(Box::new(TaskSpace::new(model, law, posture)))
+    }
+
+    /// The arm in task space at parameters `theta` (the controller's, or the plant's truth).
+    pub fn task_model(&self, theta: &[f64]) -> Result<Box<dyn TaskModel>, String> {
+        let task = self.task.as_ref().ok_or("the law works in joint space: no task")?;
+        crate::task_arm::build(&self.arm, theta, task)
+    }
+
+    /// The task-space law of this scenario on `model` (the controller's).
+    pub fn build_task_law(&self, model: &mut dyn TaskModel) -> Result<Box<dyn TaskLaw>, String> {
+        let c = &self.controller;
+        let tv = |k: Key| task_gains(c.get(k));
+        let theta0 = pad_params::<MAX_PARAMS>(&c.theta);
+        Ok(match c.law {
+            LawId::TaskPd => Box::new(TaskPd::new(tv(T_KP), tv(T_KD))),
+            LawId::TaskPdGravity => Box::new(TaskPdGravity::new(tv(T_KP), tv(T_KD))),
+            LawId::TaskIdcPid => Box::new(TaskIdcPid::new(
+                model,
+                tv(T_KP),
+                tv(T_KD),
+                tv(T_KI),
+                tv(T_INTEGRAL_LIMIT),
+            )?),
+            LawId::TaskApproxIdcRobust => {
+                let inertia = self.approx_inertia(model)?;
+                Box::new(TaskApproxIdcRobust::new(
+                    tv(T_KP),
+                    tv(T_KD),
+                    tv(T_Q_POS),
+                    tv(T_Q_VEL),
+                    inertia,
+                    pad::<MAX_TASK>(c.get(H_C)),
+                    RobustBound::Constant(c.scalar(RHO)),
+                    c.scalar(EPS),
+                )?)
+            }
+            LawId::TaskPassivity => Box::new(TaskPassivity::new(tv(T_KD), tv(T_LAMBDA))),
+            LawId::TaskRobustPassivity => Box::new(TaskRobustPassivity::new(
+                model,
+                tv(T_KD),
+                tv(T_LAMBDA),
+                theta0,
+                c.scalar(RHO),
+                c.scalar(EPS),
+            )),
+            LawId::TaskAdaptivePassivity => Box::new(TaskAdaptivePassivity::with_adaptation(
+                model,
+                tv(T_KD),
+                tv(T_LAMBDA),
+                self.adaptation::<MAX_PARAMS>(),
+                theta0,
+            )),
+            id => return Err(format!("law {} is not built yet", id.name())),
+        })
+    }
+
+    /// Approximate IDC's inertia: the model's M^_x(x), or source 003's fixed
+    /// M^ = 2/(M_max + M_min) I with the bounds of eig(M_x^-1) over the trajectory's states.
+    fn approx_inertia(&self, model: &mut dyn TaskModel) -> Result<ApproxInertia, String> {
+        if !self.controller.fixed_task_inertia {
+            return Ok(ApproxInertia::Full);
+        }
+        let samples: Vec<_> = self.task_samples(model)?.into_iter().map(|(_, q)| q).collect();
+        let (m_min, m_max) = inverse_inertia_bounds(model, &samples)?;
+        Ok(ApproxInertia::Fixed { m_min, m_max })
+    }
+
+    /// The desired task trajectory at `TASK_CHECKS_PER_S` instants, each with the joints that
+    /// realise it: inverse kinematics continued from the plant's start pose (the branch the arm
+    /// is in). Errors name the time and why (out of reach, near a singularity).
+    pub fn task_samples(&self, model: &mut dyn TaskModel) -> Result<Vec<(f64, Joints)>, String> {
+        let traj = self.build_trajectory::<MAX_DOF>();
+        let steps = (self.duration_s * TASK_CHECKS_PER_S).ceil().clamp(1.0, 2000.0) as usize;
+        let mut seed = pad::<MAX_DOF>(&self.plant.q0);
+        let mut st = TaskState::default();
+        let mut out = Vec::with_capacity(steps + 1);
+        for k in 0..=steps {
+            let t = self.duration_s * k as f64 / steps as f64;
+            let d = task_desired(&traj.eval(t));
+            let q = model
+                .inverse_kinematics(&d.q, &seed)
+                .map_err(|e| format!("the trajectory at t = {t:.3} s, x_d = {:?}: {e}", self.task_coords(&d.q)))?;
+            if let Err(s) = model.evaluate(&q, &Joints::zeros(), &mut st) {
+                return Err(format!(
+                    "the trajectory at t = {t:.3} s, x_d = {:?}, comes {} ({})",
+                    self.task_coords(&d.q),
+                    s.describe(),
+                    match s {
+                        Singularity::Type1 { measure, threshold } | Singularity::Type2 { measure, threshold } =>
+                            format!("measure {measure:.3e} below {threshold:.3e}"),
+                        Singularity::NoAssembly => "no assembly".into(),
+                    }
+                ));
+            }
+            out.push((t, q));
+            seed = q;
+        }
+        Ok(out)
+    }
+
+    fn task_coords(&self, x: &TaskVec) -> Vec<f64> {
+        let m = self.task.as_ref().map_or(0, |t| t.dim());
+        x.as_slice()[..m].to_vec()
+    }
+}
+
+/// How densely a task trajectory is checked (and sampled for the fixed inertia's bounds).
+pub const TASK_CHECKS_PER_S: f64 = 50.0;

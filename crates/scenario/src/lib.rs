@@ -18,6 +18,7 @@ mod raw;
 mod read;
 mod table;
 mod task;
+mod task_arm;
 pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
 pub use task::{TaskKind, TaskSpec};
@@ -832,6 +833,8 @@ impl Validator<'_> {
             task,
         };
         self.within_limits(&s)?;
+        let mut s = s;
+        self.task_checks(&mut s)?;
         Ok(s)
     }
 

@@ -40,6 +40,11 @@ impl Validator<'_> {
                 );
             }
         }
+        if s.task.is_some() {
+            // A task-space trajectory is checked through the joints that realise it
+            // (`task_checks`).
+            return Ok(());
+        }
         let traj = s.build_trajectory::<MAX_DOF>();
         let steps = (s.duration_s * CHECKS_PER_S.min(s.rate_hz))
             .ceil()

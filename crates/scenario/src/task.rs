@@ -399,3 +399,87 @@ fn or(v: Vec<f64>, m: usize, default: f64) -> Vec<f64> {
         v
     }
 }
+
+impl Validator<'_> {
+    /// The load-time checks of a task-space law's scenario, once everything else is valid:
+    /// the line's start (where the arm starts, when not given), the start of the trajectory on
+    /// the arm's start, the whole trajectory reachable and away from singularities, and the
+    /// law itself (its construction checks: Routh, H-infinity feasibility, ...).
+    pub(crate) fn task_checks(&self, s: &mut crate::Scenario) -> R<()> {
+        let Some(task) = s.task.clone() else {
+            return Ok(());
+        };
+        if let ArmSpec::Urdf(u) = &s.arm {
+            if !matches!(u.parameters, crate::ParameterSet::Full) {
+                return self.err(None, "arm.parameters", "task-space laws use the full parameters (\"full\")");
+            }
+        }
+        let m = task.dim();
+        let mut truth = match s.task_model(&s.plant.theta) {
+            Ok(t) => t,
+            Err(e) => return self.err(None, "task", e),
+        };
+        let q0 = arm_core::model::pad::<{ arm_core::model::MAX_DOF }>(&s.plant.q0);
+        let x0 = match truth.forward_kinematics(&q0) {
+            Ok(x) => x,
+            Err(e) => return self.err(None, "plant.q0", format!("the arm starts {}", e.describe())),
+        };
+        let x0v = x0.as_slice()[..m].to_vec();
+        if let TrajectorySpec::Line { from: from @ None, .. } = &mut s.trajectory {
+            *from = Some(x0v.clone());
+        }
+        let d0 = arm_core::task::task_desired(&s.build_trajectory::<{ arm_core::model::MAX_DOF }>().eval(0.0));
+        let gap = (0..m).map(|i| (d0.q[i] - x0[i]).abs()).fold(0.0, f64::max);
+        if gap > START_GAP {
+            let hint = match truth.inverse_kinematics(&d0.q, &q0) {
+                Ok(q) => format!("; the joints that start on it: plant.q0 = {:?}", round(&q.as_slice()[..s.dof()])),
+                Err(e) => format!(" (and it is out of reach from there: {e})"),
+            };
+            return self.err(
+                None,
+                "trajectory",
+                format!(
+                    "starts at x_d(0) = {:?}, {gap:.3} from where plant.q0 puts the task ({:?}; at most {START_GAP} apart){hint}",
+                    round(&d0.q.as_slice()[..m]),
+                    round(&x0v)
+                ),
+            );
+        }
+        let samples = match s.task_samples(truth.as_mut()) {
+            Ok(v) => v,
+            Err(e) => return self.err(None, "trajectory", e),
+        };
+        let limits = s.arm.limits();
+        let names = s.arm.joint_names();
+        for (t, q) in &samples {
+            for (j, l) in limits.iter().enumerate() {
+                if q[j] < l.q_min || q[j] > l.q_max {
+                    return self.err(
+                        None,
+                        "trajectory",
+                        format!(
+                            "at t = {t:.3} s the task needs joint {} ({}) at {:.4}, outside [{}, {}] (the arm's limits)",
+                            j + 1,
+                            names[j],
+                            q[j],
+                            l.q_min,
+                            l.q_max
+                        ),
+                    );
+                }
+            }
+        }
+        if let Err(e) = s.controller_law() {
+            return self.err(None, "controller", e);
+        }
+        Ok(())
+    }
+}
+
+/// Largest distance between the trajectory's start and the arm's, in task coordinates (m or
+/// rad): beyond it the first tick would see a step error.
+pub const START_GAP: f64 = 0.02;
+
+fn round(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| (x * 1e4).round() / 1e4).collect()
+}
