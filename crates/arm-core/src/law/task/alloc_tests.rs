@@ -75,6 +75,18 @@ pub(super) fn every_law() -> Vec<Box<dyn TaskLaw>> {
         Box::new(robust(ApproxInertia::Full)),
         Box::new(robust(ApproxInertia::Fixed { m_min: 0.1, m_max: 1.0 })),
         Box::new(TaskIdcPid::new(&model, k, l, task_gains(&[10.0, 10.0]), task_gains(&[0.1, 0.1])).unwrap()),
+        Box::new(
+            TaskApproxIdcHinf::new(
+                &model,
+                k,
+                l,
+                task_gains(&[1.0, 1.0]),
+                None,
+                ApproxInertia::Fixed { m_min: 0.1, m_max: 1.0 },
+                TaskVec::zeros(),
+            )
+            .unwrap(),
+        ),
         Box::new(TaskPd::industrial(k, l)),
         Box::new(TaskPdGravity::new(k, l)),
         Box::new(TaskPassivity::new(k, l)),

@@ -10,6 +10,7 @@
 //! x~ = 0 and J = 0, so they act on nothing).
 
 mod task_adaptive_passivity;
+mod task_approx_idc_hinf;
 mod task_approx_idc_robust;
 mod task_idc_pid;
 mod task_passivity;
@@ -18,6 +19,7 @@ mod task_pd_gravity;
 mod task_robust_passivity;
 
 pub use task_adaptive_passivity::TaskAdaptivePassivity;
+pub use task_approx_idc_hinf::{hinf_gamma_min, hinf_riccati, HinfAxis, HinfWeights, TaskApproxIdcHinf, GAMMA_MARGIN};
 pub use task_approx_idc_robust::{inverse_inertia_bounds, ApproxInertia, RobustBound, TaskApproxIdcRobust};
 pub use task_idc_pid::TaskIdcPid;
 pub use task_passivity::TaskPassivity;

@@ -21,7 +21,7 @@
 use super::jt;
 use crate::law::{ErrorLyapunov, LawId};
 use crate::model::dynamic::Joints;
-use crate::task::{TaskInput, TaskLaw, TaskModel, TaskOutput, TaskState, TaskVec, MAX_TASK};
+use crate::task::{TaskInput, TaskLaw, TaskMat, TaskModel, TaskOutput, TaskState, TaskVec, MAX_TASK};
 
 /// Which inertia the inner loop uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +39,15 @@ impl ApproxInertia {
         match *self {
             ApproxInertia::Full => None,
             ApproxInertia::Fixed { m_min, m_max } => Some((m_max - m_min) / (m_max + m_min)),
+        }
+    }
+
+    /// M^ a, with M^ = `m_x` (the model's M^_x) or the fixed 2 / (m_max + m_min) I.
+    #[inline]
+    pub fn times(&self, m_x: &TaskMat, a: &TaskVec) -> TaskVec {
+        match *self {
+            ApproxInertia::Full => m_x * a,
+            ApproxInertia::Fixed { m_min, m_max } => a * (2.0 / (m_max + m_min)),
         }
     }
 }
@@ -181,11 +190,7 @@ impl TaskLaw for TaskApproxIdcRobust {
         let w = self.lyap.bt_p_x(&e, &ed);
         let a = x.desired.qdd - self.k0.component_mul(&e) - self.k1.component_mul(&ed) + self.delta_a(&w, rho);
         let st = x.st;
-        let m_a = match self.inertia {
-            ApproxInertia::Full => st.m * a,
-            ApproxInertia::Fixed { m_min, m_max } => a * (2.0 / (m_max + m_min)),
-        };
-        let u = m_a + self.h_c + st.g;
+        let u = self.inertia.times(&st.m, &a) + self.h_c + st.g;
         TaskOutput {
             tau: jt(model, st, &u),
             r: ed,

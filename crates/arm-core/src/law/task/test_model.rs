@@ -262,9 +262,22 @@ pub fn run(
     q0: V2,
     traj: &Trajectory<MAX_DOF>,
     duration: f64,
+    on_tick: impl FnMut(&Tick),
+) {
+    run_from(law, model, plant_arm, (q0, V2::zeros()), traj, duration, on_tick)
+}
+
+/// [`run`] from joints and joint velocities `start` = (q0, q'0).
+pub fn run_from(
+    law: Box<dyn TaskLaw>,
+    model: LewisTask,
+    plant_arm: LewisArm,
+    start: (V2, V2),
+    traj: &Trajectory<MAX_DOF>,
+    duration: f64,
     mut on_tick: impl FnMut(&Tick),
 ) {
-    let mut plant = Plant::new(plant_arm, q0, V2::zeros(), V2::repeat(f64::INFINITY), 4);
+    let mut plant = Plant::new(plant_arm, start.0, start.1, V2::repeat(f64::INFINITY), 4);
     let mut ctrl = TaskSpace::new(Box::new(model), law, None);
     let dt = 1e-3;
     let ticks = (duration / dt).round() as u64;
@@ -311,6 +324,14 @@ pub fn tail_error(
         }
     });
     worst
+}
+
+/// The joints and joint velocities on `traj` at t = 0 (x = x_d(0), x' = x'_d(0)).
+pub fn on_trajectory(traj: &Trajectory<MAX_DOF>) -> (V2, V2) {
+    let d = traj.eval(0.0);
+    let q = ik([d.q[0], d.q[1]]);
+    let ji = LewisTask::new(lewis(true)).check(&q).unwrap();
+    (q, ji * V2::new(d.qd[0], d.qd[1]))
 }
 
 /// A start off the test circle: 0.1 m inside it, at rest.
