@@ -87,6 +87,21 @@ pub(super) fn every_law() -> Vec<Box<dyn TaskLaw>> {
             )
             .unwrap(),
         ),
+        Box::new(
+            TaskAdaptiveIdc::new(
+                &mut LewisTask::new(lewis(true)),
+                &crate::model::pad(&[off_circle_start()[0], off_circle_start()[1]]),
+                k,
+                l,
+                l,
+                l,
+                crate::law::Adaptation::plain(Params::repeat(5.0)),
+                pad_params(&[0.5, 1.5]),
+                50.0,
+                0.01,
+            )
+            .unwrap(),
+        ),
         Box::new(TaskPd::industrial(k, l)),
         Box::new(TaskPdGravity::new(k, l)),
         Box::new(TaskPassivity::new(k, l)),

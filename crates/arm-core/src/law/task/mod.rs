@@ -9,6 +9,7 @@
 //! Gains are per task coordinate ([`TaskVec`], padded with 1 past the task's m coordinates, where
 //! x~ = 0 and J = 0, so they act on nothing).
 
+mod task_adaptive_idc;
 mod task_adaptive_passivity;
 mod task_approx_idc_hinf;
 mod task_approx_idc_robust;
@@ -18,6 +19,7 @@ mod task_pd;
 mod task_pd_gravity;
 mod task_robust_passivity;
 
+pub use task_adaptive_idc::TaskAdaptiveIdc;
 pub use task_adaptive_passivity::TaskAdaptivePassivity;
 pub use task_approx_idc_hinf::{hinf_gamma_min, hinf_riccati, HinfAxis, HinfWeights, TaskApproxIdcHinf, GAMMA_MARGIN};
 pub use task_approx_idc_robust::{inverse_inertia_bounds, ApproxInertia, RobustBound, TaskApproxIdcRobust};

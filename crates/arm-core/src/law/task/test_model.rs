@@ -22,6 +22,8 @@ pub struct LewisTask {
     pub arm: LewisArm,
     /// Smallest |det J| = a1 a2 |sin q2| accepted.
     pub threshold: f64,
+    /// false: `task_regressor` answers None, as a redundant serial task's does.
+    pub linear_m_x: bool,
 }
 
 fn head(v: &Joints) -> V2 {
@@ -37,7 +39,11 @@ fn joints(v: &V2) -> Joints {
 
 impl LewisTask {
     pub fn new(arm: LewisArm) -> Self {
-        Self { arm, threshold: 1e-3 }
+        Self {
+            arm,
+            threshold: 1e-3,
+            linear_m_x: true,
+        }
     }
 
     fn fk2(&self, q: &V2) -> V2 {
@@ -143,6 +149,9 @@ impl TaskModel for LewisTask {
         xi: &TaskVec,
         zeta: &TaskVec,
     ) -> Option<TaskRegressor> {
+        if !self.linear_m_x {
+            return None;
+        }
         let (q2, qd2) = (head(q), head(qd));
         let ji = self.check(&q2).ok()?;
         let xi_q = ji * V2::new(xi[0], xi[1]);
