@@ -134,3 +134,32 @@ fn compute_allocates_nothing() {
         assert_eq!(allocations_of(law), 0, "{} allocated in compute", id.name());
     }
 }
+
+#[test]
+fn cartesian_impedance_allocates_nothing() {
+    use super::pose_test_model::GimbalBody;
+    let model = GimbalBody::new([2.0, 0.02, 0.03, 0.04]);
+    for gravity in [true, false] {
+        let law = CartesianImpedance::new(&model, None, None, gravity, None).unwrap();
+        let mut ctrl = TaskSpace::new(Box::new(model.clone()), Box::new(law), None);
+        let mut q = crate::model::pad(&[0.1, 0.2, 0.3, 0.2, -0.1, 0.3]);
+        let mut qd = crate::model::pad(&[0.1, 0.0, -0.1, 0.3, 0.2, -0.2]);
+        let desired = crate::trajectory::Trajectory::Hold { q: Joints::zeros() };
+        let before = allocations();
+        for n in 0..200u32 {
+            let t = f64::from(n) * 1e-3;
+            let out = ctrl.compute(
+                &LawInput {
+                    t,
+                    q,
+                    qd,
+                    desired: desired.eval(t),
+                },
+                if n == 0 { 0.0 } else { 1e-3 },
+            );
+            qd += out.tau * 1e-4;
+            q += qd * 1e-3;
+        }
+        assert_eq!(allocations() - before, 0, "cartesian_impedance allocated in compute");
+    }
+}

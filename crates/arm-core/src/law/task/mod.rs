@@ -9,6 +9,7 @@
 //! Gains are per task coordinate ([`TaskVec`], padded with 1 past the task's m coordinates, where
 //! x~ = 0 and J = 0, so they act on nothing).
 
+mod cartesian_impedance;
 mod task_adaptive_idc;
 mod task_adaptive_passivity;
 mod task_approx_idc_hinf;
@@ -19,6 +20,7 @@ mod task_pd;
 mod task_pd_gravity;
 mod task_robust_passivity;
 
+pub use cartesian_impedance::{CartesianImpedance, ROTATIONAL_STIFFNESS, TRANSLATIONAL_STIFFNESS};
 pub use task_adaptive_idc::TaskAdaptiveIdc;
 pub use task_adaptive_passivity::TaskAdaptivePassivity;
 pub use task_approx_idc_hinf::{hinf_gamma_min, hinf_riccati, HinfAxis, HinfWeights, TaskApproxIdcHinf, GAMMA_MARGIN};
@@ -45,5 +47,7 @@ fn jt(model: &dyn TaskModel, st: &TaskState, u: &TaskVec) -> Joints {
 
 #[cfg(test)]
 mod alloc_tests;
+#[cfg(test)]
+pub(crate) mod pose_test_model;
 #[cfg(test)]
 pub(crate) mod test_model;
