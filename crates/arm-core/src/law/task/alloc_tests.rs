@@ -75,6 +75,33 @@ pub(super) fn every_law() -> Vec<Box<dyn TaskLaw>> {
         Box::new(robust(ApproxInertia::Full)),
         Box::new(robust(ApproxInertia::Fixed { m_min: 0.1, m_max: 1.0 })),
         Box::new(TaskIdcPid::new(&model, k, l, task_gains(&[10.0, 10.0]), task_gains(&[0.1, 0.1])).unwrap()),
+        Box::new(
+            TaskApproxIdcHinf::new(
+                &model,
+                k,
+                l,
+                task_gains(&[1.0, 1.0]),
+                None,
+                ApproxInertia::Fixed { m_min: 0.1, m_max: 1.0 },
+                TaskVec::zeros(),
+            )
+            .unwrap(),
+        ),
+        Box::new(
+            TaskAdaptiveIdc::new(
+                &mut LewisTask::new(lewis(true)),
+                &crate::model::pad(&[off_circle_start()[0], off_circle_start()[1]]),
+                k,
+                l,
+                l,
+                l,
+                crate::law::Adaptation::plain(Params::repeat(5.0)),
+                pad_params(&[0.5, 1.5]),
+                50.0,
+                0.01,
+            )
+            .unwrap(),
+        ),
         Box::new(TaskPd::industrial(k, l)),
         Box::new(TaskPdGravity::new(k, l)),
         Box::new(TaskPassivity::new(k, l)),
@@ -105,5 +132,34 @@ fn compute_allocates_nothing() {
     for law in every_law() {
         let id = law.id();
         assert_eq!(allocations_of(law), 0, "{} allocated in compute", id.name());
+    }
+}
+
+#[test]
+fn cartesian_impedance_allocates_nothing() {
+    use super::pose_test_model::GimbalBody;
+    let model = GimbalBody::new([2.0, 0.02, 0.03, 0.04]);
+    for gravity in [true, false] {
+        let law = CartesianImpedance::new(&model, None, None, gravity, None).unwrap();
+        let mut ctrl = TaskSpace::new(Box::new(model.clone()), Box::new(law), None);
+        let mut q = crate::model::pad(&[0.1, 0.2, 0.3, 0.2, -0.1, 0.3]);
+        let mut qd = crate::model::pad(&[0.1, 0.0, -0.1, 0.3, 0.2, -0.2]);
+        let desired = crate::trajectory::Trajectory::Hold { q: Joints::zeros() };
+        let before = allocations();
+        for n in 0..200u32 {
+            let t = f64::from(n) * 1e-3;
+            let out = ctrl.compute(
+                &LawInput {
+                    t,
+                    q,
+                    qd,
+                    desired: desired.eval(t),
+                },
+                if n == 0 { 0.0 } else { 1e-3 },
+            );
+            qd += out.tau * 1e-4;
+            q += qd * 1e-3;
+        }
+        assert_eq!(allocations() - before, 0, "cartesian_impedance allocated in compute");
     }
 }

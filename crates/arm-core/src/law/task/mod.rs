@@ -9,7 +9,10 @@
 //! Gains are per task coordinate ([`TaskVec`], padded with 1 past the task's m coordinates, where
 //! x~ = 0 and J = 0, so they act on nothing).
 
+mod cartesian_impedance;
+mod task_adaptive_idc;
 mod task_adaptive_passivity;
+mod task_approx_idc_hinf;
 mod task_approx_idc_robust;
 mod task_idc_pid;
 mod task_passivity;
@@ -17,7 +20,10 @@ mod task_pd;
 mod task_pd_gravity;
 mod task_robust_passivity;
 
+pub use cartesian_impedance::{CartesianImpedance, ROTATIONAL_STIFFNESS, TRANSLATIONAL_STIFFNESS};
+pub use task_adaptive_idc::TaskAdaptiveIdc;
 pub use task_adaptive_passivity::TaskAdaptivePassivity;
+pub use task_approx_idc_hinf::{hinf_gamma_min, hinf_riccati, HinfAxis, HinfWeights, TaskApproxIdcHinf, GAMMA_MARGIN};
 pub use task_approx_idc_robust::{inverse_inertia_bounds, ApproxInertia, RobustBound, TaskApproxIdcRobust};
 pub use task_idc_pid::TaskIdcPid;
 pub use task_passivity::TaskPassivity;
@@ -41,5 +47,7 @@ fn jt(model: &dyn TaskModel, st: &TaskState, u: &TaskVec) -> Joints {
 
 #[cfg(test)]
 mod alloc_tests;
+#[cfg(test)]
+pub(crate) mod pose_test_model;
 #[cfg(test)]
 pub(crate) mod test_model;

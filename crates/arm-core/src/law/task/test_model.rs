@@ -22,6 +22,8 @@ pub struct LewisTask {
     pub arm: LewisArm,
     /// Smallest |det J| = a1 a2 |sin q2| accepted.
     pub threshold: f64,
+    /// false: `task_regressor` answers None, as a redundant serial task's does.
+    pub linear_m_x: bool,
 }
 
 fn head(v: &Joints) -> V2 {
@@ -37,7 +39,11 @@ fn joints(v: &V2) -> Joints {
 
 impl LewisTask {
     pub fn new(arm: LewisArm) -> Self {
-        Self { arm, threshold: 1e-3 }
+        Self {
+            arm,
+            threshold: 1e-3,
+            linear_m_x: true,
+        }
     }
 
     fn fk2(&self, q: &V2) -> V2 {
@@ -143,6 +149,9 @@ impl TaskModel for LewisTask {
         xi: &TaskVec,
         zeta: &TaskVec,
     ) -> Option<TaskRegressor> {
+        if !self.linear_m_x {
+            return None;
+        }
         let (q2, qd2) = (head(q), head(qd));
         let ji = self.check(&q2).ok()?;
         let xi_q = ji * V2::new(xi[0], xi[1]);
@@ -262,9 +271,22 @@ pub fn run(
     q0: V2,
     traj: &Trajectory<MAX_DOF>,
     duration: f64,
+    on_tick: impl FnMut(&Tick),
+) {
+    run_from(law, model, plant_arm, (q0, V2::zeros()), traj, duration, on_tick)
+}
+
+/// [`run`] from joints and joint velocities `start` = (q0, q'0).
+pub fn run_from(
+    law: Box<dyn TaskLaw>,
+    model: LewisTask,
+    plant_arm: LewisArm,
+    start: (V2, V2),
+    traj: &Trajectory<MAX_DOF>,
+    duration: f64,
     mut on_tick: impl FnMut(&Tick),
 ) {
-    let mut plant = Plant::new(plant_arm, q0, V2::zeros(), V2::repeat(f64::INFINITY), 4);
+    let mut plant = Plant::new(plant_arm, start.0, start.1, V2::repeat(f64::INFINITY), 4);
     let mut ctrl = TaskSpace::new(Box::new(model), law, None);
     let dt = 1e-3;
     let ticks = (duration / dt).round() as u64;
@@ -311,6 +333,14 @@ pub fn tail_error(
         }
     });
     worst
+}
+
+/// The joints and joint velocities on `traj` at t = 0 (x = x_d(0), x' = x'_d(0)).
+pub fn on_trajectory(traj: &Trajectory<MAX_DOF>) -> (V2, V2) {
+    let d = traj.eval(0.0);
+    let q = ik([d.q[0], d.q[1]]);
+    let ji = LewisTask::new(lewis(true)).check(&q).unwrap();
+    (q, ji * V2::new(d.qd[0], d.qd[1]))
 }
 
 /// A start off the test circle: 0.1 m inside it, at rest.
