@@ -14,8 +14,9 @@ use arm_core::law::{
 };
 use arm_core::model::dynamic::pad_with;
 use arm_core::law::task::{
-    inverse_inertia_bounds, task_gains, ApproxInertia, RobustBound, TaskAdaptivePassivity, TaskApproxIdcRobust,
-    TaskIdcPid, TaskPassivity, TaskPd, TaskPdGravity, TaskRobustPassivity,
+    inverse_inertia_bounds, task_gains, ApproxInertia, CartesianImpedance, RobustBound, TaskAdaptiveIdc,
+    TaskAdaptivePassivity, TaskApproxIdcHinf, TaskApproxIdcRobust, TaskIdcPid, TaskPassivity, TaskPd, TaskPdGravity,
+    TaskRobustPassivity,
 };
 use arm_core::model::dynamic::{Joints, MAX_DOF, MAX_PARAMS};
 use arm_core::model::{pad, pad_params, Arm, ArmModel, VecN};
@@ -398,7 +399,37 @@ impl Scenario {
                 self.adaptation::<MAX_PARAMS>(),
                 theta0,
             )),
-            id => return Err(format!("law {} is not built yet", id.name())),
+            LawId::TaskApproxIdcHinf => {
+                let inertia = self.approx_inertia(model)?;
+                let gamma = c.scalar(HINF_GAMMA);
+                Box::new(TaskApproxIdcHinf::new(
+                    model,
+                    tv(T_Q_POS),
+                    tv(T_Q_VEL),
+                    tv(R_U),
+                    (gamma > 0.0).then_some(gamma),
+                    inertia,
+                    pad::<MAX_TASK>(c.get(H_C)),
+                )?)
+            }
+            LawId::TaskAdaptiveIdc => Box::new(TaskAdaptiveIdc::new(
+                model,
+                &pad::<MAX_DOF>(&self.plant.q0),
+                tv(T_KP),
+                tv(T_KD),
+                tv(T_Q_POS),
+                tv(T_Q_VEL),
+                self.adaptation::<MAX_PARAMS>(),
+                theta0,
+                c.scalar(ACCEL_CUTOFF_HZ),
+                c.scalar(MIN_INERTIA_EIG),
+            )?),
+            LawId::CartesianImpedance => {
+                let (kt, kr) = (c.scalar(STIFFNESS_T), c.scalar(STIFFNESS_R));
+                let k = TaskVec::from_column_slice(&[kt, kt, kt, kr, kr, kr]);
+                Box::new(CartesianImpedance::new(model, Some(k), None, c.impedance_gravity, None)?)
+            }
+            id => return Err(format!("law {} works in joint space", id.name())),
         })
     }
 

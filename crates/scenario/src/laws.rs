@@ -190,6 +190,13 @@ pub const H_C: Key = Key {
     default: Some(0.0),
     doc: "approximate IDC: the fixed H_c used instead of C_x(x, x') x'",
 };
+pub const R_U: Key = Key {
+    name: "r_u",
+    dim: Dim::Task,
+    sign: Sign::Positive,
+    default: Some(1.0),
+    doc: "H-infinity: control weight r_u in z = [q_pos x~; q_vel x~'; r_u delta_a]",
+};
 pub const HINF_GAMMA: Key = opt(
     "hinf_gamma",
     Dim::Scalar,
@@ -368,7 +375,7 @@ pub const REGISTRY: [LawEntry; 24] = [
         extra: &["inertia=\"full\"|\"fixed\""],
         ..entry(
             LawId::TaskApproxIdcHinf,
-            &[T_Q_POS, T_Q_VEL, HINF_GAMMA, H_C],
+            &[T_Q_POS, T_Q_VEL, R_U, HINF_GAMMA, H_C],
             false,
             ModelUse::Physical,
         )
