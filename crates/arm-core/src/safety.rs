@@ -349,7 +349,10 @@ impl Supervisor {
         if self.held {
             return None;
         }
-        if matches!(r, SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity) {
+        if matches!(
+            r,
+            SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity
+        ) {
             return None;
         }
         match self.resume {

@@ -15,6 +15,7 @@ pub mod dynamic;
 mod experimental_2dof;
 mod lewis;
 mod link1;
+pub mod parallel;
 mod rigid_body;
 mod slotine_li_arm;
 
@@ -23,6 +24,7 @@ pub use dynamic::{pad, pad_params, Arm, Joints, Padded, Params, MAX_DOF, MAX_PAR
 pub use experimental_2dof::Experimental2Dof;
 pub use lewis::LewisArm;
 pub use link1::Link1;
+pub use parallel::{FiveBar, PlanarParallel, Plane, Rrr3};
 pub use rigid_body::RigidBodyArm;
 pub use slotine_li_arm::SlotineLiArm;
 

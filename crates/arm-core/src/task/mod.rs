@@ -127,8 +127,14 @@ pub trait TaskModel: Send {
 
     /// Y_x(x, x', xi, zeta) with Y_x theta = M_x zeta + C_x xi + g_x at the evaluated state,
     /// or `None` where M_x is not linear in theta (a redundant serial task).
-    fn task_regressor(&self, st: &TaskState, q: &Joints, qd: &Joints, xi: &TaskVec, zeta: &TaskVec)
-        -> Option<TaskRegressor>;
+    fn task_regressor(
+        &self,
+        st: &TaskState,
+        q: &Joints,
+        qd: &Joints,
+        xi: &TaskVec,
+        zeta: &TaskVec,
+    ) -> Option<TaskRegressor>;
 
     /// The reference lift: joint references (q'_r, q''_r) with J q'_r = v, J q''_r + J' q'_r = a
     /// (for a redundant arm, plus the null-space reference velocity `null_v` projected by
