@@ -134,6 +134,22 @@ impl PlanarParallel {
         s
     }
 
+    /// A horizontal arm of `geometry` with unit rods for bodies (tests of the kinematics).
+    #[cfg(test)]
+    pub(crate) fn from_parts_for_tests(geometry: Geometry, home: Vector3<f64>) -> Self {
+        let theta = [1.0, 0.1, 0.0, 0.1].repeat(MAX_BODIES);
+        Self::from_parts(
+            "test",
+            geometry,
+            Plane::Horizontal,
+            false,
+            &theta,
+            &rrr3::NAMES,
+            &["x", "y", "phi"],
+            home,
+        )
+    }
+
     /// Actuated joints (= task coordinates).
     pub fn n(&self) -> usize {
         self.geometry.n
