@@ -620,8 +620,9 @@ impl Validator<'_> {
                 return self.err(Some(v.span()), &format!("{key}.{k}"), "must be finite");
             }
         }
-        if let ArmSpec::Urdf(_) = arm {
-            // A URDF arm has tens of parameters: a table changes some, the file gives the rest.
+        if arm.partial_tables() {
+            // A URDF or parallel arm has tens of parameters: a table changes some, the file
+            // (the reference values) gives the rest.
             let reference = arm.reference_theta();
             return Ok(names
                 .iter()
@@ -674,7 +675,7 @@ impl Validator<'_> {
             };
             return self.err(span, key, format!("{shown} give an inertia matrix that is not positive definite (at q = {q:?}); masses and inertias must be positive"));
         }
-        if let ArmSpec::Urdf(_) = arm {
+        if arm.partial_tables() {
             let names = arm.param_names();
             let nonneg = arm.nonnegative();
             let friction = names.iter().zip(theta).zip(nonneg);
@@ -782,10 +783,15 @@ impl Validator<'_> {
             }
             (Some(m), None) => m.clone(),
         };
+        let name = model.get_ref().as_str();
+        let parallel = matches!(name, "five_bar" | "rrr3");
         for (k, given) in [
             ("arm.joints", a.joints.as_ref().map(|v| v.span())),
             ("arm.locked", a.locked.as_ref().map(|v| v.span())),
-            ("arm.friction", a.friction.as_ref().map(|v| v.span())),
+            (
+                "arm.friction",
+                a.friction.as_ref().filter(|_| !parallel).map(|v| v.span()),
+            ),
             (
                 "arm.allow_triangle_violation",
                 a.allow_triangle_violation.as_ref().map(|v| v.span()),
@@ -796,7 +802,30 @@ impl Validator<'_> {
                 return self.err(Some(span), k, "is only read for a URDF arm (arm.urdf)");
             }
         }
-        let name = model.get_ref().as_str();
+        if parallel {
+            for (k, v) in [("arm.a1", &a.a1), ("arm.a2", &a.a2)] {
+                if let Some(v) = v {
+                    return self.err(Some(v.span()), k, format!("is not a parameter of arm {name}"));
+                }
+            }
+            return self.parallel_arm(&a, name);
+        }
+        for (k, given) in [
+            ("arm.l1", a.l1.as_ref().map(|v| v.span())),
+            ("arm.l2", a.l2.as_ref().map(|v| v.span())),
+            ("arm.base", a.base.as_ref().map(|v| v.span())),
+            ("arm.base_radius", a.base_radius.as_ref().map(|v| v.span())),
+            ("arm.platform_radius", a.platform_radius.as_ref().map(|v| v.span())),
+            ("arm.elbows", a.elbows.as_ref().map(|v| v.span())),
+            ("arm.assembly", a.assembly.as_ref().map(|v| v.span())),
+            ("arm.plane", a.plane.as_ref().map(|v| v.span())),
+            ("arm.type1_threshold", a.type1_threshold.as_ref().map(|v| v.span())),
+            ("arm.type2_threshold", a.type2_threshold.as_ref().map(|v| v.span())),
+        ] {
+            if let Some(span) = given {
+                return self.err(Some(span), k, "is only read for a parallel arm (five_bar, rrr3)");
+            }
+        }
         let arm = match name {
             "link1" => ArmSpec::Link1,
             "slotine_li" => ArmSpec::SlotineLi,
@@ -995,7 +1024,7 @@ impl Validator<'_> {
                 }
                 // The controller of a URDF arm knows the URDF (which may be wrong: the plant's
                 // `[plant] theta` is the truth).
-                (None, None, _) if matches!(arm, ArmSpec::Urdf(_)) => arm.reference_theta(),
+                (None, None, _) if arm.partial_tables() => arm.reference_theta(),
                 (None, None, _) => return self.err(
                     None,
                     "controller.theta",

@@ -380,8 +380,15 @@ impl Validator<'_> {
             (None, WatchdogAction::Damping) => vec![2.0; n],
             (None, _) => vec![0.0; n],
         };
+        // A parallel arm starts at its central pose unless told, and only where it assembles.
+        let q0_span = p.q0.as_ref().map(|v| v.span());
+        let q0 = match (&p.q0, arm) {
+            (None, ArmSpec::Parallel(s)) => s.home().1,
+            _ => self.vector(p.q0, "plant.q0", n, 0.0)?,
+        };
+        self.parallel_q0(arm, &plant_theta, &q0, q0_span)?;
         Ok(PlantSpec {
-            q0: self.vector(p.q0, "plant.q0", n, 0.0)?,
+            q0,
             qd0: self.vector(p.qd0, "plant.qd0", n, 0.0)?,
             theta: plant_theta,
             substeps,

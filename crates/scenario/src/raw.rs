@@ -135,6 +135,23 @@ pub struct RawArm {
     /// What the controller models and adapts: "full" (every parameter) or "base" (the
     /// identifiable combinations); the plant always simulates the full model.
     pub parameters: Option<Spanned<String>>,
+    /// Parallel arms (five_bar, rrr3): link lengths, m.
+    pub l1: Option<Spanned<f64>>,
+    pub l2: Option<Spanned<f64>>,
+    /// Five-bar: distance between the base joints, m.
+    pub base: Option<Spanned<f64>>,
+    /// 3-RRR: circumradii of the base and platform triangles, m.
+    pub base_radius: Option<Spanned<f64>>,
+    pub platform_radius: Option<Spanned<f64>>,
+    /// Working mode per leg, e.g. "+++".
+    pub elbows: Option<Spanned<String>>,
+    /// Five-bar assembly mode: "up" or "down".
+    pub assembly: Option<Spanned<String>>,
+    /// "vertical" (gravity in the plane) or "horizontal".
+    pub plane: Option<Spanned<String>>,
+    /// Singularity thresholds of the dimensionless measures.
+    pub type1_threshold: Option<Spanned<f64>>,
+    pub type2_threshold: Option<Spanned<f64>>,
 }
 
 pub type ParamTable = Spanned<BTreeMap<String, Spanned<f64>>>;
