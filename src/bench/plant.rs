@@ -303,7 +303,7 @@ fn unpadded_row(s: &Scenario) -> Option<PlantRow> {
             own(Experimental2Dof::illustrative(), pt),
             own(Experimental2Dof::illustrative(), ct),
         ),
-        ArmSpec::Urdf(_) => return None,
+        ArmSpec::Urdf(_) | ArmSpec::Parallel(_) => return None,
     })
 }
 
