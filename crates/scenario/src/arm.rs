@@ -150,6 +150,10 @@ impl ArmSpec {
     pub fn natural_task_coordinates(&self) -> Option<Vec<&'static str>> {
         match self {
             ArmSpec::Lewis { .. } | ArmSpec::SlotineLi => Some(vec!["x", "y"]),
+            ArmSpec::Parallel(p) => Some(match p.geometry {
+                ParallelGeometry::FiveBar(_) => vec!["x", "y"],
+                ParallelGeometry::Rrr3(_) => vec!["x", "y", "phi"],
+            }),
             _ => None,
         }
     }

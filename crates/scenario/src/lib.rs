@@ -808,7 +808,9 @@ impl Validator<'_> {
         let poses = self.poses(raw.poses, &arm)?;
         let realtime = self.realtime(raw.realtime)?;
         let norm_given = raw.safety.estimate_norm_max.is_some();
-        let mut safety = self.safety(raw.safety, n, &arm.limits(), matches!(arm, ArmSpec::Urdf(_)))?;
+        // Arms under gravity whose model the controller knows: the safe state holds them up.
+        let holds = matches!(arm, ArmSpec::Urdf(_) | ArmSpec::Parallel(_));
+        let mut safety = self.safety(raw.safety, n, &arm.limits(), holds)?;
         adaptive::guard_defaults(&mut safety, norm_given, &carm, &controller, &plant.torque_limit);
         // After the safety limits: a move to a pose is checked against them.
         let trajectory = match &task {

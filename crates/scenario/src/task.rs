@@ -152,6 +152,13 @@ impl Validator<'_> {
             (None, false) => None,
         };
         let singularity_threshold = match t.singularity_threshold {
+            Some(s) if matches!(arm, ArmSpec::Parallel(_)) => {
+                return self.err(
+                    Some(s.span()),
+                    "task.singularity_threshold",
+                    "a parallel manipulator's thresholds are arm.type1_threshold and arm.type2_threshold",
+                )
+            }
             None => None,
             Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 && *s.get_ref() < 1.0 => Some(*s.get_ref()),
             Some(s) => {
