@@ -20,6 +20,7 @@
 //! regressor, which stays linear in theta for a redundant arm too (where M_x is not).
 
 mod adapter;
+pub mod serial;
 
 pub use adapter::{Posture, TaskSpace};
 
