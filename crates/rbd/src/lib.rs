@@ -26,6 +26,7 @@
 //! | [`aba`] | M⁻¹ (tau - C q' - g) | ABA, Table 7.1 |
 //! | [`forward_dynamics_cholesky`] | the same | CRBA + Cholesky, §6.5 |
 //! | [`forward_kinematics`], [`jacobian`] | ^0M_i, J of a point on a body | §2.8, §4.4 |
+//! | [`jacobian_derivative`], [`point_bias_acceleration`] | J', and J' q' (the point's classical acceleration at q'' = 0) | §2.6 / §4.4, outward velocity pass |
 //! | [`kinetic_energy`], [`potential_energy`] | T, U | |
 //! | [`friction`] | F_v q' + F_c sign q' (not in the others) | |
 //! | [`regressor`] | Y(q, q', xi, zeta), Y theta = M zeta + C xi + g (+ F_v xi + F_c sign xi) | recursive (Atkeson et al. 1986; Niemeyer & Slotine 1991) |
@@ -61,7 +62,7 @@ pub use consistency::{check_bodies, check_body, check_rotational_inertia, BodyIn
 pub use crba::{cholesky_in_place, cholesky_solve, crba, forward_dynamics_cholesky, NotPositiveDefinite};
 pub use dh::DhLink;
 pub use energy::{kinetic_energy, potential_energy};
-pub use kinematics::{forward_kinematics, jacobian};
+pub use kinematics::{forward_kinematics, jacobian, jacobian_derivative, point_bias_acceleration};
 pub use regressor::{
     regressor, FrictionColumns, Regressor, RegressorMatrix, BODY_PARAMS, BODY_PARAM_NAMES, MAX_PARAMS,
 };

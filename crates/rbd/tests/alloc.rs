@@ -65,7 +65,7 @@ struct Bench {
 
 type Call = fn(&mut Bench);
 
-const CALLS: [(&str, Call); 14] = [
+const CALLS: [(&str, Call); 16] = [
     ("rnea", |b| {
         rbd::rnea(
             &b.model,
@@ -127,6 +127,31 @@ const CALLS: [(&str, Call); 14] = [
             &Vector3::new(0.1, 0.0, 0.2),
             &mut b.jac,
         )
+    }),
+    ("jacobian_derivative", |b| {
+        let mut jd = Jacobian::zeros();
+        let a = rbd::jacobian_derivative(
+            &b.model,
+            &mut b.ws,
+            &b.q[..b.n],
+            &b.qd[..b.n],
+            b.n - 1,
+            &Vector3::new(0.1, 0.0, 0.2),
+            &mut b.jac,
+            &mut jd,
+        );
+        b.sum += a.lin.x + jd[(0, 0)];
+    }),
+    ("point_bias_acceleration", |b| {
+        let a = rbd::point_bias_acceleration(
+            &b.model,
+            &mut b.ws,
+            &b.q[..b.n],
+            &b.qd[..b.n],
+            b.n - 1,
+            &Vector3::new(0.1, 0.0, 0.2),
+        );
+        b.sum += a.lin.x;
     }),
     ("kinetic_energy", |b| {
         b.sum += rbd::kinetic_energy(&b.model, &mut b.ws, &b.q[..b.n], &b.qd[..b.n])
