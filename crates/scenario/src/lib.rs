@@ -17,10 +17,12 @@ mod plant;
 mod raw;
 mod read;
 mod table;
+pub mod task_model;
 pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
 
 pub use arm::{ArmSpec, ParameterSet, UrdfSpec};
+pub use task_model::{serial_task_model, TaskKind};
 pub use error::ConfigError;
 pub use plant::{load_plant, load_plant_given, load_plant_of_scenario, parse_plant, PlantDescription, PLANT_SUFFIX};
 

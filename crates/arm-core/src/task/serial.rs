@@ -26,13 +26,13 @@
 
 pub mod checks;
 mod planar;
-// mod urdf;
+mod urdf;
 
 #[cfg(test)]
 mod tests;
 
 pub use planar::Planar2Link;
-// pub use urdf::{RbdPoint, TaskKind};
+pub use urdf::{RbdPoint, TaskKind};
 
 use super::{JointRegressor, Singularity, TaskJac, TaskMat, TaskModel, TaskRegressor, TaskState, TaskVec, MAX_TASK};
 use crate::model::dynamic::{Joints, Params, MAX_DOF, MAX_PARAMS};
@@ -360,7 +360,7 @@ mod ik {
                 }
             }
         }
-        if e.norm() < TOL.sqrt() {
+        if e.norm() < 1e-9 {
             // Converged to rounding but not below the strict tolerance.
             return Ok(q);
         }
@@ -401,9 +401,18 @@ fn extreme_eigenvalues(a: &TaskMat, m: usize) -> (f64, f64) {
     }
 }
 
-/// The rotation vector (axis times angle in [0, pi]) of a rotation matrix.
+/// The rotation vector (axis times angle in [0, pi]) of a rotation matrix, through the unit
+/// quaternion (the angle from atan2, accurate near 0 where acos of the trace is not).
 pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
-    nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&rot);
+    // The hemisphere w >= 0: the angle in [0, pi].
+    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let s = v.norm();
+    if s < 1e-300 {
+        return Vector3::zeros();
+    }
+    v * (2.0 * s.atan2(w) / s)
 }
 
 /// The rotation matrix of a rotation vector.

@@ -47,7 +47,10 @@ pub fn kinematics_residuals<K: TaskKinematics>(t: &mut SerialTask<K>, q: &Joints
         let ((xp, rp), (xm, rm)) = (position(t, &(q + e)), position(t, &(q - e)));
         let mut col = (xp - xm) / (2.0 * H);
         if t.kinematics.has_orientation() {
-            let w = super::rotation_vector(&(rp * rm.transpose())) / (2.0 * H);
+            // [omega]x = R' R^T, its skew part.
+            let (_, r) = position(t, q);
+            let w = (rp - rm) / (2.0 * H) * r.transpose();
+            let w = nalgebra::Vector3::new(w[(2, 1)] - w[(1, 2)], w[(0, 2)] - w[(2, 0)], w[(1, 0)] - w[(0, 1)]) / 2.0;
             col.fixed_rows_mut::<3>(3).copy_from(&w);
         }
         for r in m..MAX_TASK {

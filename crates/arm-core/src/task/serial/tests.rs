@@ -193,3 +193,15 @@ fn inverse_kinematics_round_trips_and_refuses_the_unreachable() {
         .unwrap_err();
     assert!(err.contains("did not converge"), "{err}");
 }
+
+#[test]
+fn rotation_vector_is_accurate_near_zero_and_round_trips() {
+    for v in [
+        Vector3::new(1e-9, -2e-9, 3e-10),
+        Vector3::new(0.3, -1.2, 0.4),
+        Vector3::new(0.0, 0.0, 3.1),
+    ] {
+        let back = rotation_vector(&rotation_from_vector(&v));
+        assert!((back - v).norm() < 1e-15 + 1e-14 * v.norm(), "{v} -> {back}");
+    }
+}
