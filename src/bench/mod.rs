@@ -17,6 +17,7 @@ pub mod compute;
 pub mod ipc_raw;
 pub mod plant;
 mod runs;
+pub mod task;
 
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -122,7 +123,11 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
             };
             files.and_then(|f| compute::run(&f, ticks)).and_then(|rows| {
                 print!("{}", compute::table(&rows));
-                write_json(&out, &compute::to_json(&rows)).map(|_| out)
+                let task_rows = task::run(std::path::Path::new("robots"))?;
+                print!("{}", task::table(&task_rows));
+                let mut json = compute::to_json(&rows);
+                json["task_models"] = task::to_json(&task_rows);
+                write_json(&out, &json).map(|_| out)
             })
         }
         BenchCmd::Plant { files, out } => {

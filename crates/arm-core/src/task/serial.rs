@@ -151,6 +151,48 @@ impl<K: TaskKinematics> SerialTask<K> {
         }
     }
 
+    /// The operational-space terms at the task's own size M (not the padded 6: a 3-D task costs
+    /// a quarter of the products), written into `st` padded.
+    fn dynamics<const M: usize>(
+        &mut self,
+        q: &Joints,
+        qd: &Joints,
+        st: &mut TaskState,
+        measure: f64,
+    ) -> Result<(), Singularity> {
+        let k = &self.kin;
+        let j: SMatrix<f64, M, MAX_DOF> = k.j.fixed_rows::<M>(0).into_owned();
+        let jdot: SMatrix<f64, M, MAX_DOF> = k.jdot.fixed_rows::<M>(0).into_owned();
+        // M^-1 J^T by the Cholesky factor of M (M is I on padded joints, J^T zero there).
+        let chol_m = st.m_q.cholesky().ok_or(Singularity::NoAssembly)?;
+        let minv_jt: SMatrix<f64, MAX_DOF, M> = chol_m.solve(&j.transpose());
+        // M_x = (J M^-1 J^T)^-1
+        let lam: SMatrix<f64, M, M> = (j * minv_jt)
+            .cholesky()
+            .ok_or(Singularity::Type1 {
+                measure,
+                threshold: self.singularity_threshold,
+            })?
+            .inverse();
+        let jsharp = minv_jt * lam;
+        let jst = jsharp.transpose();
+        let cf: MatN<MAX_DOF> = self.arm.coriolis(q, qd) + self.arm.friction();
+        let c_x = jst * (cf * jsharp) - lam * (jdot * jsharp);
+        let mu = jst * (cf * qd) - lam * k.jdot_qd.fixed_rows::<M>(0);
+        let g_x = jst * self.arm.gravity(q);
+        st.m = TaskMat::identity();
+        st.m.fixed_view_mut::<M, M>(0, 0).copy_from(&lam);
+        st.c = TaskMat::zeros();
+        st.c.fixed_view_mut::<M, M>(0, 0).copy_from(&c_x);
+        st.g = TaskVec::zeros();
+        st.g.fixed_rows_mut::<M>(0).copy_from(&g_x);
+        self.mu = TaskVec::zeros();
+        self.mu.fixed_rows_mut::<M>(0).copy_from(&mu);
+        self.jsharp = JointTaskMat::zeros();
+        self.jsharp.fixed_columns_mut::<M>(0).copy_from(&jsharp);
+        Ok(())
+    }
+
     /// x of the task (FK alone): for a pose task rows 3..6 hold the rotation vector
     /// (axis times angle) of the orientation, so that FK and IK round-trip.
     fn task_coordinates(&mut self, q: &Joints) -> (TaskVec, Matrix3<f64>, TaskJac) {
@@ -209,27 +251,14 @@ impl<K: TaskKinematics> TaskModel for SerialTask<K> {
         st.xd = k.j * qd;
         st.jdot_qd = k.jdot_qd;
         st.m_q = self.arm.mass_matrix(q);
-        // M^-1 J^T by the Cholesky factor of M (M is I on padded joints, J^T zero there).
-        let chol_m = st.m_q.cholesky().ok_or(Singularity::NoAssembly)?;
-        let minv_jt: JointTaskMat = chol_m.solve(&k.j.transpose());
-        // Lambda^-1 = J M^-1 J^T, the identity on padded task rows.
-        let mut lam_inv: TaskMat = k.j * minv_jt;
-        for i in m..MAX_TASK {
-            lam_inv[(i, i)] = 1.0;
+        match m {
+            2 => self.dynamics::<2>(q, qd, st, measure),
+            3 => self.dynamics::<3>(q, qd, st, measure),
+            6 => self.dynamics::<6>(q, qd, st, measure),
+            1 => self.dynamics::<1>(q, qd, st, measure),
+            4 => self.dynamics::<4>(q, qd, st, measure),
+            _ => self.dynamics::<5>(q, qd, st, measure),
         }
-        let chol_x = lam_inv.cholesky().ok_or(Singularity::Type1 {
-            measure,
-            threshold: self.singularity_threshold,
-        })?;
-        st.m = chol_x.inverse();
-        self.jsharp = minv_jt * st.m;
-        let jst = self.jsharp.transpose();
-        let cf: MatN<MAX_DOF> = self.arm.coriolis(q, qd) + self.arm.friction();
-        let mj = st.m * k.jdot;
-        st.c = jst * cf * self.jsharp - mj * self.jsharp;
-        self.mu = jst * (cf * qd) - st.m * k.jdot_qd;
-        st.g = jst * self.arm.gravity(q);
-        Ok(())
     }
 
     fn task_regressor(
@@ -385,10 +414,7 @@ fn extreme_eigenvalues(a: &TaskMat, m: usize) -> (f64, f64) {
             let d = (0.25 * (p - s) * (p - s) + r * r).sqrt();
             (mean - d, mean + d)
         }
-        3 => {
-            let e = a.fixed_view::<3, 3>(0, 0).into_owned().symmetric_eigenvalues();
-            (e.min(), e.max())
-        }
+        3 => sym3_extremes(&a.fixed_view::<3, 3>(0, 0).into_owned()),
         _ => {
             let mut b = *a;
             let mean = (0..m).map(|i| a[(i, i)]).sum::<f64>() / m as f64;
@@ -399,6 +425,24 @@ fn extreme_eigenvalues(a: &TaskMat, m: usize) -> (f64, f64) {
             (e.min(), e.max())
         }
     }
+}
+
+/// Smallest and largest eigenvalue of a symmetric 3 x 3 matrix in closed form (the
+/// trigonometric solution of the characteristic cubic, Smith 1961, "Eigenvalues of a
+/// symmetric 3 x 3 matrix"): no iteration on the real-time path.
+fn sym3_extremes(a: &Matrix3<f64>) -> (f64, f64) {
+    let p1 = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let mean = a.trace() / 3.0;
+    let p2 = (a[(0, 0)] - mean).powi(2) + (a[(1, 1)] - mean).powi(2) + (a[(2, 2)] - mean).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if p < 1e-300 {
+        return (mean, mean);
+    }
+    let b = (a - Matrix3::from_diagonal_element(mean)) / p;
+    let phi = (b.determinant() / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let hi = mean + 2.0 * p * phi.cos();
+    let lo = mean + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    (lo, hi)
 }
 
 /// The rotation vector (axis times angle in [0, pi]) of a rotation matrix, through the unit

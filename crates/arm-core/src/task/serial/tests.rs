@@ -205,3 +205,22 @@ fn rotation_vector_is_accurate_near_zero_and_round_trips() {
         assert!((back - v).norm() < 1e-15 + 1e-14 * v.norm(), "{v} -> {back}");
     }
 }
+
+#[test]
+fn closed_form_3x3_eigenvalues_match_the_iterative_ones() {
+    let mut rng = SplitMix64::new(12);
+    for k in 0..200 {
+        let b = Matrix3::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        // Symmetric positive semi-definite, some nearly singular (a rank-deficient J J^T).
+        let mut a = b * b.transpose();
+        if k % 3 == 0 {
+            a = b.fixed_columns::<2>(0) * b.fixed_columns::<2>(0).transpose();
+        }
+        let e = a.symmetric_eigenvalues();
+        let (lo, hi) = sym3_extremes(&a);
+        assert!(
+            (lo - e.min()).abs() < 1e-12 && (hi - e.max()).abs() < 1e-12,
+            "{a}: {lo} {hi} vs {e}"
+        );
+    }
+}
