@@ -89,7 +89,12 @@ pub trait TaskKinematics: Send {
     }
 }
 
-/// Default singularity threshold on sigma_min(J) / sigma_max(J).
+/// Default singularity threshold on sigma_min(J) / sigma_max(J). The ratio is scale-free for a
+/// position task; a pose task's J mixes m/rad (linear rows) with 1 (angular rows), so its
+/// ratio depends on the arm's size (a 1 m arm's rows are comparable).
+///
+/// A joint-space M(q) that is not positive definite (an estimate theta^ gone unphysical) is
+/// reported as [`Singularity::NoAssembly`]: the interface has no closer variant.
 pub const DEFAULT_SINGULARITY_THRESHOLD: f64 = 1e-2;
 
 /// A serial arm (any [`ArmModel`] through [`Arm`]) with a task point: a [`TaskModel`].

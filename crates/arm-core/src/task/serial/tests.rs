@@ -224,3 +224,81 @@ fn closed_form_3x3_eigenvalues_match_the_iterative_ones() {
         );
     }
 }
+
+/// Task-space computed torque, u = M_x (x''_d - K_d x~' - K_p x~) + C_x x' + g_x: only to drive
+/// the adapter in the closed-loop test below (the project's task laws live in `law/task/`).
+struct TaskComputedTorque;
+
+impl crate::task::TaskLaw for TaskComputedTorque {
+    fn id(&self) -> crate::law::LawId {
+        crate::law::LawId::TaskIdcPid
+    }
+    fn compute(&mut self, model: &dyn TaskModel, x: &crate::task::TaskInput, _dt: f64) -> crate::task::TaskOutput {
+        let (kp, kd) = (100.0, 20.0);
+        let (e, ed) = (x.x_err(), x.xd_err());
+        let st = x.st;
+        let u = st.m * (x.desired.qdd - ed * kd - e * kp) + st.c * st.xd + st.g;
+        crate::task::TaskOutput {
+            tau: model.joint_torque(st, &u, &Joints::zeros()),
+            r: ed,
+        }
+    }
+}
+
+#[test]
+fn lewis_tracks_a_task_space_circle_through_the_adapter_and_faults_when_stretched() {
+    use crate::law::{ControlLaw, LawInput};
+    use crate::task::TaskSpace;
+    use crate::trajectory::Desired;
+    let plant = LewisArm::lecture();
+    let mut law = TaskSpace::new(Box::new(lewis()), Box::new(TaskComputedTorque), None);
+    // A circle of radius 0.3 m about (1.0, 0.8), started 5 cm off.
+    let (c, r, w) = ([1.0, 0.8], 0.3, 2.0);
+    let desired = |t: f64| {
+        let (s, co) = (w * t).sin_cos();
+        Desired::<MAX_DOF> {
+            q: pad(&[c[0] + r * co, c[1] + r * s]),
+            qd: pad(&[-r * w * s, r * w * co]),
+            qdd: pad(&[-r * w * w * co, -r * w * w * s]),
+        }
+    };
+    let mut ik = lewis();
+    let start = ik
+        .inverse_kinematics(&crate::task::task_vec(&[c[0] + r + 0.05, c[1]]), &pad(&[0.2, 1.2]))
+        .unwrap();
+    let (mut q, mut qd) = (start.fixed_rows::<2>(0).into_owned(), crate::model::VecN::<2>::zeros());
+    let dt = 1e-3;
+    let mut err = 0.0;
+    for k in 0..3000 {
+        let t = k as f64 * dt;
+        let d = desired(t);
+        let out = law.compute(
+            &LawInput {
+                t,
+                q: pad(q.as_slice()),
+                qd: pad(qd.as_slice()),
+                desired: d,
+            },
+            dt,
+        );
+        assert!(law.fault().is_none(), "fault at t = {t}");
+        err = (law.state().x - d.q.fixed_rows::<6>(0)).norm();
+        (q, qd) = crate::integrator::rk4_step(&plant, &q, &qd, &out.tau.fixed_rows::<2>(0).into_owned(), dt).unwrap();
+    }
+    // Exact model: the 5 cm start decays as the PD's e^-10t; what remains after 3 s is the
+    // torque held over each 1 ms period (1.4e-5 m here), not the initial error.
+    assert!(err < 5e-5, "task error after 3 s: {err}");
+    // Stretched out: the adapter reports the model's singularity and commands nothing.
+    let out = law.compute(
+        &LawInput {
+            t: 0.0,
+            q: pad(&[0.3, 0.0]),
+            qd: Joints::zeros(),
+            desired: desired(0.0),
+        },
+        dt,
+    );
+    let f = law.fault().expect("a fault at q2 = 0");
+    assert!(f.reason.contains("type-1") && f.measure < f.threshold, "{f:?}");
+    assert_eq!(out.tau, Joints::zeros());
+}
