@@ -6,6 +6,11 @@
 use crate::laws::*;
 use crate::{Scenario, SwitchingForm, TrajectorySpec};
 use arm_core::conditions::Conditions;
+use arm_core::law::task::{
+    inverse_inertia_bounds, task_gains, ApproxInertia, CartesianImpedance, RobustBound, TaskAdaptiveIdc,
+    TaskAdaptivePassivity, TaskApproxIdcHinf, TaskApproxIdcRobust, TaskIdcPid, TaskPassivity, TaskPd, TaskPdGravity,
+    TaskRobustPassivity,
+};
 use arm_core::law::{
     diag, Adaptation, AdaptiveComputedTorque, AdaptiveGain, AdaptiveInverseDynamics, ComputedTorque,
     ComputedTorqueFixedInertia, ComputedTorquePid, ControlLaw, DesiredCompensation, LawId, NeuralNetwork, PdGravity,
@@ -13,15 +18,10 @@ use arm_core::law::{
     Switching, UncertaintyBound, NN_INPUT_BLOCKS,
 };
 use arm_core::model::dynamic::pad_with;
-use arm_core::law::task::{
-    inverse_inertia_bounds, task_gains, ApproxInertia, CartesianImpedance, RobustBound, TaskAdaptiveIdc,
-    TaskAdaptivePassivity, TaskApproxIdcHinf, TaskApproxIdcRobust, TaskIdcPid, TaskPassivity, TaskPd, TaskPdGravity,
-    TaskRobustPassivity,
-};
 use arm_core::model::dynamic::{Joints, MAX_DOF, MAX_PARAMS};
 use arm_core::model::{pad, pad_params, Arm, ArmModel, VecN};
-use arm_core::task::{task_desired, Posture, Singularity, TaskLaw, TaskModel, TaskSpace, TaskState, TaskVec, MAX_TASK};
 use arm_core::sim::Plant;
+use arm_core::task::{task_desired, Posture, Singularity, TaskLaw, TaskModel, TaskSpace, TaskState, TaskVec, MAX_TASK};
 use arm_core::trajectory::{Desired, Trajectory};
 use nalgebra::SVector;
 
@@ -427,7 +427,13 @@ impl Scenario {
             LawId::CartesianImpedance => {
                 let (kt, kr) = (c.scalar(STIFFNESS_T), c.scalar(STIFFNESS_R));
                 let k = TaskVec::from_column_slice(&[kt, kt, kt, kr, kr, kr]);
-                Box::new(CartesianImpedance::new(model, Some(k), None, c.impedance_gravity, None)?)
+                Box::new(CartesianImpedance::new(
+                    model,
+                    Some(k),
+                    None,
+                    c.impedance_gravity,
+                    None,
+                )?)
             }
             id => return Err(format!("law {} works in joint space", id.name())),
         })
@@ -456,9 +462,12 @@ impl Scenario {
         for k in 0..=steps {
             let t = self.duration_s * k as f64 / steps as f64;
             let d = task_desired(&traj.eval(t));
-            let q = model
-                .inverse_kinematics(&d.q, &seed)
-                .map_err(|e| format!("the trajectory at t = {t:.3} s, x_d = {:?}: {e}", self.task_coords(&d.q)))?;
+            let q = model.inverse_kinematics(&d.q, &seed).map_err(|e| {
+                format!(
+                    "the trajectory at t = {t:.3} s, x_d = {:?}: {e}",
+                    self.task_coords(&d.q)
+                )
+            })?;
             if let Err(s) = model.evaluate(&q, &Joints::zeros(), &mut st) {
                 return Err(format!(
                     "the trajectory at t = {t:.3} s, x_d = {:?}, comes {} ({})",

@@ -19,13 +19,15 @@ mod read;
 mod table;
 mod task;
 mod task_arm;
+pub mod task_model;
 pub use read::{read_capped, ReadError, MAX_FILE_BYTES};
 pub use table::Row as TableRow;
-pub use task::{TaskKind, TaskSpec};
+pub use task::{TaskSpec, TaskSpecKind};
 
 pub use arm::{ArmSpec, ParameterSet, UrdfSpec};
 pub use error::ConfigError;
 pub use plant::{load_plant, load_plant_given, load_plant_of_scenario, parse_plant, PlantDescription, PLANT_SUFFIX};
+pub use task_model::{serial_task_model, TaskKind};
 
 use arm_core::law::{LawId, OnSaturation};
 use error::Source;

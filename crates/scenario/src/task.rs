@@ -8,7 +8,7 @@ use toml::Spanned;
 
 /// What a serial arm's task controls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TaskKind {
+pub enum TaskSpecKind {
     /// The task frame's origin (plus `point`): x in R^3 (a planar arm: R^2).
     Position,
     /// Position and orientation (x' = [p'; omega]).
@@ -24,7 +24,7 @@ pub struct TaskSpec {
     pub frame: Option<String>,
     /// A point fixed in that frame, m.
     pub point: [f64; 3],
-    pub kind: TaskKind,
+    pub kind: TaskSpecKind,
     /// Names of the task coordinates (m of them).
     pub coordinates: Vec<&'static str>,
     /// Redundant arms: (q_n, K_n, D_n) of the null-space posture torque.
@@ -40,13 +40,13 @@ impl TaskSpec {
 }
 
 /// The task coordinates of `arm` for a task of `kind`, or why it has none.
-pub fn coordinates(arm: &ArmSpec, kind: TaskKind) -> Result<Vec<&'static str>, String> {
+pub fn coordinates(arm: &ArmSpec, kind: TaskSpecKind) -> Result<Vec<&'static str>, String> {
     match (arm, kind) {
-        (ArmSpec::Lewis { .. } | ArmSpec::SlotineLi, TaskKind::Position | TaskKind::Natural) => Ok(vec!["x", "y"]),
-        (ArmSpec::Urdf(_), TaskKind::Position) => Ok(vec!["x", "y", "z"]),
-        (ArmSpec::Urdf(_), TaskKind::Pose) => Ok(vec!["x", "y", "z", "rx", "ry", "rz"]),
-        (ArmSpec::Urdf(_), TaskKind::Natural) => Err("a URDF arm's task is \"position\" or \"pose\"".into()),
-        (a, TaskKind::Pose) => Err(format!("arm {} has no orientation task; use \"position\"", a.name())),
+        (ArmSpec::Lewis { .. } | ArmSpec::SlotineLi, TaskSpecKind::Position | TaskSpecKind::Natural) => Ok(vec!["x", "y"]),
+        (ArmSpec::Urdf(_), TaskSpecKind::Position) => Ok(vec!["x", "y", "z"]),
+        (ArmSpec::Urdf(_), TaskSpecKind::Pose) => Ok(vec!["x", "y", "z", "rx", "ry", "rz"]),
+        (ArmSpec::Urdf(_), TaskSpecKind::Natural) => Err("a URDF arm's task is \"position\" or \"pose\"".into()),
+        (a, TaskSpecKind::Pose) => Err(format!("arm {} has no orientation task; use \"position\"", a.name())),
         (a, _) => a
             .natural_task_coordinates()
             .ok_or_else(|| format!("arm {} has no task-space model (task-space laws need a URDF arm, a planar 2-link arm or a parallel manipulator)", a.name())),
@@ -59,11 +59,11 @@ impl Validator<'_> {
         let span = t.as_ref().map(|t| t.span());
         let t = t.map(|t| t.into_inner()).unwrap_or_default();
         let kind = match &t.kind {
-            None if matches!(arm, ArmSpec::Urdf(_)) => TaskKind::Position,
-            None => TaskKind::Natural,
+            None if matches!(arm, ArmSpec::Urdf(_)) => TaskSpecKind::Position,
+            None => TaskSpecKind::Natural,
             Some(k) => match k.get_ref().as_str() {
-                "position" => TaskKind::Position,
-                "pose" => TaskKind::Pose,
+                "position" => TaskSpecKind::Position,
+                "pose" => TaskSpecKind::Pose,
                 other => {
                     return self.err(
                         Some(k.span()),
@@ -283,7 +283,7 @@ impl Validator<'_> {
                 .map(|n| task.coordinates.iter().position(|c| c == n))
                 .collect();
             match idx.as_slice() {
-                [Some(a), Some(b)] if a != b && (task.kind != TaskKind::Pose || (*a < 3 && *b < 3)) => Ok((*a, *b)),
+                [Some(a), Some(b)] if a != b && (task.kind != TaskSpecKind::Pose || (*a < 3 && *b < 3)) => Ok((*a, *b)),
                 _ => self.err(
                     Some(p.span()),
                     "trajectory.plane",
@@ -418,7 +418,11 @@ impl Validator<'_> {
         };
         if let ArmSpec::Urdf(u) = &s.arm {
             if !matches!(u.parameters, crate::ParameterSet::Full) {
-                return self.err(None, "arm.parameters", "task-space laws use the full parameters (\"full\")");
+                return self.err(
+                    None,
+                    "arm.parameters",
+                    "task-space laws use the full parameters (\"full\")",
+                );
             }
         }
         let m = task.dim();
@@ -439,7 +443,10 @@ impl Validator<'_> {
         let gap = (0..m).map(|i| (d0.q[i] - x0[i]).abs()).fold(0.0, f64::max);
         if gap > START_GAP {
             let hint = match truth.inverse_kinematics(&d0.q, &q0) {
-                Ok(q) => format!("; the joints that start on it: plant.q0 = {:?}", round(&q.as_slice()[..s.dof()])),
+                Ok(q) => format!(
+                    "; the joints that start on it: plant.q0 = {:?}",
+                    round(&q.as_slice()[..s.dof()])
+                ),
                 Err(e) => format!(" (and it is out of reach from there: {e})"),
             };
             return self.err(

@@ -21,6 +21,7 @@
 
 mod adapter;
 pub mod parallel;
+pub mod serial;
 
 pub use adapter::{Posture, TaskSpace};
 
