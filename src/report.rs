@@ -49,9 +49,15 @@ pub fn render(v: &Value, dir: &Path) -> String {
         s("ended_by")
     );
     let t = &v["tracking"];
+    // A task-space law's errors are x~ per task coordinate (m, or rad for an angle).
+    let (per, unit) = if t["space"].as_str() == Some("task") {
+        ("task coordinate (x~)", "m|rad")
+    } else {
+        ("joint", "rad")
+    };
     let _ = writeln!(
         out,
-        "tracking error per joint: rms [{}] rad, max over the last 20 % [{}] rad",
+        "tracking error per {per}: rms [{}] {unit}, max over the last 20 % [{}] {unit}",
         list(&t["rms_rad"], |x| format!("{x:.3e}")),
         list(&t["tail_max_abs_rad"], |x| format!("{x:.3e}"))
     );

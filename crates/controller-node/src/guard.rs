@@ -507,6 +507,8 @@ impl<const N: usize> Guard<N> {
     /// `qd` (plus `gravity()`, g^(q) of the controller's model, when the scenario's safe action
     /// compensates gravity; evaluated only then); then the output limits. Returns
     /// (tau, clipped, safe).
+    // The tick's inputs, each from a different source (law, state, clock): one call per tick.
+    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn command(
         &mut self,

@@ -76,11 +76,12 @@ pub struct Summary {
 impl Summary {
     pub fn one_line(&self) -> String {
         format!(
-            "controller done ({}, {}): {} ticks, {} missed, tail max |q~| = {:?} rad, lateness p99 {:.1} us",
+            "controller done ({}, {}): {} ticks, {} missed, tail max {} = {:?}, lateness p99 {:.1} us",
             self.controller,
             self.mode,
             self.ticks,
             self.missed_ticks,
+            if self.tracking.space == "task" { "|x~| (m|rad)" } else { "|q~| (rad)" },
             self.tracking.tail_max_abs_rad,
             self.timing.lateness_us.p99
         )
