@@ -81,7 +81,11 @@ impl Summary {
             self.mode,
             self.ticks,
             self.missed_ticks,
-            if self.tracking.space == "task" { "|x~| (m|rad)" } else { "|q~| (rad)" },
+            if self.tracking.space == "task" {
+                "|x~| (m|rad)"
+            } else {
+                "|q~| (rad)"
+            },
             self.tracking.tail_max_abs_rad,
             self.timing.lateness_us.p99
         )

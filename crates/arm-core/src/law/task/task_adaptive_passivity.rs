@@ -14,7 +14,7 @@
 
 use super::jt;
 use crate::law::{Adaptation, LawId};
-use crate::model::dynamic::{Joints, Params, MAX_DOF, MAX_PARAMS};
+use crate::model::dynamic::{Joints, Params, MAX_PARAMS};
 use crate::task::{TaskInput, TaskLaw, TaskModel, TaskOutput, TaskVec};
 
 #[derive(Debug, Clone)]
@@ -61,27 +61,13 @@ impl TaskLaw for TaskAdaptivePassivity {
         LawId::TaskAdaptivePassivity
     }
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, dt: f64) -> TaskOutput {
-        let (e, ed) = (x.x_err(), x.xd_err());
-        let v = x.desired.qd - self.lambda.component_mul(&e);
-        let a = x.desired.qdd - self.lambda.component_mul(&ed);
-        let r = ed + self.lambda.component_mul(&e);
+        let (v, a, r) = super::references(x, &self.lambda);
         let (y, qr_d) = model.reference_regressor(x.st, x.q, x.qd, &v, &a, &Joints::zeros());
-        let s_q = x.qd - qr_d;
         // Y^T s_q and Y theta^ over the p columns in use only (as slotine_li.rs).
         let p = self.p;
-        let cols = y.as_slice(); // column-major: column k is cols[k N..(k + 1) N]
-        let mut yts = Params::zeros();
-        for (k, col) in cols.chunks_exact(MAX_DOF).take(p).enumerate() {
-            yts[k] = col.iter().zip(s_q.iter()).fold(0.0, |acc, (y, s)| acc + y * s);
-        }
+        let yts = super::yt_times(&y, &(x.qd - qr_d), p);
         self.adapt.step_active(&mut self.theta_hat, &yts, r.norm(), dt, p);
-        let mut y_theta = Joints::zeros();
-        for (col, t) in cols.chunks_exact(MAX_DOF).take(p).zip(self.theta_hat.iter()) {
-            for (acc, y) in y_theta.iter_mut().zip(col) {
-                *acc += y * t;
-            }
-        }
-        let tau = y_theta - jt(model, x.st, &self.k.component_mul(&r));
+        let tau = super::y_times(&y, &self.theta_hat, p) - jt(model, x.st, &self.k.component_mul(&r));
         TaskOutput { tau, r }
     }
     fn estimates(&self) -> &[f64] {

@@ -26,7 +26,7 @@
 //! gamma -> r_u; the tests check the bisection against that.) Not per tick: compute is a PD on
 //! the fixed gains.
 
-use super::{jt, ApproxInertia};
+use super::ApproxInertia;
 use crate::law::LawId;
 use crate::task::{TaskInput, TaskLaw, TaskModel, TaskOutput, TaskVec, MAX_TASK};
 use nalgebra::{Matrix2, Matrix4, SMatrix};
@@ -254,12 +254,7 @@ impl TaskLaw for TaskApproxIdcHinf {
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, _dt: f64) -> TaskOutput {
         let (e, ed) = (x.x_err(), x.xd_err());
         let a = x.desired.qdd - self.kp.component_mul(&e) - self.kd.component_mul(&ed);
-        let st = x.st;
-        let u = self.inertia.times(&st.m, &a) + self.h_c + st.g;
-        TaskOutput {
-            tau: jt(model, st, &u),
-            r: ed,
-        }
+        super::approx_idc(model, x, &self.inertia, &self.h_c, &a)
     }
 }
 

@@ -18,7 +18,6 @@
 //! Source 003 prints eq. 20's inner branch as -rho B^T P e; the continuous form -(rho/eps) w,
 //! which meets the outer branch at ||w|| = eps, is used (as in `robust_inverse_dynamics`).
 
-use super::jt;
 use crate::law::{ErrorLyapunov, LawId};
 use crate::model::dynamic::Joints;
 use crate::task::{TaskInput, TaskLaw, TaskMat, TaskModel, TaskOutput, TaskState, TaskVec, MAX_TASK};
@@ -169,14 +168,7 @@ impl TaskApproxIdcRobust {
     /// delta_a for w = B^T P e and bound rho.
     #[inline]
     pub fn delta_a(&self, w: &TaskVec, rho: f64) -> TaskVec {
-        let n = w.norm();
-        if n > self.eps {
-            w * (-rho / n)
-        } else if self.eps > 0.0 {
-            w * (-rho / self.eps)
-        } else {
-            TaskVec::zeros()
-        }
+        super::layer(w, rho, self.eps)
     }
 }
 
@@ -189,12 +181,7 @@ impl TaskLaw for TaskApproxIdcRobust {
         let rho = self.bound.rho((e.norm_squared() + ed.norm_squared()).sqrt());
         let w = self.lyap.bt_p_x(&e, &ed);
         let a = x.desired.qdd - self.k0.component_mul(&e) - self.k1.component_mul(&ed) + self.delta_a(&w, rho);
-        let st = x.st;
-        let u = self.inertia.times(&st.m, &a) + self.h_c + st.g;
-        TaskOutput {
-            tau: jt(model, st, &u),
-            r: ed,
-        }
+        super::approx_idc(model, x, &self.inertia, &self.h_c, &a)
     }
 }
 

@@ -29,10 +29,7 @@ impl TaskLaw for TaskPassivity {
         LawId::TaskPassivity
     }
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, _dt: f64) -> TaskOutput {
-        let (e, ed) = (x.x_err(), x.xd_err());
-        let v = x.desired.qd - self.lambda.component_mul(&e);
-        let a = x.desired.qdd - self.lambda.component_mul(&ed);
-        let r = ed + self.lambda.component_mul(&e);
+        let (v, a, r) = super::references(x, &self.lambda);
         let st = x.st;
         let u = st.m * a + st.c * v + st.g - self.k.component_mul(&r);
         TaskOutput {

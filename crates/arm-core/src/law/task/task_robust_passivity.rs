@@ -14,7 +14,7 @@
 
 use super::jt;
 use crate::law::LawId;
-use crate::model::dynamic::{Joints, Params, MAX_DOF};
+use crate::model::dynamic::{Joints, Params};
 use crate::task::{TaskInput, TaskLaw, TaskModel, TaskOutput, TaskVec};
 
 #[derive(Debug, Clone)]
@@ -45,14 +45,7 @@ impl TaskRobustPassivity {
     /// The robust term dtheta for w = Y^T s_q (eq. 14).
     #[inline]
     pub fn delta_theta(&self, w: &Params) -> Params {
-        let n = w.norm();
-        if n > self.eps {
-            w * (-self.rho / n)
-        } else if self.eps > 0.0 {
-            w * (-self.rho / self.eps)
-        } else {
-            Params::zeros()
-        }
+        super::layer(w, self.rho, self.eps)
     }
 }
 
@@ -61,26 +54,12 @@ impl TaskLaw for TaskRobustPassivity {
         LawId::TaskRobustPassivity
     }
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, _dt: f64) -> TaskOutput {
-        let (e, ed) = (x.x_err(), x.xd_err());
-        let v = x.desired.qd - self.lambda.component_mul(&e);
-        let a = x.desired.qdd - self.lambda.component_mul(&ed);
-        let r = ed + self.lambda.component_mul(&e);
+        let (v, a, r) = super::references(x, &self.lambda);
         let (y, qr_d) = model.reference_regressor(x.st, x.q, x.qd, &v, &a, &Joints::zeros());
-        let s_q = x.qd - qr_d;
         // Over the p columns in use (Y is zero past them).
-        let cols = y.as_slice();
-        let mut w = Params::zeros();
-        for (k, col) in cols.chunks_exact(MAX_DOF).take(self.p).enumerate() {
-            w[k] = col.iter().zip(s_q.iter()).fold(0.0, |acc, (y, s)| acc + y * s);
-        }
+        let w = super::yt_times(&y, &(x.qd - qr_d), self.p);
         let theta = self.theta0 + self.delta_theta(&w);
-        let mut y_theta = Joints::zeros();
-        for (col, t) in cols.chunks_exact(MAX_DOF).take(self.p).zip(theta.iter()) {
-            for (acc, y) in y_theta.iter_mut().zip(col) {
-                *acc += y * t;
-            }
-        }
-        let tau = y_theta - jt(model, x.st, &self.k.component_mul(&r));
+        let tau = super::y_times(&y, &theta, self.p) - jt(model, x.st, &self.k.component_mul(&r));
         TaskOutput { tau, r }
     }
 }
