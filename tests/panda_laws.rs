@@ -190,8 +190,12 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
 fn every_law_converges_on_the_panda_from_a_wrong_model_across_processes() {
     let cases = cases();
     let laws: Vec<&'static str> = cases.iter().map(|c| c.0).collect();
-    // The table covers every law, once.
-    let mut all: Vec<&str> = arm_core::law::LawId::ALL.iter().map(|l| l.name()).collect();
+    // The table covers every joint-space law, once (the task-space ones: tests/task_space.rs).
+    let mut all: Vec<&str> = arm_core::law::LawId::ALL
+        .iter()
+        .filter(|l| !l.is_task_space())
+        .map(|l| l.name())
+        .collect();
     let mut ours = laws.clone();
     all.sort();
     ours.sort();

@@ -215,6 +215,10 @@ fn plant_step<const N: usize, const P: usize, M: ArmModel<N, P>>(
 
 /// The scenario's law on `model`: ns per tick (`bench compute`'s batch figure).
 fn tick<const N: usize, const P: usize, M: ArmModel<N, P>>(s: &Scenario, model: M, dof: usize) -> (f64, bool) {
+    if s.controller.law.is_task_space() {
+        // A task-space law runs on its task model, not on this one: `bench compute` times it.
+        return (f64::NAN, true);
+    }
     let mut law: Box<dyn ControlLaw<N>> = s.build_law(model);
     let traj = s.build_trajectory::<N>();
     let mut hist = arm_core::stats::Histogram::new();
