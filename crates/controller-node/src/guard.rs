@@ -708,6 +708,41 @@ mod tests {
     }
 
     #[test]
+    fn a_law_fault_is_a_latched_safe_state_with_its_measure_and_no_law_torque() {
+        let mut g = Guard::<2>::new(&spec(100.0), &info([100.0; 2]), false).unwrap();
+        let out = LawOutput {
+            tau: VecN::<2>::new(7.0, -3.0),
+            s: VecN::<2>::zeros(),
+        };
+        let fault = arm_core::law::LawFault {
+            reason: "near a type-2 (parallel) singularity",
+            measure: 0.04,
+            threshold: 0.1,
+        };
+        let qd = VecN::<2>::new(1.0, 0.0);
+        let (tau, _, safe) = g.command(Some(&out), Some(fault), &[], &qd, 1e-3, 0, VecN::zeros);
+        assert!(safe, "the law's torque went out despite its fault");
+        assert_ne!(tau, out.tau);
+        assert_eq!(g.supervisor.safe(), Some(SafeReason::Singularity));
+        // Good samples do not release it: the trajectory led the arm there.
+        for _ in 0..100 {
+            g.supervisor.good_sample();
+        }
+        assert_eq!(g.supervisor.safe(), Some(SafeReason::Singularity));
+        let (_, _, safe) = g.command(Some(&out), None, &[], &qd, 1e-3, 1, VecN::zeros);
+        assert!(safe);
+        let r = g.finish();
+        assert_eq!(r.reasons.get("near a singularity"), Some(&1), "{:?}", r.reasons);
+        assert!(r.final_safe_latched);
+        let ev = r.events.iter().find(|e| e.kind == "law_fault").expect("a law_fault event");
+        assert!(
+            ev.detail.contains("type-2") && ev.detail.contains("4.000e-2") && ev.detail.contains("1.000e-1"),
+            "{}",
+            ev.detail
+        );
+    }
+
+    #[test]
     fn future_and_backward_stamps_are_rejected_in_real_time_and_restarts_follow_one_rule() {
         let now = 10_000_000_000;
         let mut g = Guard::<2>::new(&spec(100.0), &info([100.0; 2]), false).unwrap();
