@@ -338,7 +338,7 @@ fn every_law_reads_exactly_its_keys() {
     for path in crate::files::shipped(&config).unwrap() {
         let s = crate::load(&path).unwrap();
         crate::laws::take_reads();
-        drop(s.build_law(s.controller_model()));
+        drop(s.controller_law().unwrap());
         let mut read = crate::laws::take_reads();
         read.sort_unstable();
         read.dedup();

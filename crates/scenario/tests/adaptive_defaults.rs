@@ -72,7 +72,7 @@ fn the_estimate_guard_is_finite_by_default_and_scaled_by_the_nominal_parameters(
 /// (largest ||estimates|| / norm_max, smallest estimate - its lower bound, guard tripped).
 fn probe(s: &Scenario) -> (f64, f64, bool) {
     let mut plant = s.build_plant(s.plant_model());
-    let mut law: Box<dyn ControlLaw<MAX_DOF>> = s.build_law(s.controller_model());
+    let mut law: Box<dyn ControlLaw<MAX_DOF>> = s.controller_law().unwrap();
     let traj = s.build_trajectory::<MAX_DOF>();
     let guard = s.safety.estimate_guard();
     let (mut ratio, mut margin, mut tripped) = (0.0f64, f64::INFINITY, false);
@@ -90,7 +90,7 @@ fn probe(s: &Scenario) -> (f64, f64, bool) {
 
 /// Whether the scenario's law reports estimates.
 fn adapts(s: &Scenario) -> bool {
-    !s.build_law(s.controller_model()).estimates().is_empty()
+    !s.controller_law().unwrap().estimates().is_empty()
 }
 
 #[test]
