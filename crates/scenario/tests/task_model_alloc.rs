@@ -1,5 +1,5 @@
 //! The serial task models' per-tick calls allocate nothing (counted by a global allocator):
-//! evaluate, the reference lift with its regressor, the task regressor and J^T u + N^T tau0,
+//! evaluate (full and kinematic), the reference lift with its regressor, the task regressor and J^T u + N^T tau0,
 //! on the Panda (position task, redundant), the UR5 (pose task) and the Lewis arm.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -76,6 +76,7 @@ fn ticks(t: &mut dyn TaskModel, q: &Joints, qd: &Joints) -> u64 {
     counted(|| {
         for _ in 0..10 {
             t.evaluate(q, qd, &mut st).unwrap();
+            t.evaluate_kinematics(q, qd, &mut st).unwrap();
             let (y, qd_r) = t.reference_regressor(&st, q, qd, &v, &v, qd);
             let tau = t.joint_torque(&st, &v, &qd_r);
             let yx = t.task_regressor(&st, q, qd, &v, &v);

@@ -1,9 +1,10 @@
 //! A task-space law run as a joint-space [`ControlLaw`], so the controller node runs it like any
-//! other: each tick the model is evaluated at (q, q'), the law computes its torque from the
+//! other: each tick the model is evaluated at (q, q') to what the law needs
+//! ([`TaskLaw::needs`]: a regressor law skips C_x and g_x), the law computes its torque from the
 //! task-space reference (the first m entries of the joint-sized one the controller evaluates),
 //! and a redundant arm adds a dynamically consistent posture torque in the null space.
 
-use super::{task_desired, Singularity, TaskInput, TaskLaw, TaskModel, TaskState, TaskVec};
+use super::{task_desired, Singularity, TaskInput, TaskLaw, TaskModel, TaskNeeds, TaskState, TaskVec};
 use crate::law::{ControlLaw, LawFault, LawId, LawInput, LawOutput};
 use crate::model::dynamic::{Joints, MAX_DOF};
 use crate::model::VecN;
@@ -32,16 +33,20 @@ pub struct TaskSpace {
     pub posture: Option<Posture>,
     st: TaskState,
     fault: Option<Singularity>,
+    /// The law's [`TaskLaw::needs`], read once.
+    needs: TaskNeeds,
 }
 
 impl TaskSpace {
     pub fn new(model: Box<dyn TaskModel>, law: Box<dyn TaskLaw>, posture: Option<Posture>) -> Self {
+        let needs = law.needs();
         Self {
             model,
             law,
             posture,
             st: TaskState::default(),
             fault: None,
+            needs,
         }
     }
 
@@ -57,7 +62,12 @@ impl ControlLaw<MAX_DOF> for TaskSpace {
     }
 
     fn compute(&mut self, input: &LawInput<MAX_DOF>, dt: f64) -> LawOutput<MAX_DOF> {
-        if let Err(s) = self.model.evaluate(&input.q, &input.qd, &mut self.st) {
+        let evaluated = if self.needs.dynamics {
+            self.model.evaluate(&input.q, &input.qd, &mut self.st)
+        } else {
+            self.model.evaluate_kinematics(&input.q, &input.qd, &mut self.st)
+        };
+        if let Err(s) = evaluated {
             // No torque from a map that does not hold: the guard sees the fault and commands
             // the safe action instead.
             self.fault = Some(s);

@@ -107,6 +107,28 @@ impl Default for TaskState {
     }
 }
 
+/// What a law reads of the [`TaskState`], declared once by the law ([`TaskLaw::needs`]) and
+/// honoured by the [`TaskSpace`] adapter, so that a model skips what nobody reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TaskNeeds {
+    /// C_x and g_x (and a serial arm's mu). Without them: x, x', rot, J, J'q', M_x, M(q) and
+    /// whatever the reference lift and `joint_torque` use ([`TaskModel::evaluate_kinematics`]).
+    pub dynamics: bool,
+}
+
+impl TaskNeeds {
+    /// Everything [`TaskModel::evaluate`] fills.
+    pub const FULL: Self = Self { dynamics: true };
+    /// The regressor laws: the lift supplies the dynamics through Y(q, q', q'_r, q''_r).
+    pub const KINEMATICS: Self = Self { dynamics: false };
+}
+
+impl Default for TaskNeeds {
+    fn default() -> Self {
+        Self::FULL
+    }
+}
+
 /// A manipulator seen in task space: a serial arm with a task frame, or a parallel
 /// manipulator. Object-safe; every method but `evaluate`'s result is allocation-free.
 pub trait TaskModel: Send {
@@ -126,6 +148,14 @@ pub trait TaskModel: Send {
     /// Kinematics and dynamics at (q, q') into `st`, or the singularity that makes them
     /// unusable (checked against the model's own thresholds).
     fn evaluate(&mut self, q: &Joints, qd: &Joints, st: &mut TaskState) -> Result<(), Singularity>;
+
+    /// As [`Self::evaluate`] for a law with [`TaskNeeds::KINEMATICS`]: the same singularity
+    /// checks, x, x', rot, J, J'q', M_x and M(q), and the state the reference lift and
+    /// `joint_torque` need; C_x and g_x may be left zero (a serial arm skips C(q, q') and g(q)).
+    /// Default: the full evaluation.
+    fn evaluate_kinematics(&mut self, q: &Joints, qd: &Joints, st: &mut TaskState) -> Result<(), Singularity> {
+        self.evaluate(q, qd, st)
+    }
 
     /// Y_x(x, x', xi, zeta) with Y_x theta = M_x zeta + C_x xi + g_x at the evaluated state,
     /// or `None` where M_x is not linear in theta (a redundant serial task).
@@ -198,6 +228,10 @@ pub struct TaskOutput {
 pub trait TaskLaw: Send {
     fn id(&self) -> LawId;
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, dt: f64) -> TaskOutput;
+    /// What `compute` reads of the task state (constant over the law's life). Default: all.
+    fn needs(&self) -> TaskNeeds {
+        TaskNeeds::FULL
+    }
     fn estimates(&self) -> &[f64] {
         &[]
     }

@@ -23,6 +23,10 @@
 //! has no acceleration feed-forward). J# is the dynamically consistent inverse at the model's
 //! current theta: any right inverse satisfies the two identities, this one makes the lift of a
 //! redundant arm the joint-space image of the operational-space law.
+//!
+//! `evaluate_kinematics` (the regressor laws) stops after M_x and J#: C(q, q'), F, g(q), C_x, mu
+//! and g_x cost the Panda's position task most of its evaluation, and the lift's
+//! Y(q, q', q'_r, q''_r) already carries them.
 
 pub mod checks;
 mod planar;
@@ -158,12 +162,15 @@ impl<K: TaskKinematics> SerialTask<K> {
 
     /// The operational-space terms at the task's own size M (not the padded 6: a 3-D task costs
     /// a quarter of the products), written into `st` padded.
+    /// Without `full` (a law with [`super::TaskNeeds::KINEMATICS`]) C(q, q'), F and g(q) are not
+    /// evaluated: C_x, g_x and mu are left zero; M_x and J# are the same.
     fn dynamics<const M: usize>(
         &mut self,
         q: &Joints,
         qd: &Joints,
         st: &mut TaskState,
         measure: f64,
+        full: bool,
     ) -> Result<(), Singularity> {
         let k = &self.kin;
         let j: SMatrix<f64, M, MAX_DOF> = k.j.fixed_rows::<M>(0).into_owned();
@@ -180,22 +187,53 @@ impl<K: TaskKinematics> SerialTask<K> {
             })?
             .inverse();
         let jsharp = minv_jt * lam;
-        let jst = jsharp.transpose();
-        let cf: MatN<MAX_DOF> = self.arm.coriolis(q, qd) + self.arm.friction();
-        let c_x = jst * (cf * jsharp) - lam * (jdot * jsharp);
-        let mu = jst * (cf * qd) - lam * k.jdot_qd.fixed_rows::<M>(0);
-        let g_x = jst * self.arm.gravity(q);
         st.m = TaskMat::identity();
         st.m.fixed_view_mut::<M, M>(0, 0).copy_from(&lam);
         st.c = TaskMat::zeros();
-        st.c.fixed_view_mut::<M, M>(0, 0).copy_from(&c_x);
         st.g = TaskVec::zeros();
-        st.g.fixed_rows_mut::<M>(0).copy_from(&g_x);
         self.mu = TaskVec::zeros();
-        self.mu.fixed_rows_mut::<M>(0).copy_from(&mu);
+        if full {
+            let jst = jsharp.transpose();
+            let cf: MatN<MAX_DOF> = self.arm.coriolis(q, qd) + self.arm.friction();
+            let c_x = jst * (cf * jsharp) - lam * (jdot * jsharp);
+            let mu = jst * (cf * qd) - lam * k.jdot_qd.fixed_rows::<M>(0);
+            let g_x = jst * self.arm.gravity(q);
+            st.c.fixed_view_mut::<M, M>(0, 0).copy_from(&c_x);
+            st.g.fixed_rows_mut::<M>(0).copy_from(&g_x);
+            self.mu.fixed_rows_mut::<M>(0).copy_from(&mu);
+        }
         self.jsharp = JointTaskMat::zeros();
         self.jsharp.fixed_columns_mut::<M>(0).copy_from(&jsharp);
         Ok(())
+    }
+
+    /// [`TaskModel::evaluate`] (`full`) or [`TaskModel::evaluate_kinematics`].
+    fn evaluate_to(&mut self, q: &Joints, qd: &Joints, st: &mut TaskState, full: bool) -> Result<(), Singularity> {
+        let m = self.m();
+        self.kinematics.evaluate(q, qd, &mut self.kin);
+        let k = &self.kin;
+        let measure = self.singularity_measure(&k.j);
+        // A NaN measure (non-finite q) is singular too.
+        if measure.is_nan() || measure < self.singularity_threshold {
+            return Err(Singularity::Type1 {
+                measure,
+                threshold: self.singularity_threshold,
+            });
+        }
+        st.x = k.x;
+        st.rot = k.rot;
+        st.j = k.j;
+        st.xd = k.j * qd;
+        st.jdot_qd = k.jdot_qd;
+        st.m_q = self.arm.mass_matrix(q);
+        match m {
+            2 => self.dynamics::<2>(q, qd, st, measure, full),
+            3 => self.dynamics::<3>(q, qd, st, measure, full),
+            6 => self.dynamics::<6>(q, qd, st, measure, full),
+            1 => self.dynamics::<1>(q, qd, st, measure, full),
+            4 => self.dynamics::<4>(q, qd, st, measure, full),
+            _ => self.dynamics::<5>(q, qd, st, measure, full),
+        }
     }
 
     /// x of the task (FK alone): for a pose task rows 3..6 hold the rotation vector
@@ -239,31 +277,11 @@ impl<K: TaskKinematics> TaskModel for SerialTask<K> {
     }
 
     fn evaluate(&mut self, q: &Joints, qd: &Joints, st: &mut TaskState) -> Result<(), Singularity> {
-        let m = self.m();
-        self.kinematics.evaluate(q, qd, &mut self.kin);
-        let k = &self.kin;
-        let measure = self.singularity_measure(&k.j);
-        // A NaN measure (non-finite q) is singular too.
-        if measure.is_nan() || measure < self.singularity_threshold {
-            return Err(Singularity::Type1 {
-                measure,
-                threshold: self.singularity_threshold,
-            });
-        }
-        st.x = k.x;
-        st.rot = k.rot;
-        st.j = k.j;
-        st.xd = k.j * qd;
-        st.jdot_qd = k.jdot_qd;
-        st.m_q = self.arm.mass_matrix(q);
-        match m {
-            2 => self.dynamics::<2>(q, qd, st, measure),
-            3 => self.dynamics::<3>(q, qd, st, measure),
-            6 => self.dynamics::<6>(q, qd, st, measure),
-            1 => self.dynamics::<1>(q, qd, st, measure),
-            4 => self.dynamics::<4>(q, qd, st, measure),
-            _ => self.dynamics::<5>(q, qd, st, measure),
-        }
+        self.evaluate_to(q, qd, st, true)
+    }
+
+    fn evaluate_kinematics(&mut self, q: &Joints, qd: &Joints, st: &mut TaskState) -> Result<(), Singularity> {
+        self.evaluate_to(q, qd, st, false)
     }
 
     fn task_regressor(

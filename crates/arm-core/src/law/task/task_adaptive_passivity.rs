@@ -15,7 +15,7 @@
 use super::jt;
 use crate::law::{Adaptation, LawId};
 use crate::model::dynamic::{Joints, Params, MAX_DOF, MAX_PARAMS};
-use crate::task::{TaskInput, TaskLaw, TaskModel, TaskOutput, TaskVec};
+use crate::task::{TaskInput, TaskLaw, TaskModel, TaskNeeds, TaskOutput, TaskVec};
 
 #[derive(Debug, Clone)]
 pub struct TaskAdaptivePassivity {
@@ -59,6 +59,10 @@ impl TaskAdaptivePassivity {
 impl TaskLaw for TaskAdaptivePassivity {
     fn id(&self) -> LawId {
         LawId::TaskAdaptivePassivity
+    }
+    /// Y(q, q', q'_r, q''_r) carries the dynamics: C_x and g_x are not read.
+    fn needs(&self) -> TaskNeeds {
+        TaskNeeds::KINEMATICS
     }
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, dt: f64) -> TaskOutput {
         let (e, ed) = (x.x_err(), x.xd_err());

@@ -15,7 +15,7 @@
 use super::jt;
 use crate::law::LawId;
 use crate::model::dynamic::{Joints, Params, MAX_DOF};
-use crate::task::{TaskInput, TaskLaw, TaskModel, TaskOutput, TaskVec};
+use crate::task::{TaskInput, TaskLaw, TaskModel, TaskNeeds, TaskOutput, TaskVec};
 
 #[derive(Debug, Clone)]
 pub struct TaskRobustPassivity {
@@ -59,6 +59,10 @@ impl TaskRobustPassivity {
 impl TaskLaw for TaskRobustPassivity {
     fn id(&self) -> LawId {
         LawId::TaskRobustPassivity
+    }
+    /// Y(q, q', q'_r, q''_r) carries the dynamics: C_x and g_x are not read.
+    fn needs(&self) -> TaskNeeds {
+        TaskNeeds::KINEMATICS
     }
     fn compute(&mut self, model: &dyn TaskModel, x: &TaskInput, _dt: f64) -> TaskOutput {
         let (e, ed) = (x.x_err(), x.xd_err());
