@@ -9,6 +9,10 @@ mod launch;
 mod report;
 mod soak;
 
+/// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
+#[global_allocator]
+static GLOBAL: bench::alloc_count::Counting = bench::alloc_count::Counting;
+
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -15,7 +15,7 @@
 //! The overhead of the timer itself (two consecutive `now_ns` calls) is measured once per row.
 
 use arm_core::law::{ControlLaw, LawInput};
-use arm_core::model::{ArmModel, VecN, MAX_DOF};
+use arm_core::model::{VecN, MAX_DOF};
 use arm_core::stats::{Histogram, Percentiles};
 use arm_core::trajectory::Trajectory;
 use scenario::Scenario;
@@ -62,6 +62,9 @@ pub struct ComputeRow {
     pub timer: TimerOverhead,
     /// Every torque computed was finite (a law that diverged would time NaN arithmetic).
     pub finite: bool,
+    /// Heap allocations over the timed ticks and batches (after warm-up), counted on the
+    /// measuring thread: 0 is the real-time rule.
+    pub allocations: u64,
 }
 
 /// Cost of reading the clock: the difference of two consecutive `now_ns()` calls, ns.
@@ -115,6 +118,7 @@ impl ComputeRow {
             "batch_mean_ns": self.batch_mean_ns,
             "timer_overhead": self.timer.to_json(),
             "finite": self.finite,
+            "allocations": self.allocations,
         })
     }
 }
@@ -147,16 +151,16 @@ pub fn run(files: &[PathBuf], ticks: u64) -> Result<Vec<ComputeRow>, String> {
     let mut rows = Vec::with_capacity(files.len());
     for f in files {
         let s = scenario::load(f).map_err(|e| e.to_string())?;
-        rows.push(bench_scenario(&s, f, ticks));
+        rows.push(bench_scenario(&s, f, ticks)?);
     }
     Ok(rows)
 }
 
-fn bench_scenario(s: &Scenario, file: &Path, ticks: u64) -> ComputeRow {
+fn bench_scenario(s: &Scenario, file: &Path, ticks: u64) -> Result<ComputeRow, String> {
     let timer = timer_overhead(TIMER_SAMPLES);
-    let m = bench(s, ticks);
+    let m = bench(s, ticks).map_err(|e| format!("{}: {e}", file.display()))?;
     let p = m.hist.percentiles();
-    ComputeRow {
+    Ok(ComputeRow {
         scenario: s.name.clone(),
         file: file.to_path_buf(),
         law: s.controller.law.name(),
@@ -171,28 +175,32 @@ fn bench_scenario(s: &Scenario, file: &Path, ticks: u64) -> ComputeRow {
         batch_mean_ns: m.batch_mean_ns,
         timer,
         finite: m.finite,
-    }
+        allocations: m.allocations,
+    })
 }
 
 struct Measured {
     hist: Box<Histogram>,
     batch_mean_ns: f64,
     finite: bool,
+    allocations: u64,
 }
 
-/// Every arm runs as one model type, padded to MAX_DOF joints, exactly as in the controller.
-fn bench(s: &Scenario, ticks: u64) -> Measured {
-    let model = s.controller_model();
-    let dof = model.dof();
-    let mut law = s.build_law(model);
+/// Every arm runs as one model type, padded to MAX_DOF joints, exactly as in the controller
+/// (`Scenario::controller_law`: a task-space law runs in its `TaskSpace` adapter).
+fn bench(s: &Scenario, ticks: u64) -> Result<Measured, String> {
+    let dof = s.dof();
+    let mut law = s.controller_law()?;
     let traj = s.build_trajectory::<MAX_DOF>();
     let mut hist = Box::new(Histogram::new());
-    let (batch_mean_ns, finite) = measure::<MAX_DOF>(law.as_mut(), &traj, s.period_s(), ticks, dof, &mut hist);
-    Measured {
+    let ((batch_mean_ns, finite), allocations) =
+        measure::<MAX_DOF>(law.as_mut(), &traj, s.period_s(), ticks, dof, &mut hist);
+    Ok(Measured {
         hist,
         batch_mean_ns,
         finite,
-    }
+        allocations,
+    })
 }
 
 /// The synthetic tracking error: one period of (q~, q~') per joint, in ticks.
@@ -243,7 +251,8 @@ fn tick<const N: usize>(
 }
 
 /// Warm up, record `ticks` timed ticks into `hist`, then time the batches. Returns the batch
-/// mean in ns and whether every torque was finite. Nothing after the pattern table allocates.
+/// mean in ns, whether every torque was finite, and the allocations counted over the timed
+/// ticks and the batches (the law's and the bench's: the bench itself makes none).
 pub(super) fn measure<const N: usize>(
     law: &mut dyn ControlLaw<N>,
     traj: &Trajectory<N>,
@@ -251,7 +260,7 @@ pub(super) fn measure<const N: usize>(
     ticks: u64,
     dof: usize,
     hist: &mut Histogram,
-) -> (f64, bool) {
+) -> ((f64, bool), u64) {
     let err = Box::new(ErrorPattern::<N>::new(dt, dof));
     let mut finite = true;
     let mut k = 0u64;
@@ -264,9 +273,24 @@ pub(super) fn measure<const N: usize>(
         finite &= tau.iter().all(|x| x.is_finite());
         k += 1;
     }
+    super::alloc_count::counted(|| timed(law, traj, &err, dt, ticks, k, finite, hist))
+}
+
+/// The timed part of [`measure`], from tick `k`.
+#[allow(clippy::too_many_arguments)]
+fn timed<const N: usize>(
+    law: &mut dyn ControlLaw<N>,
+    traj: &Trajectory<N>,
+    err: &ErrorPattern<N>,
+    dt: f64,
+    ticks: u64,
+    mut k: u64,
+    mut finite: bool,
+    hist: &mut Histogram,
+) -> (f64, bool) {
     for _ in 0..ticks {
         let t0 = now_ns();
-        let tau = tick(law, traj, &err, k, dt);
+        let tau = tick(law, traj, err, k, dt);
         let t1 = now_ns();
         black_box(&tau);
         hist.record(t1.saturating_sub(t0));
@@ -278,7 +302,7 @@ pub(super) fn measure<const N: usize>(
         let t0 = now_ns();
         let mut acc = VecN::<N>::zeros();
         for _ in 0..BATCH_TICKS {
-            acc += tick(law, traj, &err, k, dt);
+            acc += tick(law, traj, err, k, dt);
             k += 1;
         }
         let t1 = now_ns();
@@ -292,9 +316,9 @@ pub(super) fn measure<const N: usize>(
 /// The rows as an aligned text table, with the timer overhead underneath.
 pub fn table(rows: &[ComputeRow]) -> String {
     let headers = [
-        "scenario", "law", "arm", "dof", "ticks", "p50", "p99", "p99.9", "max", "mean", "batch", "timer",
+        "scenario", "law", "arm", "dof", "ticks", "p50", "p99", "p99.9", "max", "mean", "batch", "timer", "allocs",
     ];
-    let mut cells: Vec<[String; 12]> = Vec::with_capacity(rows.len());
+    let mut cells: Vec<[String; 13]> = Vec::with_capacity(rows.len());
     for r in rows {
         cells.push([
             if r.finite {
@@ -313,6 +337,7 @@ pub fn table(rows: &[ComputeRow]) -> String {
             format!("{:.1}", r.mean_ns),
             format!("{:.1}", r.batch_mean_ns),
             r.timer.p50_ns.to_string(),
+            r.allocations.to_string(),
         ]);
     }
     let mut width = headers.map(str::len);
@@ -344,7 +369,8 @@ pub fn table(rows: &[ComputeRow]) -> String {
     }
     out.push_str(&format!(
         "p50..mean: one tick timed with now_ns() around it (includes one timer overhead); batch: fastest of \
-         {BATCH_REPEATS} x {BATCH_TICKS} ticks / {BATCH_TICKS} (no timer overhead); timer: p50 of now_ns(); now_ns()\n"
+         {BATCH_REPEATS} x {BATCH_TICKS} ticks / {BATCH_TICKS} (no timer overhead); timer: p50 of now_ns(); now_ns(); allocs: heap allocations over the timed ticks and \
+         batches\n"
     ));
     if let Some(t) = rows.iter().map(|r| r.timer).min_by_key(|t| t.p50_ns) {
         out.push_str(&format!(
@@ -381,6 +407,7 @@ mod tests {
                 r.scenario
             );
             assert!(r.mean_ns.is_finite() && r.mean_ns > 0.0, "{}", r.scenario);
+            assert_eq!(r.allocations, 0, "{}: allocations on the hot path", r.scenario);
         }
         let text = table(&rows);
         assert!(text.contains("timer overhead"));
@@ -435,7 +462,8 @@ mod tests {
         };
         let mut hist = Histogram::new();
         let ticks = 321;
-        let (batch_mean, finite) = measure::<2>(&mut law, &traj, 1e-3, ticks, 2, &mut hist);
+        let ((batch_mean, finite), allocs) = measure::<2>(&mut law, &traj, 1e-3, ticks, 2, &mut hist);
+        assert_eq!(allocs, 0);
         assert_eq!(hist.count(), ticks);
         let total = WARMUP_TICKS + ticks + u64::from(BATCH_REPEATS) * BATCH_TICKS;
         assert_eq!(law.calls, total);

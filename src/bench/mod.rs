@@ -12,6 +12,7 @@
 //! - `bridges`: the controller against each plant chain (plant-sim-node, bridge-skeleton, the
 //!   Python bridge, the UDP chain), alternated: what each bridge adds to the loop.
 
+pub mod alloc_count;
 mod bridges;
 pub mod compute;
 pub mod ipc_raw;

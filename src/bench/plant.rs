@@ -218,7 +218,7 @@ fn tick<const N: usize, const P: usize, M: ArmModel<N, P>>(s: &Scenario, model: 
     let mut law: Box<dyn ControlLaw<N>> = s.build_law(model);
     let traj = s.build_trajectory::<N>();
     let mut hist = arm_core::stats::Histogram::new();
-    compute::measure::<N>(law.as_mut(), &traj, s.period_s(), 1, dof, &mut hist)
+    compute::measure::<N>(law.as_mut(), &traj, s.period_s(), 1, dof, &mut hist).0
 }
 
 /// The Arm row and the plant of a scenario (any arm), and its unpadded sibling.

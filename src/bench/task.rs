@@ -1,6 +1,6 @@
 //! `armctl bench compute`, task models: the per-tick parts a task-space law calls on a serial
 //! arm, ns per call (fastest batch): the Panda's position task (7 joints, redundant) evaluated
-//! (FK + J + J'q' + M_x + C_x + g_x), its reference lift with the joint regressor
+//! (FK + J + J'q' + M_x + C_x + g_x, and the regressor laws' kinematic path), its reference lift with the joint regressor
 //! Y(q, q', q'_r, q''_r), and J^T u + N^T tau_0; the UR5's pose task evaluated and its task
 //! regressor; the Lewis arm's evaluation. States move along a small pattern so that no call
 //! sees the same input twice in a row.
@@ -103,6 +103,10 @@ pub fn run(robots: &Path) -> Result<Vec<TaskRow>, String> {
         black_box(t.evaluate(&states[k].0, &states[k].1, &mut st)).ok();
     });
     rows.push(row("evaluate (FK, J, J'q', M_x, C_x, g_x)", t.as_ref(), ns));
+    let ns = best_ns(|k| {
+        black_box(t.evaluate_kinematics(&states[k].0, &states[k].1, &mut st)).ok();
+    });
+    rows.push(row("evaluate_kinematics (FK, J, J'q', M, M_x, J#)", t.as_ref(), ns));
     // What of it is the joint-space model (CRBA, the Coriolis matrix, gravity), for scale.
     let joint = urdf(
         robots,
@@ -130,13 +134,13 @@ pub fn run(robots: &Path) -> Result<Vec<TaskRow>, String> {
     rows.push(row("J^T u + N^T tau_0", t.as_ref(), ns));
     let ns = best_ns(|k| {
         let (q, qd) = &states[k];
-        t.evaluate(q, qd, &mut st).ok();
+        t.evaluate_kinematics(q, qd, &mut st).ok();
         let (y, qd_r) = t.reference_regressor(&st, q, qd, &v, &v, qd);
         black_box(y * t.theta());
         black_box(t.joint_torque(&st, &v, &qd_r));
     });
     rows.push(row(
-        "all three + Y theta (a regressor law's model part)",
+        "evaluate_kinematics + lift + Y theta + J^T u + N^T tau_0 (a regressor law's model part)",
         t.as_ref(),
         ns,
     ));
@@ -200,7 +204,7 @@ mod tests {
         // Timing is never asserted; every row is measured (a positive, finite number).
         let robots = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
         let rows = super::run(&robots).unwrap();
-        assert_eq!(rows.len(), 8);
+        assert_eq!(rows.len(), 9);
         assert!(rows.iter().all(|r| r.ns.is_finite() && r.ns > 0.0), "{rows:?}");
         assert!(super::table(&rows).contains("panda"));
     }
