@@ -734,7 +734,11 @@ mod tests {
         let r = g.finish();
         assert_eq!(r.reasons.get("near a singularity"), Some(&1), "{:?}", r.reasons);
         assert!(r.final_safe_latched);
-        let ev = r.events.iter().find(|e| e.kind == "law_fault").expect("a law_fault event");
+        let ev = r
+            .events
+            .iter()
+            .find(|e| e.kind == "law_fault")
+            .expect("a law_fault event");
         assert!(
             ev.detail.contains("type-2") && ev.detail.contains("4.000e-2") && ev.detail.contains("1.000e-1"),
             "{}",
