@@ -78,6 +78,12 @@ impl ControlLaw<MAX_DOF> for TaskSpace {
         }
         self.fault = None;
         let desired = task_desired(&input.desired);
+        if self.st.orientation {
+            let rd = super::serial::rotation_from_vector(&desired.q.fixed_rows::<3>(3).into_owned());
+            let e = super::serial::rotation_vector(&(self.st.rot * rd.transpose()));
+            let xo = desired.q.fixed_rows::<3>(3) + e;
+            self.st.x.fixed_rows_mut::<3>(3).copy_from(&xo);
+        }
         let x = TaskInput {
             t: input.t,
             q: &input.q,

@@ -89,6 +89,11 @@ pub struct TaskState {
     pub g: TaskVec,
     /// Joint-space inertia M(q) (for redundant arms' dynamically consistent null space).
     pub m_q: MatN<MAX_DOF>,
+    /// A pose task: x[3..6] are orientation coordinates and `rot` the orientation. The adapter
+    /// then sets x[3..6] = x_d[3..6] + rotvec(R R_d^T) (R_d the rotation of the rotation vector
+    /// x_d[3..6]), so that x - x_d is the orientation error in the base frame, consistent with
+    /// x' = [p'; omega] (a difference of rotation vectors is not, and wraps at pi).
+    pub orientation: bool,
 }
 
 impl Default for TaskState {
@@ -103,6 +108,7 @@ impl Default for TaskState {
             c: TaskMat::zeros(),
             g: TaskVec::zeros(),
             m_q: MatN::<MAX_DOF>::identity(),
+            orientation: false,
         }
     }
 }

@@ -222,6 +222,7 @@ impl<K: TaskKinematics> SerialTask<K> {
         }
         st.x = k.x;
         st.rot = k.rot;
+        st.orientation = self.kinematics.has_orientation();
         st.j = k.j;
         st.xd = k.j * qd;
         st.jdot_qd = k.jdot_qd;
