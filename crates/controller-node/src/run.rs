@@ -570,7 +570,11 @@ impl Controller {
             safe_reason,
             _reserved: 0,
             theta_hat: pack(est),
-            q_err: pack(input.q_err().as_slice()),
+            // The law's own error: q~, or x~ of a task-space law (its first m entries).
+            q_err: match self.law.task_state() {
+                Some(st) => pack((st.x - input.desired.q.fixed_rows::<MAX_TASK>(0)).as_slice()),
+                None => pack(input.q_err().as_slice()),
+            },
             s: pack(out.s.as_slice()),
             tau: pack(out.tau.as_slice()),
         })?;

@@ -111,7 +111,10 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: O
     let dof = (s.dof as usize).min(msgs::MAX_DOF);
     let law = LawId::from_u32(s.law_id).map_or("unknown law", |l| l.name());
     let e_max = s.q_err[..dof].iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    let mut line = format!("[monitor {instance}] t={:8.3} s {law} |q~|max={e_max:.2e} rad", s.t);
+    // A task-space law reports x~ (m, or rad for an angle) in q_err.
+    let task = LawId::from_u32(s.law_id).is_some_and(|l| l.is_task_space());
+    let (err, unit) = if task { ("|x~|max", "m|rad") } else { ("|q~|max", "rad") };
+    let mut line = format!("[monitor {instance}] t={:8.3} s {law} {err}={e_max:.2e} {unit}", s.t);
     let n = (s.n_estimates as usize).min(msgs::MAX_PARAMS);
     if n > 0 {
         // A 7-DOF arm adapts tens of parameters: a line shows the first few and the norm

@@ -462,6 +462,12 @@ impl Scenario {
         for k in 0..=steps {
             let t = self.duration_s * k as f64 / steps as f64;
             let d = task_desired(&traj.eval(t));
+            if !(d.q.iter().chain(d.qd.iter()).chain(d.qdd.iter()).all(|v| v.is_finite())) {
+                return Err(format!(
+                    "the trajectory at t = {t:.3} s is not finite (x_d = {:?})",
+                    self.task_coords(&d.q)
+                ));
+            }
             let q = model.inverse_kinematics(&d.q, &seed).map_err(|e| {
                 format!(
                     "the trajectory at t = {t:.3} s, x_d = {:?}: {e}",

@@ -310,7 +310,18 @@ impl Validator<'_> {
             },
             "circle" => {
                 let radius = positive(t.radius, "trajectory.radius", None)?;
+                let speed_span = sf(&t.speed);
                 let speed = positive(t.speed, "trajectory.speed", None)?;
+                if !(speed / radius).is_finite() || radius > crate::MAX_LENGTH_M {
+                    return self.err(
+                        speed_span,
+                        "trajectory.speed",
+                        format!(
+                            "{speed} along a circle of radius {radius} is no finite angular rate (radius at most {} m)",
+                            crate::MAX_LENGTH_M
+                        ),
+                    );
+                }
                 TrajectorySpec::Circle {
                     center: required(t.center, "trajectory.center")?,
                     radius,
@@ -331,6 +342,13 @@ impl Validator<'_> {
                     Some(s) => return self.err(sp, "trajectory.size", format!("needs 2 finite sides > 0, got {s:?}")),
                     None => return self.err(None, "trajectory.size", "missing: trajectory kind rectangle needs it"),
                 };
+                if size.0.max(size.1) > crate::MAX_LENGTH_M {
+                    return self.err(
+                        sp,
+                        "trajectory.size",
+                        format!("sides at most {} m, got {size:?}", crate::MAX_LENGTH_M),
+                    );
+                }
                 let blend_span = sf(&t.blend);
                 let blend = nonneg(t.blend, "trajectory.blend", 0.1 * size.0.min(size.1))?;
                 if blend > 0.5 * size.0.min(size.1) {
