@@ -145,6 +145,16 @@ impl Runner<'_> {
             s.rate_hz,
             s.duration_s
         );
+        // Source 003 checks the H term before choosing full or approximate IDC.
+        if matches!(
+            s.controller.law,
+            arm_core::law::LawId::TaskIdcPid | arm_core::law::LawId::TaskApproxIdcHinf
+        ) {
+            match s.h_precondition() {
+                Ok(p) => tracing::info!("{}", p.line()),
+                Err(e) => tracing::warn!("source 003 IDC pre-condition not evaluated: {e}"),
+            }
+        }
 
         let status_every = ((s.rate_hz / s.status_rate_hz).round() as u64).max(1);
         let mut ctl = Controller {

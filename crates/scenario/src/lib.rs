@@ -14,6 +14,7 @@ pub mod laws;
 mod limits;
 mod locate;
 mod plant;
+pub mod precondition;
 mod raw;
 mod read;
 mod table;
