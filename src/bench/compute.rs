@@ -182,9 +182,8 @@ struct Measured {
 
 /// Every arm runs as one model type, padded to MAX_DOF joints, exactly as in the controller.
 fn bench(s: &Scenario, ticks: u64) -> Measured {
-    let model = s.controller_model();
-    let dof = model.dof();
-    let mut law = s.build_law(model);
+    let dof = s.controller_model().dof();
+    let mut law = s.controller_law().expect("checked at load");
     let traj = s.build_trajectory::<MAX_DOF>();
     let mut hist = Box::new(Histogram::new());
     let (batch_mean_ns, finite) = measure::<MAX_DOF>(law.as_mut(), &traj, s.period_s(), ticks, dof, &mut hist);
