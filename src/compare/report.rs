@@ -7,10 +7,13 @@ use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The columns of one run's trace.csv.
+/// The columns of one run's trace.csv. For a task-space run `q_err` is x~ = x - x_d per task
+/// coordinate (what its summary's tracking is over) and `x`, `x_des` hold the task path.
 pub struct Trace {
     pub t: Vec<f64>,
     pub q_err: Vec<Vec<f64>>,
+    pub x: Vec<Vec<f64>>,
+    pub x_des: Vec<Vec<f64>>,
     pub tau: Vec<Vec<f64>>,
     pub theta_names: Vec<String>,
     pub theta: Vec<Vec<f64>>,
@@ -37,10 +40,25 @@ pub fn read_trace(path: &Path) -> Result<Trace, String> {
             .map(|j| col(&format!("{p}{j}")).ok_or_else(|| format!("{}: no {p}{j} column", path.display())))
             .collect()
     };
-    let (qi, qdi, ti) = (idx("q")?, idx("q_des")?, idx("tau")?);
+    let task = (1..).take_while(|j| col(&format!("x_des{j}")).is_some()).count();
+    let tidx = |p: &str| -> Result<Vec<usize>, String> {
+        (1..=task)
+            .map(|j| col(&format!("{p}{j}")).ok_or_else(|| format!("{}: no {p}{j} column", path.display())))
+            .collect()
+    };
+    let (xi, xdi) = (tidx("x")?, tidx("x_des")?);
+    // The error columns: x~ for a task-space run, q~ otherwise.
+    let (qi, qdi) = if task > 0 {
+        (xi.clone(), xdi.clone())
+    } else {
+        (idx("q")?, idx("q_des")?)
+    };
+    let ti = idx("tau")?;
     let mut tr = Trace {
         t: vec![],
-        q_err: vec![vec![]; dof],
+        q_err: vec![vec![]; qi.len()],
+        x: vec![vec![]; task],
+        x_des: vec![vec![]; task],
         tau: vec![vec![]; dof],
         theta_names: theta_cols.iter().map(|c| c.0.clone()).collect(),
         theta: vec![vec![]; theta_cols.len()],
@@ -49,9 +67,15 @@ pub fn read_trace(path: &Path) -> Result<Trace, String> {
         let v: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
         let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), n + 2))?;
         tr.t.push(v[t_col]);
-        for j in 0..dof {
+        for j in 0..qi.len() {
             tr.q_err[j].push(v[qi[j]] - v[qdi[j]]);
+        }
+        for j in 0..dof {
             tr.tau[j].push(v[ti[j]]);
+        }
+        for j in 0..task {
+            tr.x[j].push(v[xi[j]]);
+            tr.x_des[j].push(v[xdi[j]]);
         }
         for (k, (_, c)) in theta_cols.iter().enumerate() {
             tr.theta[k].push(v[*c]);
@@ -145,7 +169,14 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
         md,
         "Lockstep runs at the scenario rate; tail = last 20 % of each run. Torque variation is the total variation of the commanded torque over the tail per second (a chattering measure). Compute is the controller's time per tick (law and publish).\n"
     );
-    let _ = writeln!(md, "| scenario | law | tail max abs q~ [rad] | RMS q~ [rad] | peak tau [N m] | RMS tau [N m] | tau variation [N m/s] | compute p50 / p99 [us] |");
+    // Task-space runs track x~ (m and rad per task coordinate), the others q~.
+    let task_runs = traces.iter().filter(|t| !t.2.x.is_empty()).count();
+    let err = match task_runs {
+        0 => "q~ [rad]",
+        n if n == traces.len() => "x~ [m, rad]",
+        _ => "q~ [rad] or x~ [m, rad]",
+    };
+    let _ = writeln!(md, "| scenario | law | tail max abs {err} | RMS {err} | peak tau [N m] | RMS tau [N m] | tau variation [N m/s] | compute p50 / p99 [us] |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for r in &rows {
         if r["failed"].as_bool() == Some(true) {
@@ -198,7 +229,8 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
     }
     let _ = writeln!(md, "\n## Figures\n");
     for (f, what) in [
-        ("tracking_error.svg", "tracking error |q~| per joint (log scale)"),
+        ("tracking_error.svg", "tracking error |q~| per joint, or |x~| per task coordinate (log scale)"),
+        ("path.svg", "task-space path of the task-space runs: x_2 against x_1, desired dashed"),
         ("torque.svg", "commanded torque per joint"),
         (
             "estimates.svg",
@@ -250,19 +282,22 @@ type SeriesOf = dyn Fn(&Trace, usize) -> Vec<(f64, f64)>;
 
 fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result<(), String> {
     let dof = traces.iter().map(|t| t.2.q_err.len()).max().unwrap_or(0);
+    let dof_tau = traces.iter().map(|t| t.2.tau.len()).max().unwrap_or(0);
     // Legends name the scenario without the prefix all of them share.
     let prefix_len = common_prefix(traces.iter().map(|t| t.0.as_str()));
     let label = |name: &str, _sm: &Value| name[prefix_len.min(name.len())..].to_string();
-    let per_joint = |f: &SeriesOf, y: &str, log: bool| -> Vec<Panel> {
+    let task = traces.iter().any(|t| !t.2.x.is_empty());
+    let per_joint = |f: &SeriesOf, y: &str, log: bool, task: bool| -> Vec<Panel> {
+        let dof = if task { dof } else { dof_tau };
         (0..dof)
             .map(|j| Panel {
-                title: format!("joint {}", j + 1),
+                title: format!("{} {}", if task { "task coordinate" } else { "joint" }, j + 1),
                 y_label: y.into(),
                 log_y: log,
                 series: traces
                     .iter()
                     .enumerate()
-                    .filter(|(_, t)| t.2.q_err.len() > j)
+                    .filter(|(_, t)| if task { t.2.q_err.len() > j } else { t.2.tau.len() > j })
                     .map(|(i, (n, sm, tr))| Series {
                         label: label(n, sm),
                         points: f(tr, j),
@@ -275,12 +310,14 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
     };
     let err = per_joint(
         &|tr, j| tr.t.iter().zip(&tr.q_err[j]).map(|(t, e)| (*t, e.abs())).collect(),
-        "|q~| [rad]",
+        if task { "|x~| [m or rad]" } else { "|q~| [rad]" },
         true,
+        task,
     );
     let tau = per_joint(
         &|tr, j| tr.t.iter().zip(&tr.tau[j]).map(|(t, x)| (*t, *x)).collect(),
         "tau [N m]",
+        false,
         false,
     );
     let mut est = Vec::new();
@@ -339,11 +376,50 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
         figure(&format!("{title}: tracking error"), "time [s]", &err),
     )?;
     write("torque.svg", figure(&format!("{title}: torque"), "time [s]", &tau))?;
+    if task {
+        write(
+            "path.svg",
+            figure(
+                &format!("{title}: task-space path"),
+                "x_1 [m]",
+                &[path_panel(traces, &label)],
+            ),
+        )?;
+    }
     write(
         "estimates.svg",
         figure(&format!("{title}: parameter estimates"), "time [s]", &est),
     )?;
     Ok(())
+}
+
+/// x_2 against x_1 of every task-space run (solid) and its desired path (dashed, same colour).
+fn path_panel(traces: &[(String, Value, Trace)], label: &dyn Fn(&str, &Value) -> String) -> Panel {
+    let mut series = Vec::new();
+    for (i, (n, sm, tr)) in traces.iter().enumerate() {
+        if tr.x.len() < 2 {
+            continue;
+        }
+        let xy = |x: &[Vec<f64>]| x[0].iter().zip(&x[1]).map(|(a, b)| (*a, *b)).collect::<Vec<_>>();
+        series.push(Series {
+            label: format!("{} desired", label(n, sm)),
+            points: xy(&tr.x_des),
+            dashed: true,
+            color: i,
+        });
+        series.push(Series {
+            label: label(n, sm),
+            points: xy(&tr.x),
+            dashed: false,
+            color: i,
+        });
+    }
+    Panel {
+        title: "path".into(),
+        y_label: "x_2 [m]".into(),
+        log_y: false,
+        series,
+    }
 }
 
 #[cfg(test)]
