@@ -140,13 +140,29 @@ fn the_panda_tracks_in_task_space_with_a_null_space_posture() {
     assert_eq!(th.len(), 77);
     let moved: f64 = th.iter().map(|&i| (rows.last().unwrap()[i] - rows[0][i]).abs()).sum();
     assert!(moved > 1e-3, "the estimates did not adapt: sum |dtheta^| = {moved}");
-    // A 6-D pose task; its position is checked (the orientation is held at the start's).
+    // A 6-D pose task, position and orientation: the orientation error is the rotation vector of
+    // R R_d^T, so it is small although the hand points down (a rotation of pi, where rotation
+    // vectors wrap); still settling with the spring's time constant D/K (measured 4.6e-3 rad).
     tracks(
         &format!("{p}cartesian_impedance.toml"),
         "cartesian_impedance",
         6,
-        3,
-        5e-3,
+        6,
+        1e-2,
+    );
+}
+
+/// A generic task-space law on a 6-D pose task (m = n = 6, no null space): the UR5's tool moves
+/// 5 cm with its orientation held (a rotation of pi from the base), position and orientation
+/// tracked to the 1 kHz hold's floor (measured 1.5e-7 m, 6.7e-7 rad).
+#[test]
+fn a_pose_task_tracks_position_and_orientation_on_the_ur5() {
+    tracks(
+        "experiments/task/ur5_task_passivity_pose.toml",
+        "task_passivity",
+        6,
+        6,
+        1e-5,
     );
 }
 

@@ -458,7 +458,16 @@ impl Validator<'_> {
             *from = Some(x0v.clone());
         }
         let d0 = arm_core::task::task_desired(&s.build_trajectory::<{ arm_core::model::MAX_DOF }>().eval(0.0));
-        let gap = (0..m).map(|i| (d0.q[i] - x0[i]).abs()).fold(0.0, f64::max);
+        let mut gap = (0..m.min(3)).map(|i| (d0.q[i] - x0[i]).abs()).fold(0.0, f64::max);
+        if task.kind == TaskSpecKind::Pose {
+            // The orientation gap is the angle of R_0 R_d^T: rotation vectors are not unique
+            // (a rotation of pi has two), their difference is no distance.
+            use arm_core::task::serial::{rotation_from_vector, rotation_vector};
+            let r = |x: &arm_core::task::TaskVec| rotation_from_vector(&x.fixed_rows::<3>(3).into_owned());
+            gap = gap.max(rotation_vector(&(r(&x0) * r(&d0.q).transpose())).norm());
+        } else {
+            gap = (0..m).map(|i| (d0.q[i] - x0[i]).abs()).fold(gap, f64::max);
+        }
         if gap > START_GAP {
             let hint = match truth.inverse_kinematics(&d0.q, &q0) {
                 Ok(q) => format!(
