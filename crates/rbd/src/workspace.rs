@@ -51,6 +51,12 @@ pub struct Workspace {
     pub(crate) ia: [ArticulatedInertia; MAX_DOF],
     pub(crate) dinv: [f64; MAX_DOF],
     pub(crate) uu: [f64; MAX_DOF],
+    /// The q (bit patterns) that `x` was made for, when `x_valid`; `o` is of that q when
+    /// `o_valid`. The algorithms of one control tick run at one q: the first computes the joint
+    /// transforms (n sin/cos) and the forward kinematics, the later ones reuse them.
+    q_bits: [u64; MAX_DOF],
+    x_valid: bool,
+    o_valid: bool,
 }
 
 impl Workspace {
@@ -87,6 +93,9 @@ impl Workspace {
             ia: [ArticulatedInertia::default(); MAX_DOF],
             dinv: [0.0; MAX_DOF],
             uu: [0.0; MAX_DOF],
+            q_bits: [0; MAX_DOF],
+            x_valid: false,
+            o_valid: false,
         };
         for (i, j) in model.joints.iter().enumerate() {
             ws.placement[i] = Transform::from_isometry(&j.placement);
@@ -131,11 +140,19 @@ impl Workspace {
     }
 
     /// ^{i-1}M_i(q_i) = placement_i · (rotation about / translation along the axis by q_i), and
-    /// the bodies' inertias from the model.
+    /// the bodies' inertias from the model. The transforms are kept while q stays the same bit
+    /// for bit (they depend on q and the constant placements alone); the inertias are read
+    /// every call, since an estimate may change them between two calls at one q.
     #[inline]
     pub(crate) fn update_joints(&mut self, model: &SerialModel, q: &[f64]) {
         let n = self.n;
         assert_eq!(q.len(), n, "q has {} entries for {n} joints", q.len());
+        for i in 0..n {
+            self.inertia[i] = Inertia::from_pi(&model.joints[i].inertial.pi);
+        }
+        if self.x_valid && q.iter().zip(&self.q_bits).all(|(a, b)| a.to_bits() == *b) {
+            return;
+        }
         for i in 0..n {
             let pl = &self.placement[i];
             self.x[i] = match self.kind[i] {
@@ -145,16 +162,70 @@ impl Workspace {
                 }
                 JointKind::Prismatic => Transform::new(pl.rot, pl.pos + pl.rot * (self.s[i].lin * q[i])),
             };
-            self.inertia[i] = Inertia::from_pi(&model.joints[i].inertial.pi);
+            self.q_bits[i] = q[i].to_bits();
         }
+        self.x_valid = true;
+        self.o_valid = false;
     }
 
-    /// Forward kinematics from `x`: ^0M_i = ^0M_{i-1} ^{i-1}M_i.
+    /// Forward kinematics from `x`: ^0M_i = ^0M_{i-1} ^{i-1}M_i (kept while `x` is).
     #[inline]
     pub(crate) fn update_poses(&mut self) {
+        if self.o_valid {
+            return;
+        }
         self.o[0] = self.x[0];
         for i in 1..self.n {
             self.o[i] = self.o[i - 1].compose(&self.x[i]);
         }
+        self.o_valid = true;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sample::random_chain;
+
+    /// Every algorithm on a workspace that has seen other q's (and, at one q, other inertial
+    /// parameters) gives bit for bit what a fresh workspace gives: the kept transforms and
+    /// poses are those of the current q, the inertias those of the current model.
+    #[test]
+    fn kept_transforms_give_a_fresh_workspaces_results() {
+        let mut model = random_chain(11, 7);
+        let n = model.dof();
+        let q1 = [0.3, -0.5, 0.7, -1.1, 0.4, 0.9, -0.2];
+        let q2 = [-0.8, 0.2, 1.3, 0.6, -0.9, 0.1, 0.5];
+        let qd = [0.5, -0.3, 0.8, 0.2, -0.6, 0.4, 0.1];
+        let p = nalgebra::Vector3::new(0.0, 0.05, 0.1);
+        let mut ws = Workspace::new(&model);
+        let (mut m, mut y) = (JointMatrix::zeros(), crate::Regressor::new(&model, Default::default()));
+        let (mut j, mut jd) = (crate::Jacobian::zeros(), crate::Jacobian::zeros());
+        crate::crba(&model, &mut ws, &q1, &mut m);
+        crate::jacobian(&model, &mut ws, &q2, n - 1, &p, &mut j);
+        crate::regressor(&model, &mut ws, &q1, &qd, &qd, &qd, &mut y);
+        // Same q, new parameters: CRBA must see them.
+        let mut pi = model.joints[3].inertial.pi;
+        pi[0] *= 2.0;
+        pi[9] *= 1.5;
+        model.joints[3].inertial.pi = pi;
+        crate::crba(&model, &mut ws, &q1, &mut m);
+        let bias = crate::jacobian_derivative(&model, &mut ws, &q1, &qd, n - 1, &p, &mut j, &mut jd);
+        let mut fresh = Workspace::new(&model);
+        let mut m_f = JointMatrix::zeros();
+        let (mut j_f, mut jd_f) = (crate::Jacobian::zeros(), crate::Jacobian::zeros());
+        crate::crba(&model, &mut fresh, &q1, &mut m_f);
+        let mut fresh2 = Workspace::new(&model);
+        let bias_f = crate::jacobian_derivative(&model, &mut fresh2, &q1, &qd, n - 1, &p, &mut j_f, &mut jd_f);
+        assert_eq!(m, m_f);
+        assert_eq!((j, jd, bias.ang, bias.lin), (j_f, jd_f, bias_f.ang, bias_f.lin));
+        for i in 0..n {
+            assert_eq!(ws.body_pose(i).rot, fresh2.body_pose(i).rot);
+            assert_eq!(ws.body_pose(i).pos, fresh2.body_pose(i).pos);
+        }
+        // The mass matrix changed with the parameters (the test can tell).
+        let mut m_old = JointMatrix::zeros();
+        crate::crba(&random_chain(11, 7), &mut fresh, &q1, &mut m_old);
+        assert_ne!(m, m_old);
     }
 }
