@@ -377,13 +377,27 @@ pub fn sequence(r: &Record, period_ns: u64) -> Check {
             back += 1;
             continue;
         }
-        let dseq = w[1].seq - w[0].seq;
-        gaps += dseq - 1;
-        // Stamps jitter by up to a period (a bridge stamps at receipt, a plant wakes late): k + 1
-        // periods are granted from just over k periods apart, so a late state before a dropped
-        // one is not taken for a seq that runs ahead.
-        let periods = (w[1].stamp_ns.saturating_sub(w[0].stamp_ns) as f64 / period_ns as f64 - 0.05).ceil() as u64;
-        ahead += u64::from(dseq > periods.max(1));
+        gaps += w[1].seq - w[0].seq - 1;
+    }
+    // A seq that runs ahead of the stamps: over a window of SEQ_WINDOW received states the seq
+    // may advance by the periods the stamps span plus one. Each stamp jitters by up to a period
+    // (a bridge stamps at receipt, a plant wakes late, even by 0.97 of a period before a
+    // dropped sample), so a pair of states alone cannot tell a drop after a late stamp from a
+    // plant numbering ahead; a window can, at any rate of drops: a plant that numbers two per
+    // period gains a whole period every second state.
+    let mut seen = 0u64;
+    for w in r.states.windows(SEQ_WINDOW.min(r.states.len()).max(2)) {
+        let (a, b) = (&w[0], &w[w.len() - 1]);
+        if b.seq <= a.seq || w.windows(2).any(|p| p[1].seq <= p[0].seq) {
+            continue;
+        }
+        let periods = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 / period_ns as f64;
+        let over = (b.seq - a.seq) as f64 > periods + 1.05;
+        // Count each run of windows that run ahead once, at its first state.
+        if over && a.seq >= seen {
+            ahead += 1;
+            seen = b.seq;
+        }
     }
     check(
         "sequence numbers",
@@ -394,6 +408,9 @@ pub fn sequence(r: &Record, period_ns: u64) -> Check {
         ),
     )
 }
+
+/// States per window of the "sequence numbers" check.
+const SEQ_WINDOW: usize = 8;
 
 /// stamp_ns increases strictly and is CLOCK_MONOTONIC: never ahead of the probe's clock at
 /// receipt, and normally within a few periods behind it.
@@ -869,6 +886,19 @@ mod tests {
         let c = sequence(&r, P);
         assert!(c.pass, "{c:?}");
         assert!(c.detail.contains("1 skipped"), "{c:?}");
+        // Late by 0.97 of a period (a wake in a VM stall), then a drop: the pair spans 1.03
+        // periods for seq + 2; the window sees it is a drop.
+        let mut r = conforming();
+        r.states[200].stamp_ns += 97 * P / 100;
+        r.states.remove(201);
+        let c = sequence(&r, P);
+        assert!(c.pass, "{c:?}");
+        // One jump of five numbers in one period is a plant running ahead.
+        let mut r = conforming();
+        r.states.iter_mut().skip(300).for_each(|st| st.seq += 4);
+        let c = sequence(&r, P);
+        assert!(!c.pass && c.detail.contains("1 advancing"), "{c:?}");
+        let mut r = conforming();
         // Two numbers per period is still a plant running ahead.
         r.states
             .iter_mut()
