@@ -379,24 +379,23 @@ pub fn sequence(r: &Record, period_ns: u64) -> Check {
         }
         gaps += w[1].seq - w[0].seq - 1;
     }
-    // A seq that runs ahead of the stamps: over a window of SEQ_WINDOW received states the seq
-    // may advance by the periods the stamps span plus one. Each stamp jitters by up to a period
-    // (a bridge stamps at receipt, a plant wakes late, even by 0.97 of a period before a
-    // dropped sample), so a pair of states alone cannot tell a drop after a late stamp from a
-    // plant numbering ahead; a window can, at any rate of drops: a plant that numbers two per
-    // period gains a whole period every second state.
-    let mut seen = 0u64;
-    for w in r.states.windows(SEQ_WINDOW.min(r.states.len()).max(2)) {
-        let (a, b) = (&w[0], &w[w.len() - 1]);
-        if b.seq <= a.seq || w.windows(2).any(|p| p[1].seq <= p[0].seq) {
+    // A seq that runs ahead of the stamps, two ways. Per pair: a jump no jitter explains. A stamp
+    // may be late by up to a period (a plant wakes late, even by 0.97 of a period in a VM stall,
+    // just before a sample the probe drops), so seq + (k + 1) is granted from k - 0.05 periods
+    // apart. Over the run: on average at most one number per period (a plant catching up after
+    // a stall publishes a burst, which only repays the periods it missed), which catches a plant
+    // that numbers two per period, whatever the drops.
+    for w in r.states.windows(2) {
+        if w[1].seq <= w[0].seq {
             continue;
         }
-        let periods = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 / period_ns as f64;
-        let over = (b.seq - a.seq) as f64 > periods + 1.05;
-        // Count each run of windows that run ahead once, at its first state.
-        if over && a.seq >= seen {
+        let periods = w[1].stamp_ns.saturating_sub(w[0].stamp_ns) as f64 / period_ns as f64;
+        ahead += u64::from(w[1].seq - w[0].seq > (periods + 0.05).floor() as u64 + 1);
+    }
+    if let (Some(a), Some(b)) = (r.states.first(), r.states.last()) {
+        let span = b.stamp_ns.saturating_sub(a.stamp_ns) as f64 / period_ns as f64;
+        if b.seq > a.seq && (b.seq - a.seq) as f64 > 1.02 * span + 2.0 {
             ahead += 1;
-            seen = b.seq;
         }
     }
     check(
@@ -408,9 +407,6 @@ pub fn sequence(r: &Record, period_ns: u64) -> Check {
         ),
     )
 }
-
-/// States per window of the "sequence numbers" check.
-const SEQ_WINDOW: usize = 8;
 
 /// stamp_ns increases strictly and is CLOCK_MONOTONIC: never ahead of the probe's clock at
 /// receipt, and normally within a few periods behind it.
@@ -887,7 +883,7 @@ mod tests {
         assert!(c.pass, "{c:?}");
         assert!(c.detail.contains("1 skipped"), "{c:?}");
         // Late by 0.97 of a period (a wake in a VM stall), then a drop: the pair spans 1.03
-        // periods for seq + 2; the window sees it is a drop.
+        // periods for seq + 2, a drop.
         let mut r = conforming();
         r.states[200].stamp_ns += 97 * P / 100;
         r.states.remove(201);
