@@ -420,6 +420,54 @@ pub struct PlantTiming {
     pub lateness: LatencySummary,
 }
 
+/// `ControllerEvent::kind` values: what happened (the controller's guard, docs/SAFETY.md).
+pub mod event_kind {
+    /// Entered the safe state; `code` = `arm_core::safety::SafeReason`.
+    pub const SAFE: u32 = 1;
+    /// Left the safe state (the law runs again).
+    pub const RESUMED: u32 = 2;
+    /// A joint state was rejected; `state_seq` is its seq, `code` the rejection kind.
+    pub const REJECTED: u32 = 3;
+    /// The plant restarted (its seq began again); `state_seq` is the new seq.
+    pub const PLANT_RESTARTED: u32 = 4;
+    /// The plant's announcement changed from the accepted one.
+    pub const PLANT_CHANGED: u32 = 5;
+    /// The plant announces an invalid PlantInfo; `code` names the defect.
+    pub const PLANT_INVALID: u32 = 6;
+    /// The plant announces the accepted PlantInfo again.
+    pub const PLANT_RESTORED: u32 = 7;
+    /// The law reported a fault (e.g. near a singularity): `value` is its measure, `threshold`
+    /// the limit it crossed.
+    pub const LAW_FAULT: u32 = 8;
+}
+
+/// One event of the controller's guard, published (controller -> monitors, recorders) on the
+/// `events` service, off the hot path at the status rate; events that do not fit the
+/// controller's queue are counted in `dropped`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("armctl::ControllerEvent")]
+pub struct ControllerEvent {
+    /// Counts events published, from 0 (a gap: a sample lost on the way).
+    pub seq: u64,
+    /// When it happened (CLOCK_MONOTONIC in real time; the state's stamp in lockstep), ns.
+    pub stamp_ns: u64,
+    /// Trajectory time of the tick it happened on, s.
+    pub t: f64,
+    /// [`event_kind`] value.
+    pub kind: u32,
+    /// Kind-specific code (safe reason, rejection kind, announcement defect).
+    pub code: u32,
+    /// The joint state concerned (rejected, restart), else 0.
+    pub state_seq: u64,
+    /// Kind-specific measure (a law fault's value), else 0.
+    pub value: f64,
+    /// The limit `value` crossed, else 0.
+    pub threshold: f64,
+    /// Events the controller could not queue before this one (total so far).
+    pub dropped: u64,
+}
+
 macro_rules! zeroed_default {
     ($($t:ty),*) => {$(
         impl Default for $t {
@@ -436,7 +484,8 @@ zeroed_default!(
     ControllerStatus,
     LoopTiming,
     PlantTiming,
-    PlantInfo
+    PlantInfo,
+    ControllerEvent
 );
 
 /// Copy the first `dof` entries of `src` into a zero-padded wire array.

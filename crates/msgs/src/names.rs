@@ -14,6 +14,8 @@ pub const LOOP_TIMING: &str = "loop_timing";
 pub const PLANT_INFO: &str = "plant_info";
 /// Plant -> controller, monitors: `PlantTiming`.
 pub const PLANT_TIMING: &str = "plant_timing";
+/// Controller -> monitors, recorders: `ControllerEvent`, the guard's events.
+pub const EVENTS: &str = "events";
 /// Suffix of the event service that signals new samples on a pub/sub service (lockstep wake-up).
 pub const EVENT_SUFFIX: &str = "/event";
 
