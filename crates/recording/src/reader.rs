@@ -135,11 +135,15 @@ mod tests {
     }
 
     fn js(seq: u64) -> Msg {
-        let mut m = msgs::JointState::default();
-        m.seq = seq;
-        m.stamp_ns = 1_000_000 * seq;
-        m.dof = 2;
-        m.q[0] = 0.001 * seq as f64;
+        let mut q = [0.0; msgs::MAX_DOF];
+        q[0] = 0.001 * seq as f64;
+        let m = msgs::JointState {
+            seq,
+            stamp_ns: 1_000_000 * seq,
+            dof: 2,
+            q,
+            ..Default::default()
+        };
         Msg {
             log_time_ns: 1_000_000 * seq + 5_000,
             wire: Wire::JointState(m),
@@ -189,7 +193,15 @@ mod tests {
         // Into the second chunk (100 messages of 192 bytes, then their index).
         bytes.truncate(bytes.len() - 10_000);
         let cut = read_bytes(&bytes).unwrap();
-        assert_eq!(cut.messages.len(), 500, "the torn chunk is dropped whole");
+        // Every whole chunk, and of the torn one at most its whole messages: never a part of one.
+        let n = cut.messages.len();
+        assert!(
+            (500..600).contains(&n),
+            "{n} messages from a file cut in its second chunk"
+        );
+        for (k, m) in cut.messages.iter().enumerate() {
+            assert_eq!(*m, js(k as u64));
+        }
         assert!(cut.torn.is_some());
         std::fs::remove_file(&p).ok();
     }

@@ -123,12 +123,18 @@ mod tests {
 
     #[test]
     fn raw_bytes_round_trip_every_type() {
-        let mut js = JointState::default();
-        js.seq = 7;
-        js.q[2] = -1.25;
-        let mut ev = ControllerEvent::default();
-        ev.kind = msgs::event_kind::LAW_FAULT;
-        ev.value = 0.01;
+        let mut q = [0.0; msgs::MAX_DOF];
+        q[2] = -1.25;
+        let js = JointState {
+            seq: 7,
+            q,
+            ..Default::default()
+        };
+        let ev = ControllerEvent {
+            kind: msgs::event_kind::LAW_FAULT,
+            value: 0.01,
+            ..Default::default()
+        };
         let all = [
             Wire::JointState(js),
             Wire::TorqueCommand(TorqueCommand::default()),
