@@ -2,7 +2,9 @@
 
 use msgs::{ControllerEvent, ControllerStatus, JointState, LoopTiming, PlantInfo, PlantTiming, TorqueCommand};
 
-/// One wire message of any service.
+/// One wire message of any service. Kept by value (no box): a recording is read into one
+/// `Vec` of these, and replay hands them on as they are.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Wire {
     JointState(JointState),
