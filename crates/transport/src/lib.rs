@@ -6,6 +6,7 @@ pub mod clock;
 pub mod ipc;
 pub mod logging;
 pub mod process;
+pub mod registry;
 pub mod rt;
 pub mod stall;
 pub mod wire;

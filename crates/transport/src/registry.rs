@@ -1,0 +1,148 @@
+//! What runs on this machine, as each controller describes its instance: one JSON file per
+//! instance in the runtime directory, written when the controller starts and removed when it
+//! ends. iceoryx2 knows the nodes and services of an instance but not what they mean (law,
+//! arm, joint and parameter names); `armctl list/status/top/record` and the monitor read that
+//! here. A file left by a killed controller is recognised by its dead pid.
+
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// One instance, as its controller describes it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InstanceInfo {
+    pub instance: String,
+    /// The controller's process id.
+    pub pid: u32,
+    /// When the controller started, seconds since the Unix epoch.
+    pub started_unix_s: f64,
+    pub scenario_name: String,
+    /// The scenario file, as given to the controller.
+    pub scenario_file: String,
+    /// Where the controller writes trace.csv and summary.json (none: statistics only).
+    pub run_dir: Option<String>,
+    /// Control law name (`arm_core::law::LawId::name`).
+    pub law: String,
+    /// Arm model name.
+    pub arm: String,
+    pub dof: usize,
+    pub rate_hz: f64,
+    /// "lockstep" or "realtime".
+    pub mode: String,
+    /// The arm's joint names (URDF or scenario order).
+    pub joint_names: Vec<String>,
+    /// Names of the parameters in `ControllerStatus::theta_hat` (the law's estimates, in order).
+    pub param_names: Vec<String>,
+    /// The simulated plant's values of those parameters where the scenario knows them (empty
+    /// when it does not, e.g. a hardware bridge).
+    pub param_truth: Vec<f64>,
+    /// Task-space laws: the names of the task coordinates (`ControllerStatus::q_err` is then x~);
+    /// empty for joint-space laws.
+    pub task_names: Vec<String>,
+}
+
+/// The directory of the instance files: `$ARMCTL_RUNTIME_DIR`, else `$XDG_RUNTIME_DIR/armctl`,
+/// else `/tmp/armctl-<uid>`.
+pub fn runtime_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("ARMCTL_RUNTIME_DIR").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d).join("armctl");
+    }
+    // SAFETY: getuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::getuid() };
+    PathBuf::from(format!("/tmp/armctl-{uid}"))
+}
+
+fn path_of(instance: &str) -> PathBuf {
+    runtime_dir().join(format!("{instance}.json"))
+}
+
+/// Write (or replace) the description of `info.instance`, atomically (a reader sees the old file
+/// or the whole new one).
+pub fn publish(info: &InstanceInfo) -> std::io::Result<PathBuf> {
+    let dir = runtime_dir();
+    std::fs::create_dir_all(&dir)?;
+    let path = path_of(&info.instance);
+    let tmp = dir.join(format!(".{}.{}.tmp", info.instance, std::process::id()));
+    let text = serde_json::to_string_pretty(info).map_err(std::io::Error::other)?;
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, &path)?;
+    Ok(path)
+}
+
+/// Remove the description of `instance` if this process wrote it.
+pub fn withdraw(instance: &str) {
+    let path = path_of(instance);
+    if lookup(instance).is_some_and(|i| i.pid == std::process::id()) {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// The description of `instance`, if a controller wrote one (alive or not: see [`alive`]).
+pub fn lookup(instance: &str) -> Option<InstanceInfo> {
+    let text = std::fs::read_to_string(path_of(instance)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Every description in the runtime directory, sorted by instance name.
+pub fn all() -> Vec<InstanceInfo> {
+    let mut out: Vec<InstanceInfo> = std::fs::read_dir(runtime_dir())
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
+        .filter_map(|e| serde_json::from_str(&std::fs::read_to_string(e.path()).ok()?).ok())
+        .collect();
+    out.sort_by(|a: &InstanceInfo, b| a.instance.cmp(&b.instance));
+    out
+}
+
+/// Whether the process that wrote `info` still runs.
+pub fn alive(info: &InstanceInfo) -> bool {
+    // SAFETY: kill with signal 0 only checks that the pid exists (and may be signalled).
+    let r = unsafe { libc::kill(info.pid as libc::pid_t, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_description_round_trips_and_is_withdrawn_only_by_its_writer() {
+        let dir = std::env::temp_dir().join(format!("armctl-registry-{}", std::process::id()));
+        // One test in this binary touches the variable: no race with another.
+        std::env::set_var("ARMCTL_RUNTIME_DIR", &dir);
+        let mut info = InstanceInfo {
+            instance: "reg-test".into(),
+            pid: std::process::id(),
+            started_unix_s: 1.0,
+            scenario_name: "s".into(),
+            scenario_file: "s.toml".into(),
+            run_dir: None,
+            law: "slotine_li".into(),
+            arm: "lewis".into(),
+            dof: 2,
+            rate_hz: 1000.0,
+            mode: "lockstep".into(),
+            joint_names: vec!["j1".into(), "j2".into()],
+            param_names: vec!["m1".into(), "m2".into()],
+            param_truth: vec![0.8, 2.3],
+            task_names: vec![],
+        };
+        publish(&info).unwrap();
+        assert_eq!(lookup("reg-test"), Some(info.clone()));
+        assert!(alive(&info));
+        assert_eq!(all(), vec![info.clone()]);
+        // Another writer's file stays.
+        info.pid = 1;
+        info.instance = "other".into();
+        publish(&info).unwrap();
+        withdraw("other");
+        assert!(lookup("other").is_some());
+        withdraw("reg-test");
+        assert!(lookup("reg-test").is_none());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
