@@ -6,6 +6,7 @@ mod bench;
 mod compare;
 mod dynamics;
 mod launch;
+mod replay;
 mod report;
 mod soak;
 
@@ -55,6 +56,11 @@ enum Cmd {
     /// The dynamics of a URDF robot at one state: M, C, g, RNEA and ABA (as Pinocchio would
     /// print them).
     Dynamics(dynamics::DynamicsArgs),
+    /// Replay a recording's joint states to a fresh controller (lockstep) and compare its torques
+    /// with the recorded ones; exits 1 when they differ.
+    Replay(replay::ReplayArgs),
+    /// Export a recording as CSV (one file per service) plus trace.csv and summary.json.
+    Export(replay::ExportArgs),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -95,6 +101,8 @@ fn main() -> ExitCode {
         Cmd::Soak(args) => soak::run(args),
         Cmd::Conformance(args) => conformance::run(args),
         Cmd::Dynamics(args) => dynamics::run(args),
+        Cmd::Replay(args) => replay::replay(args),
+        Cmd::Export(args) => replay::export(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS

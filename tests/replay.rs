@@ -1,0 +1,341 @@
+//! `armctl replay`, `armctl export` and `armctl compare` on recordings, cross-process with the
+//! real binaries. Until `armctl record` lands, the recording of a lockstep run is made from that
+//! run's own trace.csv (every state the controller answered, q and q' and its torque, written
+//! exactly: Rust prints an f64 so that it parses back bit for bit) with `recording::Writer`.
+
+mod common;
+
+use common::{armctl_run, instance, out_dir, scenario, text, ARMCTL};
+use msgs::{command_flags, state_flags, ControllerStatus, JointState, TorqueCommand};
+use recording::{Msg, Wire, Writer};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The recording of the lockstep run in `dir` of `scenario_file`: PlantInfo, then per trace row
+/// the state, the command answering it, and every 20th tick a ControllerStatus.
+fn record_from_run(dir: &Path, scenario_file: &Path, joints: &[&str], mcap: &Path) {
+    let s = scenario::load(scenario_file).unwrap();
+    let period = s.period_ns();
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    let mut lines = trace.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap_or_else(|| panic!("no {n}"));
+    let n = s.dof();
+    let theta: Vec<usize> = (0..header.len()).filter(|i| header[*i].starts_with("theta_")).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let mut w = Writer::create(mcap).unwrap();
+    let meta = |pairs: &[(&str, String)]| {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect::<BTreeMap<_, _>>()
+    };
+    w.metadata(
+        "scenario",
+        meta(&[
+            ("path", scenario_file.canonicalize().unwrap().display().to_string()),
+            ("text", std::fs::read_to_string(scenario_file).unwrap()),
+            ("name", s.name.clone()),
+        ]),
+    )
+    .unwrap();
+    let params: Vec<String> = theta.iter().map(|i| header[*i]["theta_".len()..].to_string()).collect();
+    w.metadata(
+        "names",
+        meta(&[
+            ("joints", serde_json::to_string(joints).unwrap()),
+            ("params", serde_json::to_string(&params).unwrap()),
+        ]),
+    )
+    .unwrap();
+    let info = bridge_kit::plant_info(&s.plant_description(), true);
+    w.write_raw(&Msg {
+        log_time_ns: 1,
+        wire: Wire::PlantInfo(info),
+    })
+    .unwrap();
+    let law_id = arm_core_law_id(&s);
+    for (k, r) in rows.iter().enumerate() {
+        let last = k + 1 == rows.len();
+        let seq = r[col("state_seq")] as u64;
+        let stamp = seq * period;
+        let mut js = JointState {
+            seq,
+            stamp_ns: stamp,
+            dof: n as u32,
+            flags: state_flags::LOCKSTEP | if last { state_flags::END_OF_RUN } else { 0 },
+            ..Default::default()
+        };
+        let mut c = TorqueCommand {
+            seq: r[col("seq")] as u64,
+            stamp_ns: stamp,
+            state_seq: seq,
+            state_stamp_ns: stamp,
+            dof: n as u32,
+            flags: if last { command_flags::FINAL } else { 0 },
+            ..Default::default()
+        };
+        let mut st = ControllerStatus {
+            seq: k as u64 / 20,
+            stamp_ns: stamp,
+            t: r[col("t")],
+            law_id,
+            dof: n as u32,
+            n_estimates: theta.len() as u32,
+            flags: msgs::status_flags::LOCKSTEP,
+            ..Default::default()
+        };
+        for j in 0..n {
+            js.q[j] = r[col(&format!("q{}", j + 1))];
+            js.qd[j] = r[col(&format!("qd{}", j + 1))];
+            c.tau[j] = r[col(&format!("tau{}", j + 1))];
+            st.q_err[j] = js.q[j] - r[col(&format!("q_des{}", j + 1))];
+            st.tau[j] = c.tau[j];
+        }
+        for (p, i) in theta.iter().enumerate() {
+            st.theta_hat[p] = r[*i];
+        }
+        let at = stamp + 10;
+        w.write_raw(&Msg {
+            log_time_ns: at,
+            wire: Wire::JointState(js),
+        })
+        .unwrap();
+        w.write_raw(&Msg {
+            log_time_ns: at + 1,
+            wire: Wire::TorqueCommand(c),
+        })
+        .unwrap();
+        if k % 20 == 0 || last {
+            w.write_raw(&Msg {
+                log_time_ns: at + 2,
+                wire: Wire::ControllerStatus(st),
+            })
+            .unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+fn arm_core_law_id(s: &scenario::Scenario) -> u32 {
+    s.controller.law as u32
+}
+
+/// Joint names of the recordings (the Lewis arm's own are generic).
+const JOINTS: [&str; 2] = ["shoulder", "elbow"];
+
+/// A 1 s lockstep run of Slotine-Li on the Lewis arm and its recording.
+fn recorded_run(tag: &str) -> (PathBuf, PathBuf) {
+    let (dir, _, _) = armctl_run(
+        tag,
+        "lewis_slotine_li.toml",
+        &["--lockstep", "--duration", "1", "--no-monitor"],
+    );
+    let mcap = dir.join("run.mcap");
+    record_from_run(&dir, &scenario("lewis_slotine_li.toml"), &JOINTS, &mcap);
+    (dir, mcap)
+}
+
+fn replay(tag: &str, mcap: &Path, extra: &[&str]) -> (std::process::Output, serde_json::Value, PathBuf) {
+    let out = out_dir(&format!("{tag}-replay"));
+    let rt = out_dir(&format!("{tag}-rt"));
+    let o = Command::new(ARMCTL)
+        .args([
+            "replay",
+            mcap.to_str().unwrap(),
+            "--instance",
+            &instance(tag),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(extra)
+        .env("ARMCTL_RUNTIME_DIR", &rt)
+        .output()
+        .unwrap();
+    let v = std::fs::read_to_string(out.join("replay.json"))
+        .map(|t| serde_json::from_str(&t).unwrap())
+        .unwrap_or(serde_json::Value::Null);
+    (o, v, out)
+}
+
+#[test]
+fn a_recorded_lockstep_run_replays_bit_identically() {
+    let (_, mcap) = recorded_run("replay-same");
+    let (o, v, out) = replay("replay-same", &mcap, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(v["verdict"], "identical", "{v:#}");
+    assert_eq!(v["states"], 1001);
+    assert_eq!(v["compared"], 1001);
+    assert_eq!(v["identical"], 1001);
+    assert_eq!(v["renumbered_states"], 0);
+    assert_eq!(v["max_abs_diff_nm"], 0.0);
+    // The replayed controller's own run: a full run directory.
+    assert!(out.join("controller/trace.csv").is_file() && out.join("diff.csv").is_file());
+}
+
+#[test]
+fn a_changed_gain_shows_as_a_per_joint_difference_with_its_place() {
+    let (_, mcap) = recorded_run("replay-kd");
+    let (o, v, _) = replay("replay-kd", &mcap, &["--law-override", "kd=25.0"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert_eq!(v["verdict"], "differs", "{v:#}");
+    let joints = v["per_joint"].as_array().unwrap();
+    assert_eq!(joints.len(), 2);
+    for j in joints {
+        // tau = Y theta^ - K_D s: a 25 % larger K_D changes the torque by 5 |s|, non-zero
+        // wherever s is (s(0) = q~' + Lambda q~ = -(q_d'(0) + Lambda q_d(0)) != 0).
+        assert!(j["max_abs_diff_nm"].as_f64().unwrap() > 1e-3, "{j}");
+        assert!(j["at_state_seq"].as_u64().unwrap() <= 1000, "{j}");
+    }
+    // At the first state theta^ = 0, so tau = -K_D s(0): the difference there is exactly
+    // (25 - 20) |s(0)| with s(0) = (-(1 + 0), -(0 + 5)) for q_d = (sin t, cos t), Lambda = 5.
+    let f = &v["first_difference"];
+    assert_eq!(f["state_seq"], 0, "{f}");
+    let rec: Vec<f64> = serde_json::from_value(f["tau_recorded"].clone()).unwrap();
+    let rep: Vec<f64> = serde_json::from_value(f["tau_replayed"].clone()).unwrap();
+    for (j, s0) in [1.0, 5.0].iter().enumerate() {
+        assert!((rec[j] - 20.0 * s0).abs() < 1e-9, "{rec:?}");
+        assert!((rep[j] - 25.0 * s0).abs() < 1e-9, "{rep:?}");
+    }
+    // Within a tolerance larger than that difference the replay passes.
+    let max = v["max_abs_diff_nm"].as_f64().unwrap();
+    let (o, v, _) = replay(
+        "replay-kd-tol",
+        &mcap,
+        &["--law-override", "kd=25.0", "--tolerance", &(2.0 * max).to_string()],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(v["verdict"], "within_tolerance");
+}
+
+#[test]
+fn bad_input_to_replay_exits_2_with_the_reason() {
+    let dir = out_dir("replay-bad");
+    let not_mcap = dir.join("x.mcap");
+    std::fs::write(&not_mcap, "not an mcap file").unwrap();
+    let (o, _, _) = replay("replay-bad", &not_mcap, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("x.mcap"), "{}", text(&o));
+    let (_, mcap) = recorded_run("replay-bad2");
+    for (args, says) in [
+        (&["--law-override", "kd"][..], "KEY=VALUE"),
+        (&["--law-override", "no_such_key=1"][..], "no_such_key"),
+        (
+            &["--scenario", scenario("pendulum_slotine_li.toml").to_str().unwrap()][..],
+            "does not fit",
+        ),
+    ] {
+        let (o, _, _) = replay("replay-bad2", &mcap, args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(says),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+}
+
+#[test]
+fn export_writes_csvs_whose_rows_are_the_recorded_messages() {
+    let (_, mcap) = recorded_run("export");
+    let dir = out_dir("export-csv");
+    let o = Command::new(ARMCTL)
+        .args(["export", mcap.to_str().unwrap(), "--csv", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let rec = recording::read(&mcap).unwrap();
+    let read = |f: &str| -> (Vec<String>, Vec<Vec<String>>) {
+        let t = std::fs::read_to_string(dir.join(f)).unwrap();
+        let mut l = t.lines();
+        let h = l.next().unwrap().split(',').map(String::from).collect();
+        (h, l.map(|r| r.split(',').map(String::from).collect()).collect())
+    };
+    let (h, rows) = read("joint_state.csv");
+    let states: Vec<JointState> = rec
+        .of("joint_state")
+        .filter_map(|m| match m.wire {
+            Wire::JointState(j) => Some(j),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(rows.len(), states.len());
+    // Named columns: the joints of the names record.
+    let names = JOINTS;
+    let qc = h
+        .iter()
+        .position(|c| *c == format!("q_{}", names[1]))
+        .unwrap_or_else(|| panic!("{h:?}"));
+    for (r, s) in rows.iter().zip(&states) {
+        assert_eq!(r[1].parse::<u64>().unwrap(), s.seq);
+        assert_eq!(r[qc].parse::<f64>().unwrap().to_bits(), s.q[1].to_bits());
+    }
+    let (h, rows) = read("torque_command.csv");
+    let cmds: Vec<TorqueCommand> = rec
+        .of("torque_command")
+        .filter_map(|m| match m.wire {
+            Wire::TorqueCommand(c) => Some(c),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(rows.len(), cmds.len());
+    let tc = h.iter().position(|c| *c == format!("tau_{}", names[0])).unwrap();
+    for (r, c) in rows.iter().zip(&cmds) {
+        assert_eq!(r[tc].parse::<f64>().unwrap().to_bits(), c.tau[0].to_bits());
+    }
+    // trace.csv at the status rate: q_des = q - q~ gives back the run's own q_des.
+    let (h, rows) = read("trace.csv");
+    assert_eq!(rows.len(), rec.of("controller_status").count());
+    assert!(
+        h.contains(&"q_des2".to_string()) && h.contains(&"theta_m1".to_string()),
+        "{h:?}"
+    );
+    let (_, plant_info) = read("plant_info.csv");
+    assert_eq!(plant_info.len(), 1);
+    assert_eq!(plant_info[0][4], "lewis");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["controller"], "slotine_li");
+    assert_eq!(s["mode"], "lockstep");
+    assert_eq!(s["estimates"]["names"], serde_json::json!(["m1", "m2"]));
+}
+
+#[test]
+fn compare_reads_a_run_directory_and_a_recording() {
+    let (dir, mcap) = recorded_run("cmp-inputs");
+    let out = out_dir("cmp-inputs-report");
+    let o = Command::new(ARMCTL)
+        .args([
+            "compare",
+            dir.to_str().unwrap(),
+            mcap.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "{report:#}");
+    // The run directory is taken as it is (not re-run): its tail error is its summary's.
+    let own: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        runs[0]["tracking"]["tail_max_abs_rad"],
+        own["tracking"]["tail_max_abs_rad"]
+    );
+    // The recording's rows are a subset of the run's ticks: its peak torque is at most the run's.
+    let peak = |r: &serde_json::Value, j: usize| r["torque"]["peak_nm"][j].as_f64().unwrap();
+    for j in 0..2 {
+        assert!(
+            peak(&runs[1], j) <= peak(&runs[0], j) && peak(&runs[1], j) > 0.0,
+            "{report:#}"
+        );
+    }
+    assert!(out.join("tracking_error.svg").is_file());
+}
