@@ -1,6 +1,8 @@
 //! `armctl compare`: run a set of scenarios in lockstep (several at once where cores allow)
 //! and write a report directory: `report.md`, `report.json`, SVG figures of tracking errors,
-//! torques and parameter estimates, and every run's own directory under `runs/`.
+//! torques and parameter estimates, and every run's own directory under `runs/`. Finished run
+//! directories are compared as they are, and recordings (`.mcap`) through their export (a run
+//! directory at the status rate).
 
 mod report;
 pub mod svg;
@@ -10,7 +12,8 @@ use std::process::{Command, ExitCode, Stdio};
 
 #[derive(Debug, clap::Args)]
 pub struct CompareArgs {
-    /// Scenario files, or directories of them (every *.toml inside, sorted).
+    /// Scenario files, or directories of them (every *.toml inside, sorted); run directories
+    /// (with summary.json: taken as they are); recordings (.mcap: exported, then read).
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
     /// Report directory.
@@ -31,64 +34,154 @@ pub struct Run {
     pub file: PathBuf,
     pub name: String,
     pub dir: PathBuf,
+    pub description: String,
+}
+
+/// One input of a comparison.
+enum Input {
+    /// A scenario to run in lockstep.
+    Scenario(PathBuf, Box<scenario::Scenario>),
+    /// A finished run directory (it has summary.json): taken as it is.
+    RunDir(PathBuf),
+    /// A recording: exported into the report's `runs/`, then read as a run directory.
+    Recording(PathBuf),
+}
+
+/// The inputs in order: run directories and `.mcap` files as they are, scenario files and
+/// directories of them expanded (every *.toml inside, sorted) and validated.
+fn inputs(paths: &[PathBuf]) -> Result<Vec<Input>, String> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() && p.join("summary.json").is_file() {
+            out.push(Input::RunDir(p.clone()));
+        } else if p.extension().is_some_and(|e| e == "mcap") {
+            if !p.is_file() {
+                return Err(format!("{}: no such recording", p.display()));
+            }
+            out.push(Input::Recording(p.clone()));
+        } else {
+            for f in scenario::files::expand(std::slice::from_ref(p))? {
+                let s = scenario::load(&f).map_err(|e| e.to_string())?;
+                out.push(Input::Scenario(f, Box::new(s)));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A run directory's scenario name (its summary's), else the directory's name.
+fn run_dir_name(dir: &Path) -> Result<String, String> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(v["scenario"].as_str().map(String::from).unwrap_or_else(|| {
+        dir.file_name()
+            .map_or("run".into(), |n| n.to_string_lossy().into_owned())
+    }))
+}
+
+/// A recording's name in the report: its file stem (`run.mcap`: the directory it lies in).
+fn recording_name(p: &Path) -> String {
+    let stem = p
+        .file_stem()
+        .map_or("recording".into(), |s| s.to_string_lossy().into_owned());
+    match p.parent().and_then(|d| d.file_name()) {
+        Some(d) if stem == "run" => d.to_string_lossy().into_owned(),
+        _ => stem,
+    }
 }
 
 pub fn run(a: CompareArgs) -> ExitCode {
-    let files = match scenario::files::expand(&a.inputs) {
-        Ok(f) => f,
+    // Validate everything before running anything.
+    let inputs = match inputs(&a.inputs) {
+        Ok(i) => i,
         Err(e) => {
             eprintln!("armctl compare: {e}");
             return ExitCode::from(2);
         }
     };
-    // Validate everything before running anything.
-    let mut scenarios = Vec::new();
-    for f in &files {
-        match scenario::load(f) {
-            Ok(s) => scenarios.push(s),
-            Err(e) => {
-                eprintln!("{e}");
-                return ExitCode::from(2);
+    let runs_dir = a.out.join("runs");
+    let mut runs = Vec::new();
+    let mut to_run = Vec::new();
+    let mut recordings = Vec::new();
+    for i in inputs {
+        match i {
+            Input::Scenario(file, s) => {
+                to_run.push(runs.len());
+                runs.push(Run {
+                    file,
+                    dir: runs_dir.join(&s.name),
+                    name: s.name.clone(),
+                    description: s.description.clone(),
+                });
+            }
+            Input::RunDir(dir) => match run_dir_name(&dir) {
+                Ok(name) => runs.push(Run {
+                    file: dir.clone(),
+                    name,
+                    dir,
+                    description: "run directory".into(),
+                }),
+                Err(e) => {
+                    eprintln!("armctl compare: {e}");
+                    return ExitCode::from(2);
+                }
+            },
+            Input::Recording(file) => {
+                let rec = match crate::replay::open_recording(&file) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        eprintln!("armctl compare: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                let name = recording_name(&file);
+                recordings.push((runs.len(), rec));
+                runs.push(Run {
+                    dir: runs_dir.join(&name),
+                    description: format!("recording {} (at the status rate)", file.display()),
+                    file,
+                    name,
+                });
             }
         }
     }
-    let mut names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
+    let mut names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
     names.sort();
     if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
         eprintln!(
-            "armctl compare: two scenarios are both named {:?}; names must be unique in a comparison",
+            "armctl compare: two inputs are both named {:?}; names must be unique in a comparison",
             w[0]
         );
         return ExitCode::from(2);
     }
-    let runs_dir = a.out.join("runs");
     if let Err(e) = std::fs::create_dir_all(&runs_dir) {
         eprintln!("armctl compare: cannot create {}: {e}", runs_dir.display());
         return ExitCode::from(1);
     }
-    let runs: Vec<Run> = files
-        .iter()
-        .zip(&scenarios)
-        .map(|(f, s)| Run {
-            file: f.clone(),
-            name: s.name.clone(),
-            dir: runs_dir.join(&s.name),
-        })
-        .collect();
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
     println!(
-        "armctl compare: {} scenarios, {jobs} at a time, report in {}",
+        "armctl compare: {} inputs ({} to run, {jobs} at a time), report in {}",
         runs.len(),
+        to_run.len(),
         a.out.display()
     );
-    let failed = execute(&runs, jobs, a.duration);
+    let mut failed = Vec::new();
+    for (k, rec) in &recordings {
+        let r = &runs[*k];
+        if let Err(e) = crate::replay::export::export(rec, &r.file, &r.dir) {
+            failed.push(format!("{}: {e}", r.name));
+        }
+    }
+    let scheduled: Vec<&Run> = to_run.iter().map(|k| &runs[*k]).collect();
+    failed.extend(execute(&scheduled, jobs, a.duration));
     for f in &failed {
         eprintln!("armctl compare: {f}");
     }
-    match report::write(&a.title, &a.out, &runs, &scenarios) {
+    match report::write(&a.title, &a.out, &runs) {
         Ok(summary) => {
             print!("{summary}");
             println!("report: {}", a.out.join("report.md").display());
@@ -107,7 +200,7 @@ pub fn run(a: CompareArgs) -> ExitCode {
 
 /// Run every scenario with `armctl run --lockstep` in its own process group of nodes, at most
 /// `jobs` at once. Returns the failures.
-fn execute(runs: &[Run], jobs: usize, duration: Option<f64>) -> Vec<String> {
+fn execute(runs: &[&Run], jobs: usize, duration: Option<f64>) -> Vec<String> {
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => return vec![format!("cannot locate armctl: {e}")],

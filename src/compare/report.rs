@@ -2,7 +2,6 @@
 
 use super::svg::{figure, Panel, Series};
 use super::Run;
-use scenario::Scenario;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -118,10 +117,10 @@ fn fixed(v: &[f64], p: usize) -> String {
 }
 
 /// Write report.json, report.md and the figures; returns the markdown table for the console.
-pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> Result<String, String> {
+pub fn write(title: &str, out: &Path, runs: &[Run]) -> Result<String, String> {
     let mut rows = Vec::new();
     let mut traces = Vec::new();
-    for (r, s) in runs.iter().zip(scenarios) {
+    for r in runs {
         let summary_path = r.dir.join("summary.json");
         let Ok(text) = std::fs::read_to_string(&summary_path) else {
             rows.push(json!({ "scenario": r.name, "file": r.file.display().to_string(), "failed": true }));
@@ -133,7 +132,7 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
         let tv: Vec<f64> = tr.tau.iter().map(|tau| tv_rate(&tr.t, tau, tail_from)).collect();
         rows.push(json!({
             "scenario": r.name,
-            "description": s.description,
+            "description": r.description,
             "file": r.file.display().to_string(),
             "law": sm["controller"],
             "arm": sm["plant"],
