@@ -308,6 +308,9 @@ pub struct ExportSummary {
     pub plant: String,
     pub mode: String,
     pub duration_s: f64,
+    /// From the first to the last message received by the recorder.
+    pub wall_time_s: f64,
+    pub speed_vs_realtime: f64,
     pub rate_hz: f64,
     pub ticks: u64,
     pub missed_ticks: u64,
@@ -429,6 +432,8 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
     } else {
         "recording cut short (no footer)"
     };
+    let logs = rec.messages.iter().map(|m| m.log_time_ns);
+    let wall = (logs.clone().max().unwrap_or(0) - logs.min().unwrap_or(0)) as f64 * 1e-9;
     let safe = rows
         .last()
         .is_some_and(|r| r.flags & controller_node::trace_flags::SAFE != 0);
@@ -444,6 +449,8 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
         }
         .into(),
         duration_s: t1 - t0,
+        wall_time_s: wall,
+        speed_vs_realtime: if wall > 0.0 { (t1 - t0) / wall } else { 0.0 },
         rate_hz: info.map_or(0.0, |p| p.rate_hz),
         ticks: lt.ticks,
         missed_ticks: lt.missed_ticks,

@@ -124,3 +124,54 @@ pub fn drive(
     }
     Ok(answers)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use recording::Msg;
+
+    fn state(seq: u64, stamp_ns: u64, flags: u32) -> Msg {
+        Msg {
+            log_time_ns: stamp_ns,
+            wire: Wire::JointState(JointState {
+                seq,
+                stamp_ns,
+                dof: 1,
+                flags,
+                ..Default::default()
+            }),
+        }
+    }
+
+    #[test]
+    fn recorded_states_become_consecutive_lockstep_steps() {
+        let p = 1_000_000;
+        let t0 = 5_000_000_000_000;
+        // Real time: seq 7 then 8, a retransmit-like repeat of 8, a lost 9, then 10 stamped late.
+        let rec = Recording {
+            messages: vec![
+                state(7, t0, state_flags::COMMAND_TIMEOUT),
+                state(8, t0 + p, 0),
+                state(8, t0 + p, 0),
+                state(10, t0 + 3 * p + 40_000, state_flags::END_OF_RUN),
+                state(11, t0 + 4 * p, 0),
+            ],
+            ..Default::default()
+        };
+        let s = steps(&rec, p);
+        let got: Vec<(u64, u64, u64, u32)> = s
+            .iter()
+            .map(|x| (x.state.seq, x.state.stamp_ns, x.recorded_seq, x.state.flags))
+            .collect();
+        let ls = state_flags::LOCKSTEP;
+        assert_eq!(
+            got,
+            vec![
+                (0, 0, 7, state_flags::COMMAND_TIMEOUT | ls),
+                (1, p, 8, ls),
+                (2, 2 * p, 10, ls),
+                (3, 3 * p, 11, ls | state_flags::END_OF_RUN),
+            ]
+        );
+    }
+}
