@@ -8,6 +8,7 @@ mod dynamics;
 mod launch;
 mod report;
 mod soak;
+mod top;
 
 /// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
 #[global_allocator]
@@ -60,6 +61,9 @@ enum Cmd {
         /// A run directory with summary.json.
         dir: PathBuf,
     },
+    /// Live terminal view of an instance (or play back a recording): tracking error and torque
+    /// charts, estimates vs truth, loop timing, safety and events.
+    Top(top::TopArgs),
 }
 
 fn main() -> ExitCode {
@@ -95,6 +99,7 @@ fn main() -> ExitCode {
         Cmd::Soak(args) => soak::run(args),
         Cmd::Conformance(args) => conformance::run(args),
         Cmd::Dynamics(args) => dynamics::run(args),
+        Cmd::Top(args) => top::run(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS
