@@ -106,6 +106,15 @@ pub fn run(args: TopArgs) -> ExitCode {
     }
     let (source, model) = match &args.file {
         Some(path) => match recording::read(path) {
+            // A killed recorder's file (no footer) plays what it holds; one with nothing whole
+            // in it is not a recording.
+            Ok(r) if !r.complete && r.messages.is_empty() => {
+                let why = r.torn.unwrap_or_else(|| "no footer".into());
+                return bad_input(
+                    "armctl top",
+                    format!("{}: not an MCAP recording ({why})", path.display()),
+                );
+            }
             Ok(r) => {
                 let names = Names::from_recording(&r);
                 let player = player::Player::new(r.messages, args.speed);
