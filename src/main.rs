@@ -9,6 +9,7 @@ mod launch;
 mod replay;
 mod report;
 mod soak;
+mod top;
 
 /// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
 #[global_allocator]
@@ -66,6 +67,9 @@ enum Cmd {
         /// A run directory with summary.json.
         dir: PathBuf,
     },
+    /// Live terminal view of an instance (or play back a recording): tracking error and torque
+    /// charts, estimates vs truth, loop timing, safety and events.
+    Top(top::TopArgs),
 }
 
 fn main() -> ExitCode {
@@ -103,6 +107,7 @@ fn main() -> ExitCode {
         Cmd::Dynamics(args) => dynamics::run(args),
         Cmd::Replay(args) => replay::replay(args),
         Cmd::Export(args) => replay::export(args),
+        Cmd::Top(args) => top::run(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS
