@@ -66,6 +66,11 @@ fn numeric_constants(types: &[TypeLayout]) -> Vec<(String, u64)> {
         ),
     ];
     v.extend(flags().iter().map(|f| (f.c_macro(), u64::from(f.value))));
+    v.extend(
+        event_kinds()
+            .into_iter()
+            .map(|(n, k)| (format!("ARMCTL_EVENT_KIND_{n}"), u64::from(k))),
+    );
     v
 }
 

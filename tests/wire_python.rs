@@ -3,6 +3,8 @@
 //! type name, size and alignment across languages, so a field at the wrong offset would pass
 //! silently at run time; this test is what catches it.
 
+mod wire_common;
+
 use msgs::layout::{all, TypeLayout};
 use msgs::{command_flags, names, state_flags, status_flags};
 use serde_json::{json, Value};
@@ -79,8 +81,18 @@ fn rust_names() -> Value {
         "LOOP_TIMING": names::LOOP_TIMING,
         "PLANT_INFO": names::PLANT_INFO,
         "PLANT_TIMING": names::PLANT_TIMING,
+        "EVENTS": names::EVENTS,
         "EVENT_SUFFIX": names::EVENT_SUFFIX,
     })
+}
+
+fn rust_event_kinds() -> Value {
+    Value::Object(
+        wire_common::event_kinds()
+            .into_iter()
+            .map(|(n, k)| (n.to_string(), json!(k)))
+            .collect(),
+    )
 }
 
 /// Every difference between the Rust table and the Python layout JSON (empty = identical).
@@ -148,6 +160,7 @@ fn constant_differences(py: &Value) -> Vec<String> {
         ("status_flags", rust_status_flags()),
         ("command_flags", rust_command_flags()),
         ("names", rust_names()),
+        ("event_kind", rust_event_kinds()),
     ] {
         if py[key] != rust {
             diffs.push(format!("{key}: Rust {rust}, Python {}", py[key]));
@@ -176,7 +189,7 @@ fn python_layout_matches_the_compiler_layout() {
     );
     // Not vacuous: every type and every field was compared.
     let n_fields: usize = rust.iter().map(|t| t.fields.len()).sum();
-    assert_eq!(rust.len(), 7);
+    assert_eq!(rust.len(), 8);
     assert!(n_fields > 50, "{n_fields}");
 }
 

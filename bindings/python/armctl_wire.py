@@ -78,6 +78,19 @@ class status_flags:  # noqa: N801
     TORQUE_CLIPPED = 1 << 4
 
 
+class event_kind:  # noqa: N801
+    """`ControllerEvent.kind` values (docs/WIRE.md, "Event kinds", gives code, value, threshold)."""
+
+    SAFE = 1
+    RESUMED = 2
+    REJECTED = 3
+    PLANT_RESTARTED = 4
+    PLANT_CHANGED = 5
+    PLANT_INVALID = 6
+    PLANT_RESTORED = 7
+    LAW_FAULT = 8
+
+
 class names:  # noqa: N801
     """Service names (msgs::names); full names are `armctl/<instance>/<service>`."""
 
@@ -87,6 +100,7 @@ class names:  # noqa: N801
     LOOP_TIMING = "loop_timing"
     PLANT_INFO = "plant_info"
     PLANT_TIMING = "plant_timing"
+    EVENTS = "events"
     # Suffix of the event service that signals new samples on a pub/sub service.
     EVENT_SUFFIX = "/event"
     MAX_INSTANCE_LEN = 64
@@ -296,6 +310,23 @@ class LoopTiming(_Wire):
     ]
 
 
+class ControllerEvent(_Wire):
+    """One event of the controller's guard (safe state, resume, rejected state, plant changes)."""
+
+    _TYPE_NAME = "armctl::ControllerEvent"
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("t", ctypes.c_double),
+        ("kind", ctypes.c_uint32),
+        ("code", ctypes.c_uint32),
+        ("state_seq", ctypes.c_uint64),
+        ("value", ctypes.c_double),
+        ("threshold", ctypes.c_double),
+        ("dropped", ctypes.c_uint64),
+    ]
+
+
 # Every wire type, in the order of msgs::layout::all().
 ALL_TYPES: list[type[_Wire]] = [
     JointState,
@@ -305,6 +336,7 @@ ALL_TYPES: list[type[_Wire]] = [
     PlantTiming,
     ControllerStatus,
     LoopTiming,
+    ControllerEvent,
 ]
 
 _ELEM_NAMES = {
@@ -362,6 +394,7 @@ def layout() -> dict[str, Any]:
         "state_flags": flags(state_flags),
         "command_flags": flags(command_flags),
         "status_flags": flags(status_flags),
+        "event_kind": flags(event_kind),
         "names": {k: v for k, v in vars(names).items() if k.isupper() and isinstance(v, str)},
         # Full names for one example instance, so the test checks service() too.
         "example_service": service("x-1", names.JOINT_STATE),

@@ -61,6 +61,7 @@ extern "C" {
 #define ARMCTL_SERVICE_LOOP_TIMING "loop_timing"             /* controller -> monitors */
 #define ARMCTL_SERVICE_PLANT_INFO "plant_info"               /* plant -> controller: handshake */
 #define ARMCTL_SERVICE_PLANT_TIMING "plant_timing"           /* plant -> controller, monitors */
+#define ARMCTL_SERVICE_EVENTS "events"                       /* controller -> monitors: ControllerEvent */
 /* Appended to a pub/sub service name: its iceoryx2 event service (wake-ups after a publish). */
 #define ARMCTL_EVENT_SUFFIX "/event"
 /* Instance names: 1..64 of [A-Za-z0-9._-], not starting with '.'. */
@@ -75,6 +76,7 @@ extern "C" {
 #define ARMCTL_PLANT_TIMING_TYPE_NAME "armctl::PlantTiming"
 #define ARMCTL_CONTROLLER_STATUS_TYPE_NAME "armctl::ControllerStatus"
 #define ARMCTL_LOOP_TIMING_TYPE_NAME "armctl::LoopTiming"
+#define ARMCTL_CONTROLLER_EVENT_TYPE_NAME "armctl::ControllerEvent"
 
 /* JointState.flags bits (unlisted bits are reserved and sent as zero). */
 #define ARMCTL_STATE_HAS_MEASURED_TORQUE (1u << 0) /* tau_measured holds a measurement, else 0 */
@@ -94,6 +96,16 @@ extern "C" {
 #define ARMCTL_STATUS_FINISHED (1u << 2)       /* the run is over: last status */
 #define ARMCTL_STATUS_SAFE_STATE (1u << 3)     /* safe state, reason in safe_reason */
 #define ARMCTL_STATUS_TORQUE_CLIPPED (1u << 4) /* last command clipped by the output limits */
+
+/* ControllerEvent.kind values (docs/WIRE.md, "Event kinds", gives code, value, threshold). */
+#define ARMCTL_EVENT_KIND_SAFE 1u            /* entered the safe state; code = safe reason */
+#define ARMCTL_EVENT_KIND_RESUMED 2u         /* left the safe state */
+#define ARMCTL_EVENT_KIND_REJECTED 3u        /* a state rejected; state_seq, code = rejection kind */
+#define ARMCTL_EVENT_KIND_PLANT_RESTARTED 4u /* the plant's seq began again; state_seq = new seq */
+#define ARMCTL_EVENT_KIND_PLANT_CHANGED 5u   /* the announcement differs from the accepted one */
+#define ARMCTL_EVENT_KIND_PLANT_INVALID 6u   /* an invalid announcement; code = defect */
+#define ARMCTL_EVENT_KIND_PLANT_RESTORED 7u  /* the accepted announcement again */
+#define ARMCTL_EVENT_KIND_LAW_FAULT 8u       /* the law's fault: value crossed threshold */
 
 /* Measured joint state; published by the plant on "joint_state". 192 bytes. */
 typedef struct armctl_JointState {
@@ -198,6 +210,20 @@ typedef struct armctl_LoopTiming {
     uint32_t _reserved;              /* 0 */
 } armctl_LoopTiming;
 
+/* One event of the controller's guard; published on "events", queued by the loop and sent with
+ * each status (repeats of a waiting event and overflow counted in dropped). 64 bytes. */
+typedef struct armctl_ControllerEvent {
+    uint64_t seq;       /* 0, 1, 2, ... per event published (a gap: one lost on the way) */
+    uint64_t stamp_ns;  /* when it happened (lockstep: the stamp of the last tick's state) */
+    double t;           /* trajectory time of the last tick, s */
+    uint32_t kind;      /* ARMCTL_EVENT_KIND_* */
+    uint32_t code;      /* safe reason, rejection kind or announcement defect, else 0 */
+    uint64_t state_seq; /* the state concerned (rejected, restart), else 0 */
+    double value;       /* kind-specific measure (law fault, rejected value), else 0 */
+    double threshold;   /* the limit value crossed, else 0 */
+    uint64_t dropped;   /* events not queued before this one, total so far */
+} armctl_ControllerEvent;
+
 /* The layout as the Rust compiler lays it out: a drifted copy of this header fails to compile. */
 #define ARMCTL_ASSERT_LAYOUT(t, size) \
     ARMCTL_STATIC_ASSERT(sizeof(t) == (size), #t " size"); \
@@ -284,6 +310,17 @@ ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, state_age, 176);
 ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, period, 240);
 ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, lockstep, 304);
 ARMCTL_ASSERT_OFFSET(armctl_LoopTiming, _reserved, 308);
+
+ARMCTL_ASSERT_LAYOUT(armctl_ControllerEvent, 64);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, seq, 0);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, stamp_ns, 8);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, t, 16);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, kind, 24);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, code, 28);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, state_seq, 32);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, value, 40);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, threshold, 48);
+ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, dropped, 56);
 
 #ifdef __cplusplus
 } /* extern "C" */

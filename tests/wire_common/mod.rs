@@ -4,7 +4,7 @@
 
 #![allow(dead_code)]
 
-use msgs::{command_flags, names, state_flags, status_flags};
+use msgs::{command_flags, event_kind, names, state_flags, status_flags};
 use std::path::{Path, PathBuf};
 
 pub fn repo_file(rel: &str) -> PathBuf {
@@ -93,6 +93,30 @@ pub fn flags() -> Vec<Flag> {
     list
 }
 
+/// `msgs::event_kind` values: (Rust name, value), checked complete against the source.
+pub fn event_kinds() -> Vec<(&'static str, u32)> {
+    use event_kind::*;
+    let list = vec![
+        ("SAFE", SAFE),
+        ("RESUMED", RESUMED),
+        ("REJECTED", REJECTED),
+        ("PLANT_RESTARTED", PLANT_RESTARTED),
+        ("PLANT_CHANGED", PLANT_CHANGED),
+        ("PLANT_INVALID", PLANT_INVALID),
+        ("PLANT_RESTORED", PLANT_RESTORED),
+        ("LAW_FAULT", LAW_FAULT),
+    ];
+    let mut in_src = consts_in_block(&read("crates/msgs/src/lib.rs"), "pub mod event_kind {", "u32");
+    let mut listed: Vec<String> = list.iter().map(|(n, _)| n.to_string()).collect();
+    in_src.sort();
+    listed.sort();
+    assert_eq!(
+        listed, in_src,
+        "tests/wire_common: the event kinds are out of date with crates/msgs/src/lib.rs"
+    );
+    list
+}
+
 /// Service-name constants of `msgs::names`: (Rust name, value).
 pub fn services() -> Vec<(&'static str, &'static str)> {
     let list = vec![
@@ -102,6 +126,7 @@ pub fn services() -> Vec<(&'static str, &'static str)> {
         ("LOOP_TIMING", names::LOOP_TIMING),
         ("PLANT_INFO", names::PLANT_INFO),
         ("PLANT_TIMING", names::PLANT_TIMING),
+        ("EVENTS", names::EVENTS),
     ];
     let mut in_src = consts_in_block(&read("crates/msgs/src/names.rs"), "", "&str");
     in_src.retain(|n| n != "EVENT_SUFFIX");

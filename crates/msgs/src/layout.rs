@@ -139,8 +139,24 @@ pub fn all() -> Vec<TypeLayout> {
             lockstep: "u32",
             _reserved: "u32",
         }),
+        layout!(ControllerEvent {
+            seq: "u64",
+            stamp_ns: "u64",
+            t: "f64",
+            kind: "u32",
+            code: "u32",
+            state_seq: "u64",
+            value: "f64",
+            threshold: "f64",
+            dropped: "u64",
+        }),
     ]
 }
+
+/// The wire types plants and bridges speak (the handshake's version covers them); the rest of
+/// [`all`] is controller -> monitors and recorders only, added without a version bump
+/// (docs/WIRE.md, Versioning).
+pub const ADDITIVE: [&str; 1] = ["ControllerEvent"];
 
 /// Size in bytes of an element type of the table.
 pub fn elem_size(elem: &str) -> Option<usize> {
@@ -200,20 +216,31 @@ mod tests {
     }
 
     /// A layout change without a version bump fails here: the pair moves together, so whoever
-    /// updates the fingerprint sees the version beside it (docs/WIRE.md, Versioning).
+    /// updates the fingerprint sees the version beside it (docs/WIRE.md, Versioning). The types
+    /// a plant speaks are fingerprinted apart from the additive ones (`ControllerEvent`, which
+    /// no plant publishes or reads): adding one of those leaves the plants' contract, and so
+    /// the version, as it was; changing one afterwards fails the second fingerprint.
     #[test]
     fn the_layout_is_the_one_of_this_wire_version() {
-        let types = all();
+        let all_types = all();
+        let (additive, types): (Vec<TypeLayout>, Vec<TypeLayout>) =
+            all_types.iter().cloned().partition(|t| ADDITIVE.contains(&t.name));
+        assert_eq!(additive.len(), ADDITIVE.len());
         assert_eq!(
             (WIRE_VERSION, format!("{:#018x}", fingerprint(&types))),
             (3, "0x94895bf42a40829f".to_string()),
             "the wire layout changed: bump WIRE_VERSION and update this fingerprint with it"
+        );
+        assert_eq!(
+            (WIRE_VERSION, format!("{:#018x}", fingerprint(&additive))),
+            (3, "0xf045e0395ef5b44c".to_string()),
+            "the layout of an additive type changed: bump WIRE_VERSION and update this fingerprint with it"
         );
         let status = types.iter().find(|t| t.name == "ControllerStatus").unwrap();
         assert_eq!((status.size, MAX_PARAMS), (888, 84));
         // The fingerprint sees a one-byte move.
         let mut moved = all();
         moved[0].fields[4].offset += 1;
-        assert_ne!(fingerprint(&moved), fingerprint(&types));
+        assert_ne!(fingerprint(&moved), fingerprint(&all_types));
     }
 }

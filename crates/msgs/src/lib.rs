@@ -372,6 +372,22 @@ pub enum InfoDefect {
     },
 }
 
+impl InfoDefect {
+    /// The defect's number on the wire (`ControllerEvent::code` of `PLANT_INVALID`): 1 wire
+    /// version, 2 dof, 3 rate, 4 model, 5 command timeout, 6 lockstep, 7 a limit.
+    pub fn code(&self) -> u32 {
+        match self {
+            InfoDefect::WireVersion(_) => 1,
+            InfoDefect::Dof(_) => 2,
+            InfoDefect::Rate(_) => 3,
+            InfoDefect::Model => 4,
+            InfoDefect::CommandTimeout => 5,
+            InfoDefect::Lockstep(_) => 6,
+            InfoDefect::Limit { .. } => 7,
+        }
+    }
+}
+
 impl core::fmt::Display for InfoDefect {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match *self {
@@ -421,50 +437,76 @@ pub struct PlantTiming {
 }
 
 /// `ControllerEvent::kind` values: what happened (the controller's guard, docs/SAFETY.md).
+/// docs/WIRE.md ("Event kinds") gives `code`, `state_seq`, `value` and `threshold` per kind.
 pub mod event_kind {
-    /// Entered the safe state; `code` = `arm_core::safety::SafeReason`.
+    /// Entered the safe state; `code` = `arm_core::safety::SafeReason` (as
+    /// `ControllerStatus::safe_reason`).
     pub const SAFE: u32 = 1;
     /// Left the safe state (the law runs again).
     pub const RESUMED: u32 = 2;
-    /// A joint state was rejected; `state_seq` is its seq, `code` the rejection kind.
+    /// A joint state was rejected; `state_seq` is its seq, `code` the rejection kind (1 wrong
+    /// DOF, 2 non-finite, 3 out of limits, 4 seq not increasing, 5 stamp ahead of the clock,
+    /// 6 stamp backwards, 7 too old, 8 lockstep seq skip, 9 lockstep stamp off its step).
     pub const REJECTED: u32 = 3;
     /// The plant restarted (its seq began again); `state_seq` is the new seq.
     pub const PLANT_RESTARTED: u32 = 4;
     /// The plant's announcement changed from the accepted one.
     pub const PLANT_CHANGED: u32 = 5;
-    /// The plant announces an invalid PlantInfo; `code` names the defect.
+    /// The plant announces an invalid PlantInfo; `code` names the defect
+    /// ([`crate::InfoDefect::code`]).
     pub const PLANT_INVALID: u32 = 6;
     /// The plant announces the accepted PlantInfo again.
     pub const PLANT_RESTORED: u32 = 7;
     /// The law reported a fault (e.g. near a singularity): `value` is its measure, `threshold`
     /// the limit it crossed.
     pub const LAW_FAULT: u32 = 8;
+
+    /// The kind's name, as the `kind` of the events in summary.json ("?" for an unknown one).
+    pub fn name(kind: u32) -> &'static str {
+        match kind {
+            SAFE => "safe",
+            RESUMED => "resumed",
+            REJECTED => "rejected",
+            PLANT_RESTARTED => "plant_restarted",
+            PLANT_CHANGED => "plant_changed",
+            PLANT_INVALID => "plant_invalid",
+            PLANT_RESTORED => "plant_restored",
+            LAW_FAULT => "law_fault",
+            _ => "?",
+        }
+    }
 }
 
 /// One event of the controller's guard, published (controller -> monitors, recorders) on the
-/// `events` service, off the hot path at the status rate; events that do not fit the
-/// controller's queue are counted in `dropped`.
+/// `events` service, off the hot path: the loop queues it (at most 64
+/// between two status publishes) and sends the queue with each
+/// `ControllerStatus`, and the rest at the end of the run. A repeat of an event still waiting
+/// in the queue (same `kind` and `code`, e.g. a state rejected every tick) is not queued but
+/// counted in `dropped`, like an event that found the queue full; safe and resumed are never
+/// collapsed.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("armctl::ControllerEvent")]
 pub struct ControllerEvent {
     /// Counts events published, from 0 (a gap: a sample lost on the way).
     pub seq: u64,
-    /// When it happened (CLOCK_MONOTONIC in real time; the state's stamp in lockstep), ns.
+    /// When it happened: CLOCK_MONOTONIC in real time; in lockstep the stamp of the state of
+    /// the last tick (the simulated clock `t` is on), ns.
     pub stamp_ns: u64,
-    /// Trajectory time of the tick it happened on, s.
+    /// Trajectory time of the last tick when it happened (the trace's `t`), s.
     pub t: f64,
     /// [`event_kind`] value.
     pub kind: u32,
-    /// Kind-specific code (safe reason, rejection kind, announcement defect).
+    /// Kind-specific code (safe reason, rejection kind, announcement defect), else 0.
     pub code: u32,
     /// The joint state concerned (rejected, restart), else 0.
     pub state_seq: u64,
-    /// Kind-specific measure (a law fault's value), else 0.
+    /// Kind-specific measure (a law fault's value, a rejected state's value), else 0.
     pub value: f64,
     /// The limit `value` crossed, else 0.
     pub threshold: f64,
-    /// Events the controller could not queue before this one (total so far).
+    /// Events the controller did not queue before this one (collapsed repeats and queue
+    /// overflow), total so far.
     pub dropped: u64,
 }
 
