@@ -3,8 +3,10 @@
 //! command passes the output limits (each clipped tick counted).
 //!
 //! Logging is never done on the loop thread: events go through a wait-free ring to a logger
-//! thread, which also keeps them (with their CLOCK_MONOTONIC time) for summary.json.
+//! thread, which also keeps them (with their CLOCK_MONOTONIC time) for summary.json, and into
+//! a fixed queue the loop publishes on the `events` service with each status ([`Outbox`]).
 
+use crate::outbox::Outbox;
 use arm_core::law::LawOutput;
 use arm_core::model::dynamic::pad_with;
 use arm_core::model::VecN;
@@ -151,6 +153,10 @@ pub struct Guard<const N: usize> {
     first_seq: Option<u64>,
     /// Trajectory time of the current tick, for the events.
     t: f64,
+    /// Lockstep: the stamp of the current tick's state, the events' wire stamp.
+    tick_stamp: u64,
+    /// The events for the wire, sent by the loop with each status.
+    pub outbox: Outbox,
     reasons: [u64; 8],
     pub report: SafetyReport,
     tx: rtrb::Producer<Event>,
@@ -348,6 +354,8 @@ impl<const N: usize> Guard<N> {
             first_seq: None,
             safe_since: None,
             t: 0.0,
+            tick_stamp: 0,
+            outbox: Outbox::default(),
             reasons: [0; 8],
             report,
             tx,
@@ -355,14 +363,18 @@ impl<const N: usize> Guard<N> {
         })
     }
 
-    /// Trajectory time of the tick being computed (carried by the events).
+    /// Trajectory time of the tick being computed and (lockstep) its state's stamp, carried by
+    /// the events.
     #[inline]
-    pub fn set_time(&mut self, t: f64) {
+    pub fn set_tick(&mut self, t: f64, state_stamp_ns: u64) {
         self.t = t;
+        self.tick_stamp = state_stamp_ns;
     }
 
     #[inline]
     fn event(&mut self, at_ns: u64, what: What) {
+        let stamp = if self.realtime { at_ns } else { self.tick_stamp };
+        self.outbox.push(stamp, self.t, &what);
         if self.tx.push(Event { at_ns, t: self.t, what }).is_err() {
             self.report.events_dropped += 1;
         }

@@ -6,6 +6,7 @@
 //! the trace into a wait-free ring drained by a writer thread.
 
 mod guard;
+mod outbox;
 mod recorder;
 pub mod run;
 mod summary;

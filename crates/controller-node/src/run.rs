@@ -12,8 +12,8 @@ use arm_core::task::MAX_TASK;
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
-    command_flags, names, pack, status_flags, ControllerStatus, JointState, LoopTiming, PlantInfo, PlantTiming,
-    TorqueCommand, MAX_PARAMS,
+    command_flags, names, pack, status_flags, ControllerEvent, ControllerStatus, JointState, LoopTiming, PlantInfo,
+    PlantTiming, TorqueCommand, MAX_PARAMS,
 };
 pub use scenario::ClockMode;
 use scenario::Scenario;
@@ -44,6 +44,7 @@ struct Io {
     command: Pub<TorqueCommand>,
     status: Pub<ControllerStatus>,
     timing: Pub<LoopTiming>,
+    events: Pub<ControllerEvent>,
     plant_timing: Sub<PlantTiming>,
     plant_info: Sub<PlantInfo>,
 }
@@ -92,6 +93,7 @@ impl Runner<'_> {
             command: ep.publisher(names::TORQUE_COMMAND)?,
             status: ep.publisher(names::CONTROLLER_STATUS)?,
             timing: ep.publisher(names::LOOP_TIMING)?,
+            events: ep.publisher(names::EVENTS)?,
             plant_timing: ep.subscriber(names::PLANT_TIMING)?,
             plant_info: ep.subscriber(names::PLANT_INFO)?,
         };
@@ -396,7 +398,7 @@ impl Controller {
         state_age_ns: u64,
         flags: u32,
     ) -> Result<TorqueCommand> {
-        self.guard.set_time(t);
+        self.guard.set_tick(t, answer.stamp_ns);
         // The law runs only outside the safe state; after it, the first tick has dt = 0 so the
         // adaptation does not integrate over the time it was off.
         let allowed = self.guard.law_allowed();
@@ -549,7 +551,10 @@ impl Controller {
         Ok(())
     }
 
+    /// Status, timing and the guard's events queued since the last status (before the first
+    /// tick: the events only).
     fn publish_status(&mut self, finished: bool) -> Result<()> {
+        self.publish_events()?;
         let Some((js, out, input)) = &self.last else {
             return Ok(());
         };
@@ -593,6 +598,15 @@ impl Controller {
                 .to_wire(self.status_seq, stamp, self.period_ns, self.lockstep),
         )?;
         self.status_seq += 1;
+        Ok(())
+    }
+
+    /// The guard's queued events, oldest first, then one notification for the lot.
+    fn publish_events(&mut self) -> Result<()> {
+        let events = &self.io.events;
+        if self.guard.outbox.drain(|e| events.send(e).map(|_| ()))? > 0 {
+            events.notify()?;
+        }
         Ok(())
     }
 
@@ -994,6 +1008,7 @@ mod alloc_tests {
                 command: ep.publisher(names::TORQUE_COMMAND).unwrap(),
                 status: ep.publisher(names::CONTROLLER_STATUS).unwrap(),
                 timing: ep.publisher(names::LOOP_TIMING).unwrap(),
+                events: ep.publisher(names::EVENTS).unwrap(),
                 plant_timing: ep.subscriber(names::PLANT_TIMING).unwrap(),
                 plant_info: ep.subscriber(names::PLANT_INFO).unwrap(),
             };
@@ -1046,6 +1061,7 @@ mod alloc_tests {
             }
             let ticks = 1000u64;
             let (mut recv, mut tick) = (0, 0);
+            let events0 = ctl.guard.outbox.sent();
             for k in 50..50 + ticks {
                 js.seq = k;
                 js.q[0] = (k as f64 * 1e-3).sin();
@@ -1085,7 +1101,8 @@ mod alloc_tests {
                     });
                 }
             });
-            let sends = ticks + 2 * (ticks / ctl.status_every);
+            // Status, timing, and the guard's events (e.g. a safe state the probe's states cause).
+            let sends = ticks + 2 * (ticks / ctl.status_every) + (ctl.guard.outbox.sent() - events0);
             drop(ctl.recorder.finish());
             (ticks, recv, tick, sends, pure)
         }
