@@ -822,4 +822,28 @@ mod tests {
             .iter()
             .any(|e| e.kind == "plant_invalid" && e.detail.starts_with("rate_hz = NaN")));
     }
+
+    #[test]
+    fn wire_events_carry_the_tick_time_and_the_mode_s_clock() {
+        // Real time: the event's CLOCK_MONOTONIC time; lockstep: the stamp of the tick's state.
+        for (lockstep, want) in [(false, 7_000_000u64), (true, 500_000_000)] {
+            let mut g = Guard::<2>::new(&spec(100.0), &info([100.0; 2]), lockstep).unwrap();
+            g.set_tick(0.5, 500_000_000);
+            assert!(
+                !g.validate(&state(0, 7_000_000, 9.0), 7_000_000),
+                "q1 = 9 is out of limits"
+            );
+            let mut sent = Vec::new();
+            g.outbox
+                .drain(|e| {
+                    sent.push(e);
+                    Ok::<(), ()>(())
+                })
+                .unwrap();
+            let kinds: Vec<u32> = sent.iter().map(|e| e.kind).collect();
+            assert_eq!(kinds, [msgs::event_kind::REJECTED, msgs::event_kind::SAFE]);
+            assert!(sent.iter().all(|e| e.stamp_ns == want && e.t == 0.5), "{sent:?}");
+            assert_eq!((sent[0].value, sent[0].threshold), (9.0, 3.0));
+        }
+    }
 }
