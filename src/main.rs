@@ -5,6 +5,7 @@
 mod bench;
 mod compare;
 mod dynamics;
+mod introspect;
 mod launch;
 mod report;
 mod soak;
@@ -55,6 +56,10 @@ enum Cmd {
     /// The dynamics of a URDF robot at one state: M, C, g, RNEA and ABA (as Pinocchio would
     /// print them).
     Dynamics(dynamics::DynamicsArgs),
+    /// Every armctl instance on this machine: nodes, law, arm, rate, mode, safety.
+    List(introspect::ListArgs),
+    /// One snapshot of an instance: registry entry, nodes, status, timing, plant.
+    Status(introspect::StatusArgs),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -95,6 +100,8 @@ fn main() -> ExitCode {
         Cmd::Soak(args) => soak::run(args),
         Cmd::Conformance(args) => conformance::run(args),
         Cmd::Dynamics(args) => dynamics::run(args),
+        Cmd::List(args) => introspect::list(args),
+        Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS

@@ -5,6 +5,7 @@
 //! The tick does not allocate, lock, log or format: statistics go into fixed histograms and
 //! the trace into a wait-free ring drained by a writer thread.
 
+mod announce;
 mod guard;
 mod recorder;
 pub mod run;

@@ -95,6 +95,8 @@ impl Runner<'_> {
             plant_timing: ep.subscriber(names::PLANT_TIMING)?,
             plant_info: ep.subscriber(names::PLANT_INFO)?,
         };
+        // After the publishers: a second controller of the instance fails above, not here.
+        let _announced = crate::announce::announce(s, args, law.id().name(), &names_p, &truth);
         let Some(plant_info) = handshake(
             &io.plant_info,
             s,

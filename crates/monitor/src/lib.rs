@@ -9,7 +9,7 @@ use msgs::{names, status_flags, ControllerStatus, LatencySummary, LoopTiming, Pl
 use std::fmt::Write as _;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use transport::ipc::Endpoint;
+use transport::ipc::{peer_state, Endpoint, PeerState};
 use transport::process::{init_logging, StopFlag, EXIT_OK, EXIT_RUNTIME};
 
 #[derive(Debug, Parser)]
@@ -28,6 +28,13 @@ pub struct Args {
     /// Exit after the controller reports that its run finished.
     #[arg(long)]
     pub exit_when_finished: bool,
+    /// Stop waiting for a controller after this long, s: at attach, after a run finished, or
+    /// when the controller went silent and its node is gone (exit 1; 0 after a finished run).
+    #[arg(long, default_value_t = 10.0, value_parser = transport::process::positive_seconds)]
+    pub timeout: f64,
+    /// Scenario to take the estimates' names from when the instance's registry entry has none.
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
 }
 
 pub fn main() -> ExitCode {
@@ -55,20 +62,50 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
     }
 }
 
+/// Why the monitor stopped waiting (the line it ends with).
+#[derive(Debug)]
+enum Waited {
+    /// No controller ever spoke, or the one that did vanished without finishing.
+    Silent(String),
+    /// A run finished and no new one came.
+    Done(String),
+}
+
 fn run(args: &Args, stop: &StopFlag) -> Result<()> {
-    let ep = Endpoint::new(&args.instance, &format!("monitor-{}", std::process::id()))?;
+    let inst = &args.instance;
+    let ep = Endpoint::new(inst, &format!("monitor-{}", std::process::id()))?;
     let status = ep.subscriber::<ControllerStatus>(names::CONTROLLER_STATUS)?;
     let timing = ep.subscriber::<LoopTiming>(names::LOOP_TIMING)?;
     let plant = ep.subscriber::<PlantTiming>(names::PLANT_TIMING)?;
     let interval = Duration::from_millis(args.interval_ms.max(10));
+    let timeout = Duration::from_secs_f64(args.timeout);
     let (mut last_status, mut last_timing, mut last_plant) = (None, None, None);
     let mut fresh = false;
     let mut last_print = Instant::now() - interval;
-    println!("[monitor {}] attached; waiting for the controller", args.instance);
+    let mut names = EstimateNames::new(inst, args.config.as_deref());
+    let up = peers(inst);
+    if up.is_empty() {
+        println!(
+            "[monitor {inst}] attached; instance {inst} is empty (no controller or plant node); waiting up to {} s",
+            args.timeout
+        );
+    } else {
+        println!(
+            "[monitor {inst}] attached ({} up); waiting up to {} s for the controller",
+            up.join(", "),
+            args.timeout
+        );
+    }
+    // When the monitor last heard a status, or began to wait for one.
+    let mut heard = Instant::now();
+    let mut finished_seen = false;
+    let mut next_check = Instant::now() + timeout;
     while !stop.is_set() {
         if let Some(s) = status.latest()? {
             last_status = Some(s);
             fresh = true;
+            heard = Instant::now();
+            finished_seen = s.flags & status_flags::FINISHED != 0;
         }
         if let Some(t) = timing.latest()? {
             last_timing = Some(t);
@@ -79,9 +116,10 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
         let finished = last_status.is_some_and(|s: ControllerStatus| s.flags & status_flags::FINISHED != 0);
         if fresh && (last_print.elapsed() >= interval || finished) {
             if let Some(s) = &last_status {
+                let n = names.get(s.n_estimates as usize);
                 println!(
                     "{}",
-                    render(&args.instance, s, last_timing.as_ref(), last_plant.as_ref())
+                    render_named(inst, s, n, last_timing.as_ref(), last_plant.as_ref())
                 );
             }
             fresh = false;
@@ -90,9 +128,106 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
         if finished && args.exit_when_finished {
             break;
         }
-        std::thread::sleep(Duration::from_millis(20));
+        // Silent for the whole timeout: look whether a controller is there at all (a node
+        // listing, so only then). One that is up but has not spoken yet (its handshake, its
+        // own peer timeout) is waited for.
+        if heard.elapsed() >= timeout && Instant::now() >= next_check {
+            next_check = Instant::now() + interval;
+            if peer_state(inst, "controller")? != PeerState::Alive {
+                let why = match (&last_status, finished_seen) {
+                    (None, _) => Waited::Silent(format!(
+                        "no controller on instance {inst} within {} s ({})",
+                        args.timeout,
+                        match peers(inst).as_slice() {
+                            [] => "the instance is empty: no controller or plant node".to_string(),
+                            p => format!("only {} up", p.join(", ")),
+                        }
+                    )),
+                    (Some(_), true) => Waited::Done(format!(
+                        "[monitor {inst}] run finished; no new controller within {} s",
+                        args.timeout
+                    )),
+                    (Some(_), false) => Waited::Silent(format!(
+                        "the controller of instance {inst} went silent without finishing and its node is gone ({} s)",
+                        args.timeout
+                    )),
+                };
+                return match why {
+                    Waited::Done(line) => {
+                        println!("{line}");
+                        Ok(())
+                    }
+                    Waited::Silent(line) => Err(anyhow::anyhow!(line)),
+                };
+            }
+        }
+        status.wait(Duration::from_millis(20))?;
     }
     Ok(())
+}
+
+/// The instance's controller and plant nodes that are alive (`controller`, `plant`).
+fn peers(inst: &str) -> Vec<String> {
+    ["controller", "plant"]
+        .into_iter()
+        .filter(|r| peer_state(inst, r).is_ok_and(|s| s == PeerState::Alive))
+        .map(String::from)
+        .collect()
+}
+
+/// The estimates' names: the instance's registry entry (written by its controller), else the
+/// scenario given with `--config`, else `theta1`, `theta2`, ...
+struct EstimateNames {
+    instance: String,
+    scenario: Vec<String>,
+    names: Vec<String>,
+    from_registry: bool,
+}
+
+impl EstimateNames {
+    fn new(instance: &str, config: Option<&std::path::Path>) -> Self {
+        let scenario = config
+            .and_then(|c| scenario::load(c).ok())
+            .map(|s| scenario_estimate_names(&s))
+            .unwrap_or_default();
+        Self {
+            instance: instance.to_string(),
+            scenario,
+            names: Vec::new(),
+            from_registry: false,
+        }
+    }
+
+    fn get(&mut self, n: usize) -> &[String] {
+        // The registry entry may come after the first status: read it until it is there (at
+        // most once per printed line).
+        if !self.from_registry {
+            if let Some(info) = transport::registry::lookup(&self.instance).filter(|i| !i.param_names.is_empty()) {
+                self.names = info.param_names;
+                self.from_registry = true;
+            }
+        }
+        if self.names.len() != n && !self.from_registry {
+            self.names = if self.scenario.len() == n {
+                self.scenario.clone()
+            } else {
+                (1..=n).map(|k| format!("theta{k}")).collect()
+            };
+        }
+        &self.names
+    }
+}
+
+/// What the controller of scenario `s` names its estimates: the law's own quantities for an
+/// adaptive law with such, else the model's parameters.
+fn scenario_estimate_names(s: &scenario::Scenario) -> Vec<String> {
+    match s.controller_law() {
+        Ok(law) if !law.estimates().is_empty() => law.estimate_names().iter().map(|n| n.to_string()).collect(),
+        _ => arm_core::model::ArmModel::param_names(&s.controller_model())
+            .iter()
+            .map(|n| n.to_string())
+            .collect(),
+    }
 }
 
 fn us(ns: u64) -> f64 {
@@ -106,8 +241,19 @@ fn lat(l: &LatencySummary) -> String {
 /// Estimates shown one by one on a line; beyond them, their count and the norm of all.
 pub const SHOWN_ESTIMATES: usize = 8;
 
-/// One line of the live view.
+/// One line of the live view, estimates unnamed.
 pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: Option<&PlantTiming>) -> String {
+    render_named(instance, s, &[], t, p)
+}
+
+/// One line of the live view; estimate k shown as `names[k]=value` where a name is given.
+pub fn render_named(
+    instance: &str,
+    s: &ControllerStatus,
+    names: &[String],
+    t: Option<&LoopTiming>,
+    p: Option<&PlantTiming>,
+) -> String {
     let dof = (s.dof as usize).min(msgs::MAX_DOF);
     let law = LawId::from_u32(s.law_id).map_or("unknown law", |l| l.name());
     let e_max = s.q_err[..dof].iter().fold(0.0f64, |m, e| m.max(e.abs()));
@@ -121,7 +267,12 @@ pub fn render(instance: &str, s: &ControllerStatus, t: Option<&LoopTiming>, p: O
         // (all of them are in the status and the trace).
         line.push_str(" theta^=[");
         for (i, v) in s.theta_hat[..n.min(SHOWN_ESTIMATES)].iter().enumerate() {
-            let _ = write!(line, "{}{v:.4}", if i > 0 { ", " } else { "" });
+            let sep = if i > 0 { ", " } else { "" };
+            match names.get(i) {
+                Some(name) => write!(line, "{sep}{name}={v:.4}"),
+                None => write!(line, "{sep}{v:.4}"),
+            }
+            .unwrap_or(());
         }
         if n > SHOWN_ESTIMATES {
             let norm = s.theta_hat[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -214,6 +365,8 @@ mod tests {
         ] {
             assert!(line.contains(want), "{want:?} not in {line:?}");
         }
+        let named = render_named("x", &s, &["m1".into(), "m2".into()], Some(&t), None);
+        assert!(named.contains("theta^=[m1=0.8000, m2=2.3000]"), "{named}");
         s.flags = status_flags::SAFE_STATE | status_flags::STALE_STATE;
         s.safe_reason = arm_core::safety::SafeReason::PlantChanged as u32;
         let line = render("x", &s, Some(&t), None);

@@ -4,6 +4,7 @@
 
 pub mod clock;
 pub mod ipc;
+pub mod listing;
 pub mod logging;
 pub mod process;
 pub mod registry;
