@@ -297,6 +297,13 @@ fn wait_for(probes: &mut [(usize, Probe)], deadline: Instant, all: bool) -> Resu
 }
 
 fn fill(snap: &mut Snapshot, got: &Probe) {
+    // A controller that started while the probe waited has described itself since.
+    if snap.registry.is_none() {
+        snap.registry = registry::lookup(&snap.instance).map(|info| Registered {
+            alive: registry::alive(&info),
+            info,
+        });
+    }
     let reg = snap.registry.as_ref().map(|r| &r.info);
     if let Some(s) = &got.got.0 {
         snap.status = Some(status_view(s, reg));
@@ -403,10 +410,12 @@ pub fn list(a: ListArgs) -> ExitCode {
 
 fn list_snapshots(timeout: Duration) -> Result<Vec<Snapshot>> {
     let mut snaps = gather()?;
-    // One status read per instance with a live controller, all in the same wait.
+    // One status read per described instance with a live controller, all in the same wait.
+    // Only those: a probe is a node of the instance for as long as it waits, and a run that
+    // ends then finds it among its leftovers; an instance's own registry entry is its consent.
     let mut probes = Vec::new();
     for (k, s) in snaps.iter().enumerate() {
-        if s.live("controller") {
+        if s.live("controller") && s.registry.as_ref().is_some_and(|r| r.alive) {
             match Probe::open(&s.instance) {
                 Ok(p) => probes.push((k, p)),
                 Err(e) => eprintln!("armctl list: cannot look at instance {}: {e:#}", s.instance),

@@ -2,6 +2,8 @@
 //! and write a report directory: `report.md`, `report.json`, SVG figures of tracking errors,
 //! torques and parameter estimates, and every run's own directory under `runs/`.
 
+mod marks;
+mod png;
 mod report;
 pub mod svg;
 
@@ -25,6 +27,9 @@ pub struct CompareArgs {
     /// Title of the report.
     #[arg(long, default_value = "Control law comparison")]
     pub title: String,
+    /// Write every figure as PNG too (`<figure>.png` beside the SVG).
+    #[arg(long)]
+    pub png: bool,
 }
 
 pub struct Run {
@@ -88,7 +93,7 @@ pub fn run(a: CompareArgs) -> ExitCode {
     for f in &failed {
         eprintln!("armctl compare: {f}");
     }
-    match report::write(&a.title, &a.out, &runs, &scenarios) {
+    match report::write(&a.title, &a.out, &runs, &scenarios, a.png) {
         Ok(summary) => {
             print!("{summary}");
             println!("report: {}", a.out.join("report.md").display());

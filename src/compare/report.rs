@@ -1,6 +1,7 @@
 //! The comparison report: every number comes from a run's own summary.json and trace.csv.
 
-use super::svg::{figure, Panel, Series};
+use super::marks::{changes, run_marks, step_points, truth_steps};
+use super::svg::{figure, figure_marked, Mark, Panel, Series};
 use super::Run;
 use scenario::Scenario;
 use serde_json::{json, Value};
@@ -17,6 +18,8 @@ pub struct Trace {
     pub tau: Vec<Vec<f64>>,
     pub theta_names: Vec<String>,
     pub theta: Vec<Vec<f64>>,
+    /// `controller_node::trace_flags` per row (0 where the trace has no flags column).
+    pub flags: Vec<u32>,
 }
 
 pub fn read_trace(path: &Path) -> Result<Trace, String> {
@@ -54,6 +57,7 @@ pub fn read_trace(path: &Path) -> Result<Trace, String> {
         (idx("q")?, idx("q_des")?)
     };
     let ti = idx("tau")?;
+    let flags_col = col("flags");
     let mut tr = Trace {
         t: vec![],
         q_err: vec![vec![]; qi.len()],
@@ -62,11 +66,13 @@ pub fn read_trace(path: &Path) -> Result<Trace, String> {
         tau: vec![vec![]; dof],
         theta_names: theta_cols.iter().map(|c| c.0.clone()).collect(),
         theta: vec![vec![]; theta_cols.len()],
+        flags: vec![],
     };
     for (n, line) in lines.enumerate() {
         let v: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
         let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), n + 2))?;
         tr.t.push(v[t_col]);
+        tr.flags.push(flags_col.map_or(0, |c| v[c] as u32));
         for j in 0..qi.len() {
             tr.q_err[j].push(v[qi[j]] - v[qdi[j]]);
         }
@@ -118,9 +124,12 @@ fn fixed(v: &[f64], p: usize) -> String {
 }
 
 /// Write report.json, report.md and the figures; returns the markdown table for the console.
-pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> Result<String, String> {
+pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario], png: bool) -> Result<String, String> {
     let mut rows = Vec::new();
     let mut traces = Vec::new();
+    // Per trace: the true parameters over time, and the events to mark.
+    let mut truths = Vec::new();
+    let mut marks = Vec::new();
     for (r, s) in runs.iter().zip(scenarios) {
         let summary_path = r.dir.join("summary.json");
         let Ok(text) = std::fs::read_to_string(&summary_path) else {
@@ -153,6 +162,8 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
             "compute_us": { "p50": sm["timing"]["compute_us"]["p50"], "p99": sm["timing"]["compute_us"]["p99"], "max": sm["timing"]["compute_us"]["max"] },
             "run_dir": r.dir.strip_prefix(out).unwrap_or(&r.dir).display().to_string(),
         }));
+        marks.extend(run_marks(&r.name, &sm, s, &tr.t, &tr.flags));
+        truths.push(truth_steps(s));
         traces.push((r.name.clone(), sm, tr));
     }
     let report = json!({ "title": title, "runs": rows });
@@ -234,13 +245,18 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
         ("torque.svg", "commanded torque per joint"),
         (
             "estimates.svg",
-            "parameter estimates of the adaptive laws, normalised by the true values (for arms with more than 12 parameters, the link masses)",
+            "parameter estimates of the adaptive laws, normalised by the initial true values, and the true values over time dashed (for arms with more than 12 parameters, the link masses)",
         ),
     ] {
         let _ = writeln!(md, "![{what}]({f})\n");
     }
+    let _ = writeln!(
+        md,
+        "Marks on every time axis: safe state entered (red) and left (green), the plant's true parameters changing (purple), torque saturated by the plant (orange spans).{}\n",
+        if png { " Each figure is also written as PNG." } else { "" }
+    );
     std::fs::write(out.join("report.md"), &md).map_err(|e| format!("report.md: {e}"))?;
-    figures(title, out, &traces)?;
+    figures(title, out, &traces, &truths, &marks, png)?;
     Ok(table)
 }
 
@@ -280,7 +296,14 @@ fn shown_estimates(names: &[String]) -> Vec<usize> {
 /// Extracts one joint's (t, value) series from a trace.
 type SeriesOf = dyn Fn(&Trace, usize) -> Vec<(f64, f64)>;
 
-fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result<(), String> {
+fn figures(
+    title: &str,
+    out: &Path,
+    traces: &[(String, Value, Trace)],
+    truths: &[Vec<(f64, Vec<f64>)>],
+    marks: &[Mark],
+    png: bool,
+) -> Result<(), String> {
     let dof = traces.iter().map(|t| t.2.q_err.len()).max().unwrap_or(0);
     let dof_tau = traces.iter().map(|t| t.2.tau.len()).max().unwrap_or(0);
     // Legends name the scenario without the prefix all of them share.
@@ -326,6 +349,9 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
             continue;
         }
         let truth = nums(&sm["estimates"]["true"]);
+        let steps = &truths[i];
+        // The scenario's truth over time, where it is the summary's (the same parameters).
+        let steps_known = steps[0].1.len() == truth.len() && steps.iter().all(|st| st.1.len() == truth.len());
         let shown = shown_estimates(&tr.theta_names);
         let normalised = truth.len() == tr.theta.len() && shown.iter().all(|k| truth[*k].abs() > 1e-12);
         let mut series: Vec<Series> = shown
@@ -343,13 +369,30 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
                 color: i + c,
             })
             .collect();
-        if normalised {
-            let (t0, t1) = (
-                tr.t.first().copied().unwrap_or(0.0),
-                tr.t.last().copied().unwrap_or(1.0),
-            );
+        let (t0, t1) = (
+            tr.t.first().copied().unwrap_or(0.0),
+            tr.t.last().copied().unwrap_or(1.0),
+        );
+        // The true values: each parameter that changes as its own dashed step in its colour;
+        // the others (normalised: all at 1) as one grey line.
+        let moving: Vec<usize> = if truth.len() == tr.theta.len() && steps_known {
+            shown.iter().copied().filter(|k| changes(steps, *k)).collect()
+        } else {
+            Vec::new()
+        };
+        for (c, &k) in shown.iter().enumerate() {
+            if moving.contains(&k) || (!normalised && truth.len() == tr.theta.len() && steps_known) {
+                series.push(Series {
+                    label: format!("{} true", tr.theta_names[k]),
+                    points: step_points(steps, k, t0, t1, if normalised { truth[k] } else { 1.0 }),
+                    dashed: true,
+                    color: i + c,
+                });
+            }
+        }
+        if normalised && moving.len() < shown.len() {
             series.push(Series {
-                label: "true".into(),
+                label: if moving.is_empty() { "true" } else { "others true" }.into(),
                 points: vec![(t0, 1.0), (t1, 1.0)],
                 dashed: true,
                 color: 8,
@@ -370,12 +413,21 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
             series,
         });
     }
-    let write = |f: &str, svg: String| std::fs::write(out.join(f), svg).map_err(|e| format!("{f}: {e}"));
+    let raster = png.then(|| super::png::Rasterizer::new(2.0));
+    let write = |f: &str, svg: String| -> Result<(), String> {
+        if let Some(r) = &raster {
+            r.write(&svg, &out.join(f).with_extension("png"))?;
+        }
+        std::fs::write(out.join(f), svg).map_err(|e| format!("{f}: {e}"))
+    };
     write(
         "tracking_error.svg",
-        figure(&format!("{title}: tracking error"), "time [s]", &err),
+        figure_marked(&format!("{title}: tracking error"), "time [s]", &err, marks),
     )?;
-    write("torque.svg", figure(&format!("{title}: torque"), "time [s]", &tau))?;
+    write(
+        "torque.svg",
+        figure_marked(&format!("{title}: torque"), "time [s]", &tau, marks),
+    )?;
     if task {
         write(
             "path.svg",
@@ -388,7 +440,7 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
     }
     write(
         "estimates.svg",
-        figure(&format!("{title}: parameter estimates"), "time [s]", &est),
+        figure_marked(&format!("{title}: parameter estimates"), "time [s]", &est, marks),
     )?;
     Ok(())
 }

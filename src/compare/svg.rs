@@ -1,5 +1,6 @@
 //! Minimal SVG line plots for reports: stacked panels sharing the time axis, "nice" ticks,
-//! axis labels with units, legends, optional log scale. No dependency, deterministic output.
+//! axis labels with units, legends, optional log scale, event marks drawn across every panel.
+//! No dependency, deterministic output.
 
 use std::fmt::Write as _;
 
@@ -16,6 +17,57 @@ pub struct Panel {
     pub y_label: String,
     pub log_y: bool,
     pub series: Vec<Series>,
+}
+
+/// What an event mark on a time axis stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum MarkKind {
+    /// The controller entered its safe state.
+    SafeEntry,
+    /// It left the safe state (the law runs again).
+    SafeExit,
+    /// The plant's true parameters changed (a payload picked up, a parameter change).
+    ParameterChange,
+    /// The plant saturated the torque (a span of ticks flagged saturated).
+    Saturation,
+}
+
+impl MarkKind {
+    /// The SVG class (`mark <class>`) and legend text.
+    pub fn class(self) -> &'static str {
+        match self {
+            MarkKind::SafeEntry => "safe-entry",
+            MarkKind::SafeExit => "safe-exit",
+            MarkKind::ParameterChange => "parameter-change",
+            MarkKind::Saturation => "saturation",
+        }
+    }
+    fn legend(self) -> &'static str {
+        match self {
+            MarkKind::SafeEntry => "safe state entered",
+            MarkKind::SafeExit => "safe state left",
+            MarkKind::ParameterChange => "true parameters change",
+            MarkKind::Saturation => "torque saturated",
+        }
+    }
+    fn color(self) -> &'static str {
+        match self {
+            MarkKind::SafeEntry => "#d62728",
+            MarkKind::SafeExit => "#2ca02c",
+            MarkKind::ParameterChange => "#9467bd",
+            MarkKind::Saturation => "#ff7f0e",
+        }
+    }
+}
+
+/// An event at `t0` (a vertical line) or over [t0, t1] (a shaded span), on every panel's time
+/// axis; `label` (run and detail) is its tooltip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mark {
+    pub t0: f64,
+    pub t1: f64,
+    pub kind: MarkKind,
+    pub label: String,
 }
 
 const PALETTE: [&str; 10] = [
@@ -91,6 +143,12 @@ pub fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
 }
 
 pub fn figure(title: &str, x_label: &str, panels: &[Panel]) -> String {
+    figure_marked(title, x_label, panels, &[])
+}
+
+/// A figure whose x axis is time, with `marks` drawn across every panel (those inside its
+/// time range) and a legend of their kinds under each panel's series legend.
+pub fn figure_marked(title: &str, x_label: &str, panels: &[Panel], marks: &[Mark]) -> String {
     let h = TOP + panels.len() as f64 * (PANEL_H + GAP) + 10.0;
     let mut s = String::new();
     let _ = writeln!(
@@ -206,6 +264,46 @@ pub fn figure(title: &str, x_label: &str, panels: &[Panel]) -> String {
             s,
             r#"<clipPath id="c{k}"><rect x="{LEFT}" y="{top}" width="{pw}" height="{PANEL_H}"/></clipPath>"#
         );
+        let shown: Vec<&Mark> = marks.iter().filter(|m| m.t1 >= x0 && m.t0 <= x1).collect();
+        for m in &shown {
+            let color = m.kind.color();
+            let (a, b) = (px(m.t0.max(x0)), px(m.t1.min(x1)));
+            let class = m.kind.class();
+            let tip = esc(&m.label);
+            if m.t1 > m.t0 {
+                let _ = writeln!(
+                    s,
+                    r#"<rect class="mark {class}" x="{a:.1}" y="{top}" width="{:.1}" height="{PANEL_H}" fill="{color}" fill-opacity="0.18"><title>{tip}</title></rect>"#,
+                    (b - a).max(1.0)
+                );
+            } else {
+                let _ = writeln!(
+                    s,
+                    r#"<line class="mark {class}" x1="{a:.1}" y1="{top}" x2="{a:.1}" y2="{}" stroke="{color}" stroke-width="1.5" stroke-dasharray="3 3"><title>{tip}</title></line>"#,
+                    top + PANEL_H
+                );
+            }
+        }
+        let mut kinds: Vec<MarkKind> = shown.iter().map(|m| m.kind).collect();
+        kinds.sort();
+        kinds.dedup();
+        for (j, kind) in kinds.iter().enumerate() {
+            let ly = top + 14.0 + (panel.series.len() + j) as f64 * 16.0 + 6.0;
+            let lx = LEFT + pw + 12.0;
+            let _ = writeln!(
+                s,
+                r#"<rect x="{lx}" y="{:.1}" width="24" height="8" fill="{}" fill-opacity="0.5"/>"#,
+                ly - 4.0,
+                kind.color()
+            );
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}">{}</text>"#,
+                lx + 30.0,
+                ly + 4.0,
+                kind.legend()
+            );
+        }
         for (i, ser) in panel.series.iter().enumerate() {
             let color = PALETTE[ser.color % PALETTE.len()];
             let pts: String = decimate(&ser.points, pw as usize)
@@ -260,6 +358,41 @@ mod tests {
         let d = decimate(&pts, 100);
         assert!(d.len() <= 202);
         assert!(d.iter().any(|p| p.1 == 9.0));
+    }
+
+    #[test]
+    fn marks_are_drawn_on_every_panel_inside_the_time_range_only() {
+        let panel = |t: &str| Panel {
+            title: t.into(),
+            y_label: "y".into(),
+            log_y: false,
+            series: vec![Series {
+                label: "a".into(),
+                points: vec![(0.0, 0.0), (10.0, 1.0)],
+                dashed: false,
+                color: 0,
+            }],
+        };
+        let mark = |t0: f64, t1: f64, kind| Mark {
+            t0,
+            t1,
+            kind,
+            label: "run a".into(),
+        };
+        let marks = [
+            mark(5.0, 5.0, MarkKind::ParameterChange),
+            mark(2.0, 3.0, MarkKind::Saturation),
+            mark(20.0, 20.0, MarkKind::SafeEntry),
+        ];
+        let svg = figure_marked("t", "time [s]", &[panel("1"), panel("2")], &marks);
+        assert_eq!(svg.matches(r#"<line class="mark parameter-change""#).count(), 2);
+        assert_eq!(svg.matches(r#"<rect class="mark saturation""#).count(), 2);
+        // Outside [0, 10] s: not drawn, not in the legend.
+        assert!(!svg.contains("safe-entry") && !svg.contains("safe state entered"));
+        assert_eq!(svg.matches("true parameters change").count(), 2);
+        // The change at t = 5 s sits in the middle of the plot area.
+        let mid = LEFT + (W - LEFT - RIGHT) / 2.0;
+        assert!(svg.contains(&format!(r#"x1="{mid:.1}""#)), "{svg}");
     }
 
     #[test]
