@@ -5,6 +5,7 @@
 mod bench;
 mod compare;
 mod dynamics;
+mod introspect;
 mod launch;
 mod replay;
 mod report;
@@ -62,6 +63,10 @@ enum Cmd {
     Replay(replay::ReplayArgs),
     /// Export a recording as CSV (one file per service) plus trace.csv and summary.json.
     Export(replay::ExportArgs),
+    /// Every armctl instance on this machine: nodes, law, arm, rate, mode, safety.
+    List(introspect::ListArgs),
+    /// One snapshot of an instance: registry entry, nodes, status, timing, plant.
+    Status(introspect::StatusArgs),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -108,6 +113,8 @@ fn main() -> ExitCode {
         Cmd::Replay(args) => replay::replay(args),
         Cmd::Export(args) => replay::export(args),
         Cmd::Top(args) => top::run(args),
+        Cmd::List(args) => introspect::list(args),
+        Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {
             print!("{}", laws_table());
             ExitCode::SUCCESS

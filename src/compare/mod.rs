@@ -4,6 +4,8 @@
 //! directories are compared as they are, and recordings (`.mcap`) through their export (a run
 //! directory at the status rate).
 
+mod marks;
+mod png;
 mod report;
 pub mod svg;
 
@@ -28,6 +30,9 @@ pub struct CompareArgs {
     /// Title of the report.
     #[arg(long, default_value = "Control law comparison")]
     pub title: String,
+    /// Write every figure as PNG too (`<figure>.png` beside the SVG).
+    #[arg(long)]
+    pub png: bool,
 }
 
 pub struct Run {
@@ -35,6 +40,9 @@ pub struct Run {
     pub name: String,
     pub dir: PathBuf,
     pub description: String,
+    /// The scenario the run ran (a run directory's from its summary.json, when it still loads;
+    /// none for a recording): the true parameters over time and the condition marks.
+    pub scenario: Option<scenario::Scenario>,
 }
 
 /// One input of a comparison.
@@ -113,12 +121,14 @@ pub fn run(a: CompareArgs) -> ExitCode {
                     dir: runs_dir.join(&s.name),
                     name: s.name.clone(),
                     description: s.description.clone(),
+                    scenario: Some(*s),
                 });
             }
             Input::RunDir(dir) => match run_dir_name(&dir) {
                 Ok(name) => runs.push(Run {
                     file: dir.clone(),
                     name,
+                    scenario: run_dir_scenario(&dir),
                     dir,
                     description: "run directory".into(),
                 }),
@@ -142,6 +152,7 @@ pub fn run(a: CompareArgs) -> ExitCode {
                     description: format!("recording {} (at the status rate)", file.display()),
                     file,
                     name,
+                    scenario: None,
                 });
             }
         }
@@ -181,7 +192,7 @@ pub fn run(a: CompareArgs) -> ExitCode {
     for f in &failed {
         eprintln!("armctl compare: {f}");
     }
-    match report::write(&a.title, &a.out, &runs) {
+    match report::write(&a.title, &a.out, &runs, a.png) {
         Ok(summary) => {
             print!("{summary}");
             println!("report: {}", a.out.join("report.md").display());
@@ -259,4 +270,15 @@ fn spawn(exe: &Path, r: &Run, k: usize, duration: Option<f64>) -> Result<std::pr
     }
     cmd.stdout(Stdio::from(log)).stderr(Stdio::from(log2));
     cmd.spawn().map_err(|e| format!("cannot start {}: {e}", exe.display()))
+}
+
+/// The scenario a run directory's summary.json names, if that file still loads.
+fn run_dir_scenario(dir: &std::path::Path) -> Option<scenario::Scenario> {
+    #[derive(serde::Deserialize)]
+    struct Named {
+        scenario_file: String,
+    }
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let n: Named = serde_json::from_str(&text).ok()?;
+    scenario::load(std::path::Path::new(&n.scenario_file)).ok()
 }
