@@ -15,7 +15,8 @@
 use anyhow::{Context, Result};
 use arm_core::task::MAX_TASK;
 use msgs::{MAX_DOF, MAX_PARAMS};
-use serde::Serialize;
+use records::csv::Reader;
+use records::{Layout, TimingRow, TraceRow, Tracking};
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
@@ -32,19 +33,8 @@ pub const HANDOFF_BYTES: usize = 64 << 10;
 /// The writer's sleep when the ring is empty.
 const POLL: Duration = Duration::from_millis(2);
 
-/// Bits of the `flags` column of trace.csv: what the controller knew about this tick.
-pub mod trace_flags {
-    /// The controller was in its safe state: the command is the safe action.
-    pub const SAFE: u32 = 1 << 0;
-    /// No fresh valid state this tick: the previous one was reused.
-    pub const STALE: u32 = 1 << 1;
-    /// The command was clipped by the effective torque or rate limit.
-    pub const CLIPPED: u32 = 1 << 2;
-    /// The plant reported its previous step saturated (`state_flags::TORQUE_SATURATED`).
-    pub const SATURATED: u32 = 1 << 3;
-    /// The newest state was rejected by validation this tick.
-    pub const REJECTED: u32 = 1 << 4;
-}
+/// Bits of the `flags` column of trace.csv (in the record schema).
+pub use records::trace_flags;
 
 /// One controller tick, as recorded.
 #[derive(Debug, Clone, Copy)]
@@ -91,24 +81,6 @@ impl TraceRecord {
     };
 }
 
-/// Tracking statistics over the whole run; the tail is the last 20 % of its duration.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct Tracking {
-    pub samples: u64,
-    /// "joint": the errors below are q~ per joint (rad or m); "task": x~ per task coordinate
-    /// of a task-space law (m, or rad for an angle).
-    pub space: &'static str,
-    pub rms_rad: Vec<f64>,
-    pub tail_max_abs_rad: Vec<f64>,
-    pub max_abs_rad: Vec<f64>,
-    pub tail_start_s: f64,
-    /// True when the run completed: the tail is exactly the last 20 % of the planned duration;
-    /// false: the last 20 % of what ran, to 100 ms.
-    pub tail_exact: bool,
-    pub tau_peak_nm: Vec<f64>,
-    pub tau_rms_nm: Vec<f64>,
-}
-
 pub struct Recorder {
     producer: rtrb::Producer<TraceRecord>,
     blocking: bool,
@@ -130,6 +102,11 @@ impl Recorder {
         blocking: bool,
         planned_s: f64,
     ) -> Result<Self> {
+        let layout = Layout {
+            dof,
+            task,
+            theta: theta_names.to_vec(),
+        };
         let (mut producer, mut consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
         // Touch every slot now: the loop then never page-faults on a fresh slot during the first
         // seconds of a run (the ring is ~16 MB), and the resident size is flat from the start.
@@ -138,17 +115,16 @@ impl Recorder {
         let file = match out {
             Some(dir) => {
                 let mut sink = Sink::create(dir)?;
-                write_header(&mut sink.trace.pending, dof, task, theta_names)?;
-                writeln!(sink.timing.pending, "{TIMING_HEADER}")?;
+                writeln!(sink.trace.pending, "{}", layout.header::<TraceRow>())?;
+                writeln!(sink.timing.pending, "{}", layout.header::<TimingRow>())?;
                 sink.hand_off()?;
                 Some(sink)
             }
             None => None,
         };
-        let n_theta = theta_names.len();
         let writer = std::thread::Builder::new()
             .name("trace-writer".into())
-            .spawn(move || writer_loop(consumer, file, dof, task, n_theta, planned_s))
+            .spawn(move || writer_loop(consumer, file, layout, planned_s))
             .context("cannot start the trace writer thread")?;
         Ok(Self {
             producer,
@@ -188,8 +164,6 @@ impl Recorder {
         Ok((t, dropped))
     }
 }
-
-const TIMING_HEADER: &str = "t,state_seq,lateness_us,compute_us,state_age_us";
 
 /// One output file and its rows not yet handed to the OS.
 struct Pending {
@@ -254,79 +228,38 @@ impl Sink {
     }
 }
 
-fn write_header(w: &mut impl Write, dof: usize, task: usize, theta_names: &[String]) -> std::io::Result<()> {
-    write!(w, "t,seq,state_seq")?;
-    let columns: &[(&str, usize)] = if task == 0 {
-        &[("q", dof), ("qd", dof), ("q_des", dof), ("qd_des", dof), ("tau", dof)]
+/// The rows of a record: its fixed arrays cut to the run's widths. No allocation once the
+/// rows' vectors have grown to those widths (the writer reuses one pair of rows).
+fn fill(row: &mut TraceRow, timing: &mut TimingRow, r: &TraceRecord, l: &Layout) {
+    fn set(v: &mut Vec<f64>, x: &[f64]) {
+        v.clear();
+        v.extend_from_slice(x);
+    }
+    let (n, m) = (l.dof, l.task);
+    row.t = r.t;
+    row.seq = r.seq;
+    row.state_seq = r.state_seq;
+    set(&mut row.q, &r.q[..n]);
+    set(&mut row.qd, &r.qd[..n]);
+    if m == 0 {
+        set(&mut row.q_des, &r.q_des[..n]);
+        set(&mut row.qd_des, &r.qd_des[..n]);
     } else {
-        &[
-            ("q", dof),
-            ("qd", dof),
-            ("x", task),
-            ("xd", task),
-            ("x_des", task),
-            ("xd_des", task),
-            ("tau", dof),
-        ]
-    };
-    for (prefix, n) in columns {
-        for j in 1..=*n {
-            write!(w, ",{prefix}{j}")?;
-        }
+        // A task-space law's reference x_d, x_d' travels in the record's q_des, qd_des.
+        set(&mut row.x, &r.x[..m]);
+        set(&mut row.xd, &r.xd[..m]);
+        set(&mut row.x_des, &r.q_des[..m]);
+        set(&mut row.xd_des, &r.qd_des[..m]);
     }
-    for n in theta_names {
-        write!(w, ",theta_{n}")?;
-    }
-    writeln!(w, ",flags")
-}
-
-fn write_row(
-    w: &mut impl Write,
-    timing: &mut impl Write,
-    r: &TraceRecord,
-    dof: usize,
-    task: usize,
-    n_theta: usize,
-) -> std::io::Result<()> {
-    write!(w, "{},{},{}", r.t, r.seq, r.state_seq)?;
-    let columns: &[&[f64]] = if task == 0 {
-        &[
-            &r.q[..dof],
-            &r.qd[..dof],
-            &r.q_des[..dof],
-            &r.qd_des[..dof],
-            &r.tau[..dof],
-        ]
-    } else {
-        &[
-            &r.q[..dof],
-            &r.qd[..dof],
-            &r.x[..task],
-            &r.xd[..task],
-            &r.q_des[..task],
-            &r.qd_des[..task],
-            &r.tau[..dof],
-        ]
-    };
-    for v in columns {
-        for x in *v {
-            write!(w, ",{x}")?;
-        }
-    }
-    for x in &r.theta[..n_theta] {
-        write!(w, ",{x}")?;
-    }
-    writeln!(w, ",{}", r.flags)?;
+    set(&mut row.tau, &r.tau[..n]);
+    set(&mut row.theta, &r.theta[..l.theta.len()]);
+    row.flags = r.flags;
     let us = |ns: u64| ns as f64 / 1e3;
-    writeln!(
-        timing,
-        "{},{},{:.3},{:.3},{:.3}",
-        r.t,
-        r.state_seq,
-        us(r.lateness_ns),
-        us(r.compute_ns),
-        us(r.state_age_ns)
-    )
+    timing.t = r.t;
+    timing.state_seq = r.state_seq;
+    timing.lateness_us = us(r.lateness_ns);
+    timing.compute_us = us(r.compute_ns);
+    timing.state_age_us = us(r.state_age_ns);
 }
 
 /// Streaming tracking statistics: constant memory per run except one small record per 100 ms
@@ -372,7 +305,7 @@ impl TrackingAcc {
 
     // Several per-joint arrays advance together: an index reads clearest.
     #[allow(clippy::needless_range_loop)]
-    fn add(&mut self, r: &TraceRecord) {
+    fn add(&mut self, r: &TraceRow) {
         let t0 = *self.t_first.get_or_insert(r.t);
         self.t_last = r.t;
         self.n += 1;
@@ -382,13 +315,9 @@ impl TrackingAcc {
         }
         let in_tail = r.t >= t0 + 0.8 * self.planned_s;
         let block = &mut self.blocks.last_mut().expect("pushed above").1;
-        let coords = if self.task > 0 { self.task } else { self.dof };
-        for j in 0..coords {
-            let e = if self.task > 0 {
-                (r.x[j] - r.q_des[j]).abs()
-            } else {
-                (r.q[j] - r.q_des[j]).abs()
-            };
+        // x~ of a task-space law, q~ otherwise.
+        for (j, e) in r.error().enumerate() {
+            let e = e.abs();
             self.err_sq[j] += e * e;
             self.err_max[j] = self.err_max[j].max(e);
             block[j] = block[j].max(e);
@@ -396,9 +325,9 @@ impl TrackingAcc {
                 self.tail_planned[j] = self.tail_planned[j].max(e);
             }
         }
-        for j in 0..self.dof {
-            self.tau_sq[j] += r.tau[j] * r.tau[j];
-            self.tau_peak[j] = self.tau_peak[j].max(r.tau[j].abs());
+        for (j, tau) in r.tau.iter().enumerate() {
+            self.tau_sq[j] += tau * tau;
+            self.tau_peak[j] = self.tau_peak[j].max(tau.abs());
         }
     }
 
@@ -425,7 +354,11 @@ impl TrackingAcc {
         let e = if self.task > 0 { self.task } else { d };
         Tracking {
             samples: self.n,
-            space: if self.task > 0 { "task" } else { "joint" },
+            space: if self.task > 0 {
+                records::Space::Task
+            } else {
+                records::Space::Joint
+            },
             rms_rad: self.err_sq[..e].iter().map(|x| (x / n).sqrt()).collect(),
             tail_max_abs_rad: tail[..e].to_vec(),
             max_abs_rad: self.err_max[..e].to_vec(),
@@ -440,20 +373,21 @@ impl TrackingAcc {
 fn writer_loop(
     mut rx: rtrb::Consumer<TraceRecord>,
     mut file: Option<Sink>,
-    dof: usize,
-    task: usize,
-    n_theta: usize,
+    layout: Layout,
     planned_s: f64,
 ) -> Result<Tracking> {
-    let mut acc = TrackingAcc::new(dof, task, planned_s);
+    let mut acc = TrackingAcc::new(layout.dof, layout.task, planned_s);
+    let (mut row, mut timing) = (TraceRow::default(), TimingRow::default());
     loop {
         let mut got = 0;
         while let Ok(r) = rx.pop() {
             got += 1;
-            acc.add(&r);
+            fill(&mut row, &mut timing, &r, &layout);
+            acc.add(&row);
             if let Some(f) = file.as_mut() {
                 // Formatting into a Vec cannot fail.
-                write_row(&mut f.trace.pending, &mut f.timing.pending, &r, dof, task, n_theta)?;
+                layout.write_row(&mut f.trace.pending, &row)?;
+                layout.write_row(&mut f.timing.pending, &timing)?;
                 if f.due() {
                     f.hand_off()?;
                 }
@@ -556,73 +490,26 @@ impl TraceFile {
 /// writer does). A line that does not parse, or has the wrong number of columns, is an error
 /// naming it.
 pub fn read_back(dir: &Path, planned_s: f64, period_s: f64) -> Result<TraceFile> {
-    let path = dir.join("trace.csv");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n);
-    let dof = (1..=MAX_DOF).take_while(|j| col(&format!("q{j}")).is_some()).count();
-    let theta_names: Vec<String> = header
-        .iter()
-        .filter_map(|h| h.strip_prefix("theta_").map(String::from))
-        .collect();
-    let n_theta = theta_names.len().min(MAX_PARAMS);
-    let task = (1..=MAX_TASK)
-        .take_while(|j| col(&format!("x_des{j}")).is_some())
-        .count();
-    let flags_col = col("flags");
-    let mut acc = TrackingAcc::new(dof, task, planned_s);
-    let mut tf = TraceFile::empty(theta_names);
+    let trace = Reader::<TraceRow>::open(&dir.join("trace.csv"))?;
+    let layout = trace.layout().clone();
+    if layout.dof > MAX_DOF || layout.task > MAX_TASK || layout.theta.len() > MAX_PARAMS {
+        anyhow::bail!(
+            "{}:1: {} joints, {} task coordinates, {} parameters: more than {MAX_DOF}, {MAX_TASK}, {MAX_PARAMS}",
+            dir.join("trace.csv").display(),
+            layout.dof,
+            layout.task,
+            layout.theta.len()
+        );
+    }
+    let mut acc = TrackingAcc::new(layout.dof, layout.task, planned_s);
+    let mut tf = TraceFile::empty(layout.theta);
     let (mut prev_seq, mut prev_t): (Option<u64>, Option<f64>) = (None, None);
-    for (n, line) in lines.enumerate() {
-        let bad = |why: String| anyhow::anyhow!("{}:{}: {why}", path.display(), n + 2);
-        let v: Vec<&str> = line.split(',').collect();
-        if v.len() != header.len() {
-            return Err(bad(format!("{} columns, the header has {}", v.len(), header.len())));
-        }
-        let x = |i: usize| -> Result<f64> { v[i].parse::<f64>().map_err(|e| bad(format!("column {}: {e}", i + 1))) };
-        let mut r = TraceRecord::BLANK;
-        r.t = x(0)?;
-        r.seq = x(1)? as u64;
-        r.state_seq = x(2)? as u64;
-        // The column blocks in the order write_header wrote them.
-        let blocks: Vec<(&mut [f64], usize)> = if task == 0 {
-            vec![
-                (&mut r.q[..], dof),
-                (&mut r.qd[..], dof),
-                (&mut r.q_des[..], dof),
-                (&mut r.qd_des[..], dof),
-                (&mut r.tau[..], dof),
-            ]
-        } else {
-            vec![
-                (&mut r.q[..], dof),
-                (&mut r.qd[..], dof),
-                (&mut r.x[..], task),
-                (&mut r.xd[..], task),
-                (&mut r.q_des[..], task),
-                (&mut r.qd_des[..], task),
-                (&mut r.tau[..], dof),
-            ]
-        };
-        let mut c = 3;
-        for (dst, len) in blocks {
-            for d in dst.iter_mut().take(len) {
-                *d = x(c)?;
-                c += 1;
-            }
-        }
-        for (j, d) in r.theta.iter_mut().take(n_theta).enumerate() {
-            *d = x(c + j)?;
-        }
-        r.flags = match flags_col {
-            Some(c) => v[c].parse().map_err(|e| bad(format!("flags: {e}")))?,
-            None => 0,
-        };
+    for r in trace {
+        let r = r?;
         acc.add(&r);
         if tf.rows == 0 {
             tf.first_t = r.t;
-            tf.first_theta = r.theta[..n_theta].to_vec();
+            tf.first_theta.clone_from(&r.theta);
         }
         if prev_seq.is_some_and(|p| r.seq != p + 1) {
             tf.seq_gaps += 1;
@@ -645,23 +532,20 @@ pub fn read_back(dir: &Path, planned_s: f64, period_s: f64) -> Result<TraceFile>
         }
         tf.last_flags = f;
         tf.last_t = r.t;
-        tf.last_theta = r.theta[..n_theta].to_vec();
         tf.rows += 1;
         prev_seq = Some(r.seq);
         prev_t = Some(r.t);
+        tf.last_theta = r.theta;
     }
     tf.tracking = acc.finish();
-    // timing.csv: t, state_seq, lateness_us, compute_us, state_age_us.
     let tpath = dir.join("timing.csv");
-    if let Ok(timing) = std::fs::read_to_string(&tpath) {
-        for line in timing.lines().skip(1) {
-            let v: Vec<f64> = line.split(',').filter_map(|x| x.parse().ok()).collect();
-            if let [_, _, late, comp, age] = v[..] {
-                let ns = |us: f64| (us * 1e3).max(0.0) as u64;
-                tf.lateness.record(ns(late));
-                tf.compute.record(ns(comp));
-                tf.state_age.record(ns(age));
-            }
+    if tpath.exists() {
+        let ns = |us: f64| (us * 1e3).max(0.0) as u64;
+        for r in Reader::<TimingRow>::open(&tpath)? {
+            let r = r?;
+            tf.lateness.record(ns(r.lateness_us));
+            tf.compute.record(ns(r.compute_us));
+            tf.state_age.record(ns(r.state_age_us));
         }
     }
     Ok(tf)

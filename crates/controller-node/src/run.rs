@@ -239,14 +239,18 @@ impl Runner<'_> {
                 truth,
             },
             timing: Timing {
-                lateness_us: stats.lateness.percentiles().into(),
-                compute_us: stats.compute.percentiles().into(),
-                state_age_us: stats.state_age.percentiles().into(),
-                status_publish_us: stats.status_publish.percentiles().into(),
-                period_us: stats.period.percentiles().into(),
-                plant_sensor_to_command_us: ctl.plant_timing.map(|p| p.sensor_to_command.into()),
-                plant_sensor_to_actuation_us: ctl.plant_timing.map(|p| p.sensor_to_actuation.into()),
-                plant_lateness_us: ctl.plant_timing.map(|p| p.lateness.into()),
+                lateness_us: crate::timing::micros(stats.lateness.percentiles()),
+                compute_us: crate::timing::micros(stats.compute.percentiles()),
+                state_age_us: crate::timing::micros(stats.state_age.percentiles()),
+                status_publish_us: crate::timing::micros(stats.status_publish.percentiles()),
+                period_us: crate::timing::micros(stats.period.percentiles()),
+                plant_sensor_to_command_us: ctl
+                    .plant_timing
+                    .map(|p| crate::timing::micros_wire(p.sensor_to_command)),
+                plant_sensor_to_actuation_us: ctl
+                    .plant_timing
+                    .map(|p| crate::timing::micros_wire(p.sensor_to_actuation)),
+                plant_lateness_us: ctl.plant_timing.map(|p| crate::timing::micros_wire(p.lateness)),
             },
             clock: if args.lockstep {
                 "lockstep"

@@ -1,96 +1,7 @@
 //! summary.json: what a run did, in numbers.
 
-use crate::guard::SafetyReport;
-use crate::recorder::Tracking;
-use crate::timing::MicrosSummary;
-use serde::Serialize;
-use transport::rt::RtReport;
-use transport::stall::StallReport;
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Estimates {
-    /// True for adaptive laws (the values evolve); false: the fixed model of the law.
-    pub adaptive: bool,
-    pub names: Vec<String>,
-    pub initial: Vec<f64>,
-    #[serde(rename = "final")]
-    pub final_: Vec<f64>,
-    /// The simulated plant's parameters from the scenario (what the estimates should reach).
-    #[serde(rename = "true")]
-    pub truth: Vec<f64>,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Timing {
-    pub lateness_us: MicrosSummary,
-    pub compute_us: MicrosSummary,
-    pub state_age_us: MicrosSummary,
-    /// Cost of publishing status and timing, on the ticks that do (not in compute_us).
-    pub status_publish_us: MicrosSummary,
-    /// Time between consecutive ticks.
-    pub period_us: MicrosSummary,
-    /// From the plant's last PlantTiming: state stamp -> command sent.
-    pub plant_sensor_to_command_us: Option<MicrosSummary>,
-    /// From the plant's last PlantTiming: state stamp -> command picked up by the plant.
-    pub plant_sensor_to_actuation_us: Option<MicrosSummary>,
-    pub plant_lateness_us: Option<MicrosSummary>,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    pub scenario: String,
-    pub scenario_file: String,
-    pub controller: String,
-    pub plant: String,
-    pub mode: String,
-    pub instance: String,
-    /// Trajectory time covered, s (simulated in lockstep).
-    pub duration_s: f64,
-    pub wall_time_s: f64,
-    /// duration_s / wall_time_s.
-    pub speed_vs_realtime: f64,
-    pub rate_hz: f64,
-    pub ticks: u64,
-    pub missed_ticks: u64,
-    pub stale_ticks: u64,
-    pub rejected_states: u64,
-    pub trace_records_dropped: u64,
-    pub tracking: Tracking,
-    pub estimates: Estimates,
-    pub timing: Timing,
-    pub preflight: RtReport,
-    /// "timer", "plant" or "lockstep".
-    pub clock: String,
-    pub wait: String,
-    /// Missed periods split into machine stalls and own overruns (real time).
-    pub stalls: Option<StallReport>,
-    /// Safe-state transitions, rejections, clipping.
-    pub safety: SafetyReport,
-    /// Why the run ended: "duration", "end_of_run" (plant said so), "signal" or "fault".
-    pub ended_by: String,
-    /// One line: the fault that ended the run or left it in the safe state (then the process
-    /// exits 1); none for a run that ended normally.
-    pub fault: Option<String>,
-}
-
-impl Summary {
-    pub fn one_line(&self) -> String {
-        format!(
-            "controller done ({}, {}): {} ticks, {} missed, tail max {} = {:?}, lateness p99 {:.1} us",
-            self.controller,
-            self.mode,
-            self.ticks,
-            self.missed_ticks,
-            if self.tracking.space == "task" {
-                "|x~| (m|rad)"
-            } else {
-                "|q~| (rad)"
-            },
-            self.tracking.tail_max_abs_rad,
-            self.timing.lateness_us.p99
-        )
-    }
-}
+// The types of summary.json are the record schema's.
+pub use records::{Estimates, Recovered, RecoveredTiming, SafetyReport, Summary, Timing};
 
 /// Write `text` to `path` atomically: a temporary file in the same directory, fsync, rename,
 /// fsync of the directory. A reader (or a crash at any point) sees the old file or the whole
@@ -137,54 +48,10 @@ pub struct RunFacts {
     pub planned_s: f64,
 }
 
-/// summary.json written by `armctl run` from the trace a dead controller left. The fields it
-/// shares with [`Summary`] have the same names and meaning; what only the controller knew
-/// (timing of the plant, preflight, safety events) is absent, and `recovered` says so.
-#[derive(Debug, Clone, Serialize)]
-pub struct Recovered {
-    pub scenario: String,
-    pub scenario_file: String,
-    pub controller: String,
-    pub plant: String,
-    pub mode: String,
-    pub instance: String,
-    pub duration_s: f64,
-    pub wall_time_s: f64,
-    pub speed_vs_realtime: f64,
-    pub rate_hz: f64,
-    /// Rows of trace.csv (every tick that reached the OS before the controller died).
-    pub ticks: u64,
-    /// Periods skipped, from gaps in the trace's `t`.
-    pub missed_ticks: u64,
-    pub stale_ticks: u64,
-    pub rejected_states: u64,
-    /// Gaps in the trace's consecutive `seq` column.
-    pub trace_records_dropped: u64,
-    pub tracking: Tracking,
-    pub estimates: Estimates,
-    pub timing: RecoveredTiming,
-    pub clock: String,
-    pub wait: String,
-    /// Counters from the trace's `flags` column; no events (the controller kept them).
-    pub safety: SafetyReport,
-    pub ended_by: String,
-    /// The controller died: the one-line reason (as [`Summary::fault`]).
-    pub fault: Option<String>,
-    /// Who wrote this file and from what.
-    pub recovered: String,
-    /// Bytes of a partial last row cut off trace.csv / timing.csv (a write cut by the kill).
-    pub partial_row_bytes_removed: u64,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct RecoveredTiming {
-    pub lateness_us: MicrosSummary,
-    pub compute_us: MicrosSummary,
-    pub state_age_us: MicrosSummary,
-}
-
 /// Build the summary of a run whose controller died, from `dir`'s trace.csv and timing.csv (a
 /// missing trace gives a run of zero ticks). A partial last row is cut off first.
+use crate::timing::micros;
+
 pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) -> anyhow::Result<Recovered> {
     let mut trimmed = 0;
     for name in ["trace.csv", "timing.csv"] {
@@ -264,9 +131,9 @@ pub fn recover(dir: &std::path::Path, s: &scenario::Scenario, facts: &RunFacts) 
             truth,
         },
         timing: RecoveredTiming {
-            lateness_us: tf.lateness.percentiles().into(),
-            compute_us: tf.compute.percentiles().into(),
-            state_age_us: tf.state_age.percentiles().into(),
+            lateness_us: micros(tf.lateness.percentiles()),
+            compute_us: micros(tf.compute.percentiles()),
+            state_age_us: micros(tf.state_age.percentiles()),
         },
         clock: facts.clock.clone(),
         wait: facts.wait.clone(),
@@ -335,26 +202,36 @@ mod tests {
             wait: "block".into(),
             planned_s: 10.0,
         };
-        let v = serde_json::to_value(recover(&d, &s, &facts).unwrap()).unwrap();
-        assert_eq!(v["ticks"], 2000);
-        assert_eq!(v["ended_by"], "controller killed by signal 9");
-        assert_eq!(v["estimates"]["names"], serde_json::json!(["m1", "m2"]));
-        assert_eq!(v["estimates"]["initial"], serde_json::json!([0.0, 0.0]));
-        assert_eq!(v["estimates"]["true"], serde_json::json!([0.8, 2.3]));
-        let fin: Vec<f64> = serde_json::from_value(v["estimates"]["final"].clone()).unwrap();
+        let r = recover(&d, &s, &facts).unwrap();
+        assert_eq!(r.ticks, 2000);
+        assert_eq!(r.ended_by, "controller killed by signal 9");
+        assert_eq!(r.estimates.names, ["m1", "m2"]);
+        assert_eq!(r.estimates.initial, [0.0, 0.0]);
+        assert_eq!(r.estimates.truth, [0.8, 2.3]);
+        let fin = &r.estimates.final_;
         assert!((fin[0] - 0.8 * 1.999 / 2.0).abs() < 1e-12, "{fin:?}");
-        let rms: Vec<f64> = serde_json::from_value(v["tracking"]["rms_rad"].clone()).unwrap();
+        let rms = &r.tracking.rms_rad;
         assert!((rms[0] - 0.01).abs() < 1e-12 && rms[1] == 0.0, "{rms:?}");
-        assert_eq!(v["tracking"]["tail_exact"], false);
-        assert_eq!(v["safety"]["safe_ticks"], 10);
-        assert_eq!(v["safety"]["entered_safe"], 1);
-        assert_eq!(v["timing"]["compute_us"]["count"], 2000);
-        assert!((v["duration_s"].as_f64().unwrap() - 1.999).abs() < 1e-9);
+        assert!(!r.tracking.tail_exact);
+        assert_eq!(r.safety.safe_ticks, 10);
+        assert_eq!(r.safety.entered_safe, 1);
+        assert_eq!(r.timing.compute_us.count, 2000);
+        assert!((r.duration_s - 1.999).abs() < 1e-9);
+        // What armctl run writes reads back as the same value through the schema.
+        let text = serde_json::to_string_pretty(&r).unwrap();
+        assert!(text.contains("\"recovered\""), "{text}");
+        let p = d.join("summary.json");
+        std::fs::write(&p, &text).unwrap();
+        match records::RunSummary::read(&p).unwrap() {
+            records::RunSummary::Recovered(back) => assert_eq!(*back, r),
+            other => panic!("read as {other:?}"),
+        }
+        std::fs::remove_file(&p).unwrap();
         // No trace at all (the controller died before its first tick): a run of zero ticks.
         std::fs::remove_file(d.join("trace.csv")).unwrap();
-        let v = serde_json::to_value(recover(&d, &s, &facts).unwrap()).unwrap();
-        assert_eq!(v["ticks"], 0);
-        assert_eq!(v["estimates"]["adaptive"], false);
+        let r = recover(&d, &s, &facts).unwrap();
+        assert_eq!(r.ticks, 0);
+        assert!(!r.estimates.adaptive);
         std::fs::remove_dir_all(&d).ok();
     }
 }

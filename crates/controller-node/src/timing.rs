@@ -3,7 +3,6 @@
 
 use arm_core::stats::{Histogram, Percentiles};
 use msgs::{LatencySummary, LoopTiming};
-use serde::Serialize;
 use transport::wire::latency_summary as summary;
 
 #[derive(Debug, Default)]
@@ -21,49 +20,21 @@ pub struct LoopStats {
     pub rejected_states: u64,
 }
 
-/// Percentiles in microseconds, as written to summary.json.
-#[derive(Debug, Clone, Serialize)]
-pub struct MicrosSummary {
-    pub count: u64,
-    pub mean: f64,
-    pub p50: f64,
-    pub p90: f64,
-    pub p99: f64,
-    pub p999: f64,
-    pub p9999: f64,
-    pub max: f64,
+/// Percentiles in microseconds, as summary.json holds them.
+pub use records::MicrosSummary;
+
+/// A histogram's percentiles (ns) in microseconds.
+pub fn micros(p: Percentiles) -> MicrosSummary {
+    MicrosSummary::from_ns(p.count, p.mean, [p.p50, p.p90, p.p99, p.p999, p.p9999, p.max])
 }
 
-impl From<LatencySummary> for MicrosSummary {
-    fn from(l: LatencySummary) -> Self {
-        let us = |v: u64| v as f64 / 1e3;
-        Self {
-            count: l.count,
-            mean: l.mean_ns / 1e3,
-            p50: us(l.p50_ns),
-            p90: us(l.p90_ns),
-            p99: us(l.p99_ns),
-            p999: us(l.p999_ns),
-            p9999: us(l.p9999_ns),
-            max: us(l.max_ns),
-        }
-    }
-}
-
-impl From<Percentiles> for MicrosSummary {
-    fn from(p: Percentiles) -> Self {
-        let us = |v: u64| v as f64 / 1e3;
-        Self {
-            count: p.count,
-            mean: p.mean / 1e3,
-            p50: us(p.p50),
-            p90: us(p.p90),
-            p99: us(p.p99),
-            p999: us(p.p999),
-            p9999: us(p.p9999),
-            max: us(p.max),
-        }
-    }
+/// A wire latency summary (ns) in microseconds.
+pub fn micros_wire(l: LatencySummary) -> MicrosSummary {
+    MicrosSummary::from_ns(
+        l.count,
+        l.mean_ns,
+        [l.p50_ns, l.p90_ns, l.p99_ns, l.p999_ns, l.p9999_ns, l.max_ns],
+    )
 }
 
 impl LoopStats {

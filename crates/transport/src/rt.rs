@@ -1,7 +1,6 @@
 //! Real-time requests for the calling thread (SCHED_FIFO priority, CPU affinity, locked memory)
 //! and a preflight report of what was requested and what the kernel actually granted.
 
-use serde::Serialize;
 use thread_priority::{
     set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy, ThreadPriority,
     ThreadSchedulePolicy,
@@ -14,59 +13,8 @@ pub struct RtRequest {
     pub lock_memory: bool,
 }
 
-#[derive(Debug, Clone, Default, Serialize, PartialEq)]
-pub struct RtReport {
-    pub requested_fifo_priority: Option<u8>,
-    /// Policy read back from the kernel: "SCHED_OTHER", "SCHED_FIFO", ...
-    pub policy: String,
-    pub priority: i32,
-    pub requested_cpus: Vec<usize>,
-    /// CPUs the thread may run on, read back.
-    pub cpus: Vec<usize>,
-    pub requested_lock_memory: bool,
-    pub memory_locked: bool,
-    pub preempt_rt: bool,
-    /// cpufreq governor of each CPU the thread may run on ("unavailable" in most VMs).
-    pub cpu_governors: Vec<String>,
-    /// CPUs isolated from the scheduler (isolcpus=), as the kernel lists them.
-    pub isolated_cpus: String,
-    /// Timer slack of the thread, ns (the kernel may delay a SCHED_OTHER wake-up by this much).
-    pub timer_slack_ns: i64,
-    /// Why a request did not take effect.
-    pub errors: Vec<String>,
-}
-
-impl RtReport {
-    /// One preflight line: `requested -> obtained` for each item.
-    pub fn line(&self) -> String {
-        let sched = match self.requested_fifo_priority {
-            Some(p) => format!("SCHED_FIFO {p} requested -> {} {}", self.policy, self.priority),
-            None => format!("{} (no real-time priority requested)", self.policy),
-        };
-        let cpus = if self.requested_cpus.is_empty() {
-            format!("any ({:?})", self.cpus)
-        } else {
-            format!("{:?} requested -> {:?}", self.requested_cpus, self.cpus)
-        };
-        let mem = match (self.requested_lock_memory, self.memory_locked) {
-            (false, _) => "not requested".to_string(),
-            (true, true) => "requested -> locked".to_string(),
-            (true, false) => "requested -> NOT locked".to_string(),
-        };
-        let mut s = format!(
-            "preflight: scheduling {sched}; cpu affinity {cpus}; mlockall {mem}; timer slack {} ns; governor {}; isolated CPUs {}; PREEMPT_RT {}",
-            self.timer_slack_ns,
-            { let mut g = self.cpu_governors.clone(); g.dedup(); g.join("/") },
-            self.isolated_cpus,
-            if self.preempt_rt { "yes" } else { "no" }
-        );
-        for e in &self.errors {
-            s.push_str("; ");
-            s.push_str(e);
-        }
-        s
-    }
-}
+/// The preflight report (in the record schema: summary.json holds it).
+pub use records::RtReport;
 
 fn read_back(report: &mut RtReport) {
     // SAFETY: plain syscalls on the calling thread (pid 0) with valid out-pointers.

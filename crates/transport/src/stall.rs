@@ -6,7 +6,6 @@
 //! late (its own work or its own preemption), it does not. Missed periods of the loop are
 //! classified against these gaps at the end of the run, off the hot path.
 
-use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -65,20 +64,8 @@ impl Drop for StallWatch {
     }
 }
 
-/// Missed periods of the loop, split by cause.
-#[derive(Debug, Clone, Default, Serialize, PartialEq)]
-pub struct StallReport {
-    /// Gaps the reference thread saw (the machine was not running us).
-    pub machine_stalls: u64,
-    pub machine_stall_total_ms: f64,
-    pub machine_stall_max_ms: f64,
-    /// Missed periods during which the reference thread was stalled too.
-    pub missed_in_machine_stalls: u64,
-    /// Missed periods with no machine stall: the loop's own overruns.
-    pub missed_overruns: u64,
-    /// Miss events beyond the fixed log capacity (classified as overruns).
-    pub unclassified: u64,
-}
+/// Missed periods of the loop, split by cause (in the record schema: summary.json holds it).
+pub use records::StallReport;
 
 /// A fixed-capacity log of miss events for the hot path: (interval start, end, periods missed).
 pub struct MissLog {
