@@ -459,12 +459,10 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
 /// The `fault` of the summary.json the controller wrote itself (not one armctl recovered, whose
 /// `fault` only restates how the controller ended).
 fn controller_fault(out: &std::path::Path) -> Option<String> {
-    let text = std::fs::read_to_string(out.join("summary.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    if !v["recovered"].is_null() {
-        return None;
+    match records::RunSummary::read(&out.join("summary.json")).ok()? {
+        records::RunSummary::Full(s) => s.fault,
+        records::RunSummary::Recovered(_) => None,
     }
-    v["fault"].as_str().map(String::from)
 }
 
 fn wait_all(procs: &mut [Proc]) {

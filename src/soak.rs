@@ -3,7 +3,6 @@
 //! loss.
 
 use serde_json::json;
-use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
@@ -43,16 +42,7 @@ struct Trace {
 }
 
 fn check_trace(path: &std::path::Path) -> Result<Trace, String> {
-    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = BufReader::new(f).lines();
-    let header = lines.next().ok_or("empty trace")?.map_err(|e| e.to_string())?;
-    let cols: Vec<&str> = header.split(',').collect();
-    let (si, ssi) = (
-        cols.iter().position(|c| *c == "seq").ok_or("trace has no seq column")?,
-        cols.iter()
-            .position(|c| *c == "state_seq")
-            .ok_or("trace has no state_seq column")?,
-    );
+    let rows = records::csv::Reader::<records::TraceRow>::open(path).map_err(|e| e.to_string())?;
     let mut t = Trace {
         rows: 0,
         seq_breaks: 0,
@@ -60,17 +50,9 @@ fn check_trace(path: &std::path::Path) -> Result<Trace, String> {
         state_jumps: 0,
     };
     let (mut prev, mut prev_state): (Option<u64>, Option<u64>) = (None, None);
-    for line in lines {
-        let line = line.map_err(|e| e.to_string())?;
-        let v: Vec<&str> = line.split(',').collect();
-        let seq: u64 = v
-            .get(si)
-            .and_then(|x| x.parse().ok())
-            .ok_or_else(|| format!("bad row {}: {line}", t.rows + 2))?;
-        let st: u64 = v
-            .get(ssi)
-            .and_then(|x| x.parse().ok())
-            .ok_or_else(|| format!("bad row {}: {line}", t.rows + 2))?;
+    for row in rows {
+        let row = row.map_err(|e| e.to_string())?;
+        let (seq, st) = (row.seq, row.state_seq);
         if prev.is_some_and(|p| seq != p + 1) || (prev.is_none() && seq != 0) {
             t.seq_breaks += 1;
         }
@@ -168,13 +150,9 @@ fn soak(a: &SoakArgs) -> Result<bool, String> {
         std::thread::sleep(Duration::from_millis(500));
     };
     stop(&mut plant);
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(a.out.join("summary.json")).map_err(|e| format!("summary.json: {e}"))?,
-    )
-    .map_err(|e| e.to_string())?;
+    let summary: records::Summary = records::read_json(&a.out.join("summary.json")).map_err(|e| e.to_string())?;
     let trace = check_trace(&a.out.join("trace.csv"))?;
-    let ticks = summary["ticks"].as_u64().unwrap_or(0);
-    let dropped = summary["trace_records_dropped"].as_u64().unwrap_or(u64::MAX);
+    let (ticks, dropped) = (summary.ticks, summary.trace_records_dropped);
     let lost = trace.seq_breaks > 0 || trace.rows + dropped != ticks || dropped > 0;
     let growth = |k: usize| last[k] as i64 - first[k].unwrap_or(last[k]) as i64;
     let report = json!({
@@ -184,17 +162,17 @@ fn soak(a: &SoakArgs) -> Result<bool, String> {
         "trace_rows": trace.rows,
         "trace_records_dropped": dropped,
         "tick_seq_breaks": trace.seq_breaks,
-        "stale_ticks": summary["stale_ticks"],
-        "missed_ticks": summary["missed_ticks"],
+        "stale_ticks": summary.stale_ticks,
+        "missed_ticks": summary.missed_ticks,
         "state_seq_repeats": trace.state_repeats,
         "state_seq_jumps": trace.state_jumps,
-        "stalls": summary["stalls"],
-        "safety": { "entered_safe": summary["safety"]["entered_safe"], "final_state": summary["safety"]["final_state"] },
+        "stalls": summary.stalls,
+        "safety": { "entered_safe": summary.safety.entered_safe, "final_state": summary.safety.final_state },
         "rss_kb": {
             "controller": { "after_10s": first[0], "end": last[0], "peak": peak[0], "growth": growth(0) },
             "plant": { "after_10s": first[1], "end": last[1], "peak": peak[1], "growth": growth(1) },
         },
-        "timing": summary["timing"]["lateness_us"],
+        "timing": summary.timing.lateness_us,
         "loss": lost,
     });
     std::fs::write(

@@ -4,6 +4,7 @@
 //! iceoryx2), and udp-sim-device + udp-bridge over loopback.
 
 use super::us;
+use records::{MicrosSummary, Summary};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -148,8 +149,14 @@ fn read_json(p: &Path) -> Result<Value, String> {
     serde_json::from_str(&t).map_err(|e| format!("{}: {e}", p.display()))
 }
 
-/// The controller for `seconds` against `chain`; the row of the table.
-fn measure(chain: Chain, scenario: &Path, seconds: f64, python: Option<&Path>, round: u32) -> Result<Value, String> {
+/// The controller for `seconds` against `chain`: its summary and the UDP device's report.
+fn measure(
+    chain: Chain,
+    scenario: &Path,
+    seconds: f64,
+    python: Option<&Path>,
+    round: u32,
+) -> Result<(Summary, Option<Value>), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
     let tag = format!(
         "{}-{}-{round}",
@@ -182,26 +189,20 @@ fn measure(chain: Chain, scenario: &Path, seconds: f64, python: Option<&Path>, r
             String::from_utf8_lossy(&o.stderr)
         ));
     }
-    let s = read_json(&out.join("summary.json"))?;
+    let s: Summary = records::read_json(&out.join("summary.json")).map_err(|e| e.to_string())?;
     std::thread::sleep(Duration::from_millis(100));
     let device = udp_report.and_then(|p| read_json(&p).ok());
     let _ = std::fs::remove_dir_all(&dir);
-    Ok(json!({
-        "chain": chain.name(),
-        "round": round,
-        "ticks": s["ticks"],
-        "missed_ticks": s["missed_ticks"],
-        "stale_ticks": s["stale_ticks"],
-        "tail_max_abs_rad": s["tracking"]["tail_max_abs_rad"],
-        "sensor_to_command_us": us(&s["timing"]["plant_sensor_to_command_us"]),
-        "sensor_to_actuation_us": us(&s["timing"]["plant_sensor_to_actuation_us"]),
-        "state_age_us": us(&s["timing"]["state_age_us"]),
-        "device": device,
-    }))
+    Ok((s, device))
 }
 
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// (p50, p99) of an entry the run may lack.
+fn p50_p99(m: Option<&MicrosSummary>) -> (f64, f64) {
+    m.map_or((f64::NAN, f64::NAN), |m| (m.p50, m.p99))
 }
 
 /// Every chain of `chains`, `rounds` times, alternated.
@@ -218,30 +219,35 @@ pub fn run(
     );
     for round in 0..rounds {
         for &c in chains {
-            let r = measure(c, scenario, seconds, python, round)?;
+            let (s, device) = measure(c, scenario, seconds, python, round)?;
+            let tm = &s.timing;
             let (sc, sa, age) = (
-                &r["sensor_to_command_us"],
-                &r["sensor_to_actuation_us"],
-                &r["state_age_us"],
+                tm.plant_sensor_to_command_us.as_ref(),
+                tm.plant_sensor_to_actuation_us.as_ref(),
+                Some(&tm.state_age_us),
             );
-            let tail = r["tail_max_abs_rad"]
-                .as_array()
-                .map(|v| v.iter().map(|x| format!("{:.1e}", f(x))).collect::<Vec<_>>().join(", "))
-                .unwrap_or_default();
+            let tail = s
+                .tracking
+                .tail_max_abs_rad
+                .iter()
+                .map(|x| format!("{x:.1e}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let ((sc50, sc99), (sa50, sa99), (age50, age99)) = (p50_p99(sc), p50_p99(sa), p50_p99(age));
             let _ = writeln!(
                 t,
                 "{round:5} | {:<28} | {:14.0} / {:<16.0} | {:14.0} / {:<16.0} | {:9.0} / {:<11.0} | {:5} | {:6} | {tail}",
                 c.name(),
-                f(&sc["p50"]),
-                f(&sc["p99"]),
-                f(&sa["p50"]),
-                f(&sa["p99"]),
-                f(&age["p50"]),
-                f(&age["p99"]),
-                r["stale_ticks"].as_u64().unwrap_or(0),
-                r["missed_ticks"].as_u64().unwrap_or(0),
+                sc50,
+                sc99,
+                sa50,
+                sa99,
+                age50,
+                age99,
+                s.stale_ticks,
+                s.missed_ticks,
             );
-            if let Some(d) = r["device"].as_object() {
+            if let Some(d) = device.as_ref().and_then(Value::as_object) {
                 if let Some(rt) = d.get("round_trip_us") {
                     let _ = writeln!(
                         t,
@@ -251,7 +257,18 @@ pub fn run(
                     );
                 }
             }
-            rows.push(r);
+            rows.push(json!({
+                "chain": c.name(),
+                "round": round,
+                "ticks": s.ticks,
+                "missed_ticks": s.missed_ticks,
+                "stale_ticks": s.stale_ticks,
+                "tail_max_abs_rad": s.tracking.tail_max_abs_rad,
+                "sensor_to_command_us": us(sc),
+                "sensor_to_actuation_us": us(sa),
+                "state_age_us": us(age),
+                "device": device,
+            }));
         }
     }
     Ok((

@@ -210,9 +210,12 @@ pub fn plant_default_files() -> Vec<PathBuf> {
     .to_vec()
 }
 
-/// Percentiles of a summary.json timing entry, in us.
-fn us(v: &Value) -> Value {
-    json!({ "p50": v["p50"], "p99": v["p99"], "p999": v["p999"], "max": v["max"], "count": v["count"] })
+/// Percentiles of a summary.json timing entry, in us (nulls for an entry the run lacks).
+fn us(v: Option<&records::MicrosSummary>) -> Value {
+    match v {
+        Some(v) => json!({ "p50": v.p50, "p99": v.p99, "p999": v.p999, "max": v.max, "count": v.count }),
+        None => json!({ "p50": null, "p99": null, "p999": null, "max": null, "count": null }),
+    }
 }
 
 /// The chains to run: those that can drive the scenario's arm (the skeleton and the Python

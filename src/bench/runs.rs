@@ -2,6 +2,7 @@
 
 use super::{ipc_raw, us};
 use arm_core::stats::Histogram;
+use records::{MicrosSummary, Summary};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -9,7 +10,7 @@ use std::process::Command;
 use transport::clock::{now_ns, Schedule, WaitStrategy};
 
 /// `armctl run` as a child on a fresh instance; returns its summary.json.
-fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Value, String> {
+fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Summary, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
     let out = std::env::temp_dir().join(format!("armctl-bench-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
@@ -29,14 +30,9 @@ fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Value, String
             String::from_utf8_lossy(&o.stderr)
         ));
     }
-    let text = std::fs::read_to_string(out.join("summary.json")).map_err(|e| format!("summary.json: {e}"))?;
-    let v = serde_json::from_str(&text).map_err(|e| format!("summary.json: {e}"));
+    let v = records::read_json(&out.join("summary.json")).map_err(|e| e.to_string());
     let _ = std::fs::remove_dir_all(&out);
     v
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
 }
 
 /// Raw iceoryx2 ping-pong vs the project's lockstep hand-over (state sent by the plant ->
@@ -53,9 +49,9 @@ pub fn ipc(strategies: &[WaitStrategy], round_trips: u64, scenario: &Path) -> Re
             &format!("ipc-{}", w.name()),
             &["--lockstep", "--wait", w.name(), "--duration", &duration.to_string()],
         )?;
-        let p = &sm["timing"]["plant_sensor_to_actuation_us"];
+        let p = sm.timing.plant_sensor_to_actuation_us.as_ref();
         let (rp50, rp99) = (raw.p50_ns as f64 / 1e3, raw.p99_ns as f64 / 1e3);
-        let (pp50, pp99) = (f(&p["p50"]), f(&p["p99"]));
+        let (pp50, pp99) = p.map_or((f64::NAN, f64::NAN), |p| (p.p50, p.p99));
         let _ = writeln!(
             t,
             "{:<8} | {rp50:8.2} / {rp99:8.2} | {pp50:8.2} / {pp99:8.2} | {:5.2} / {:5.2}",
@@ -111,10 +107,9 @@ fn bare_loop(s: &scenario::Scenario, seconds: f64, wait: WaitStrategy) -> Result
     .map_err(|_| "bare loop thread panicked".to_string())
 }
 
-fn pct(h: &Histogram) -> Value {
+fn pct(h: &Histogram) -> MicrosSummary {
     let p = h.percentiles();
-    let u = |v: u64| v as f64 / 1e3;
-    json!({ "p50": u(p.p50), "p99": u(p.p99), "p999": u(p.p999), "max": u(p.max), "count": p.count })
+    MicrosSummary::from_ns(p.count, p.mean, [p.p50, p.p90, p.p99, p.p999, p.p9999, p.max])
 }
 
 /// Bare loop and full loop alternated `rounds` times.
@@ -130,12 +125,7 @@ pub fn bench_loop(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy
         let _ = writeln!(
             t,
             "{r:5} | bare | {:7.1} / {:7.1} / {:7.1} / {:8.1} | {:7.1} / {:8.1} | {missed}",
-            f(&b["p50"]),
-            f(&b["p99"]),
-            f(&b["p999"]),
-            f(&b["max"]),
-            f(&bp["p99"]),
-            f(&bp["max"])
+            b.p50, b.p99, b.p999, b.max, bp.p99, bp.max
         );
         bare_all.merge(&late);
         let sm = armctl_run(
@@ -143,24 +133,18 @@ pub fn bench_loop(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy
             &format!("loop-{r}"),
             &["--duration", &seconds.to_string(), "--wait", wait.name()],
         )?;
-        let (l, p) = (&sm["timing"]["lateness_us"], &sm["timing"]["period_us"]);
+        let (l, p) = (&sm.timing.lateness_us, &sm.timing.period_us);
         let _ = writeln!(
             t,
             "{r:5} | full | {:7.1} / {:7.1} / {:7.1} / {:8.1} | {:7.1} / {:8.1} | {}",
-            f(&l["p50"]),
-            f(&l["p99"]),
-            f(&l["p999"]),
-            f(&l["max"]),
-            f(&p["p99"]),
-            f(&p["max"]),
-            sm["missed_ticks"]
+            l.p50, l.p99, l.p999, l.max, p.p99, p.max, sm.missed_ticks
         );
-        full_p99.push(f(&l["p99"]));
+        full_p99.push(l.p99);
         rows.push(json!({
             "round": r,
-            "bare": { "lateness_us": b, "period_us": bp, "missed": missed },
-            "full": { "lateness_us": us(l), "period_us": us(p), "missed": sm["missed_ticks"], "stalls": sm["stalls"] },
-            "ratio_p99": f(&l["p99"]) / f(&b["p99"]),
+            "bare": { "lateness_us": us(Some(&b)), "period_us": us(Some(&bp)), "missed": missed },
+            "full": { "lateness_us": us(Some(l)), "period_us": us(Some(p)), "missed": sm.missed_ticks, "stalls": sm.stalls },
+            "ratio_p99": l.p99 / b.p99,
         }));
     }
     full_p99.sort_by(f64::total_cmp);
@@ -190,7 +174,7 @@ pub fn lockstep(strategies: &[WaitStrategy], runs: u32, scenario: &Path) -> Resu
                 &format!("ls-{}-{k}", w.name()),
                 &["--lockstep", "--wait", w.name()],
             )?;
-            speeds.push(f(&sm["speed_vs_realtime"]));
+            speeds.push(sm.speed_vs_realtime);
         }
         speeds.sort_by(f64::total_cmp);
         let (lo, med, hi) = (speeds[0], speeds[speeds.len() / 2], speeds[speeds.len() - 1]);

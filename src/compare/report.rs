@@ -2,6 +2,8 @@
 
 use super::svg::{figure, Panel, Series};
 use super::Run;
+use records::csv::Reader;
+use records::{RunSummary, TraceRow};
 use scenario::Scenario;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
@@ -20,66 +22,30 @@ pub struct Trace {
 }
 
 pub fn read_trace(path: &Path) -> Result<Trace, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| format!("{}: empty", path.display()))?
-        .split(',')
-        .collect();
-    let col = |name: &str| header.iter().position(|h| *h == name);
-    let dof = (1..).take_while(|j| col(&format!("q{j}")).is_some()).count();
-    let theta_cols: Vec<(String, usize)> = header
-        .iter()
-        .enumerate()
-        .filter_map(|(i, h)| h.strip_prefix("theta_").map(|n| (n.to_string(), i)))
-        .collect();
-    let t_col = col("t").ok_or_else(|| format!("{}: no t column", path.display()))?;
-    let idx = |p: &str| -> Result<Vec<usize>, String> {
-        (1..=dof)
-            .map(|j| col(&format!("{p}{j}")).ok_or_else(|| format!("{}: no {p}{j} column", path.display())))
-            .collect()
-    };
-    let task = (1..).take_while(|j| col(&format!("x_des{j}")).is_some()).count();
-    let tidx = |p: &str| -> Result<Vec<usize>, String> {
-        (1..=task)
-            .map(|j| col(&format!("{p}{j}")).ok_or_else(|| format!("{}: no {p}{j} column", path.display())))
-            .collect()
-    };
-    let (xi, xdi) = (tidx("x")?, tidx("x_des")?);
+    let rows = Reader::<TraceRow>::open(path).map_err(|e| e.to_string())?;
+    let l = rows.layout().clone();
     // The error columns: x~ for a task-space run, q~ otherwise.
-    let (qi, qdi) = if task > 0 {
-        (xi.clone(), xdi.clone())
-    } else {
-        (idx("q")?, idx("q_des")?)
-    };
-    let ti = idx("tau")?;
+    let errors = if l.task > 0 { l.task } else { l.dof };
     let mut tr = Trace {
         t: vec![],
-        q_err: vec![vec![]; qi.len()],
-        x: vec![vec![]; task],
-        x_des: vec![vec![]; task],
-        tau: vec![vec![]; dof],
-        theta_names: theta_cols.iter().map(|c| c.0.clone()).collect(),
-        theta: vec![vec![]; theta_cols.len()],
+        q_err: vec![vec![]; errors],
+        x: vec![vec![]; l.task],
+        x_des: vec![vec![]; l.task],
+        tau: vec![vec![]; l.dof],
+        theta_names: l.theta.clone(),
+        theta: vec![vec![]; l.theta.len()],
     };
-    for (n, line) in lines.enumerate() {
-        let v: Result<Vec<f64>, _> = line.split(',').map(str::parse::<f64>).collect();
-        let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), n + 2))?;
-        tr.t.push(v[t_col]);
-        for j in 0..qi.len() {
-            tr.q_err[j].push(v[qi[j]] - v[qdi[j]]);
+    let push = |cols: &mut [Vec<f64>], v: &[f64]| cols.iter_mut().zip(v).for_each(|(c, x)| c.push(*x));
+    for r in rows {
+        let r = r.map_err(|e| e.to_string())?;
+        tr.t.push(r.t);
+        for (c, e) in tr.q_err.iter_mut().zip(r.error()) {
+            c.push(e);
         }
-        for j in 0..dof {
-            tr.tau[j].push(v[ti[j]]);
-        }
-        for j in 0..task {
-            tr.x[j].push(v[xi[j]]);
-            tr.x_des[j].push(v[xdi[j]]);
-        }
-        for (k, (_, c)) in theta_cols.iter().enumerate() {
-            tr.theta[k].push(v[*c]);
-        }
+        push(&mut tr.tau, &r.tau);
+        push(&mut tr.x, &r.x);
+        push(&mut tr.x_des, &r.x_des);
+        push(&mut tr.theta, &r.theta);
     }
     Ok(tr)
 }
@@ -123,34 +89,35 @@ pub fn write(title: &str, out: &Path, runs: &[Run], scenarios: &[Scenario]) -> R
     let mut traces = Vec::new();
     for (r, s) in runs.iter().zip(scenarios) {
         let summary_path = r.dir.join("summary.json");
-        let Ok(text) = std::fs::read_to_string(&summary_path) else {
+        if !summary_path.exists() {
             rows.push(json!({ "scenario": r.name, "file": r.file.display().to_string(), "failed": true }));
             continue;
-        };
-        let sm: Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
+        }
+        let sm = RunSummary::read(&summary_path).map_err(|e| e.to_string())?;
         let tr = read_trace(&r.dir.join("trace.csv"))?;
-        let tail_from = sm["tracking"]["tail_start_s"].as_f64().unwrap_or(0.0);
+        let (track, est) = (sm.tracking(), sm.estimates());
+        let tail_from = track.tail_start_s;
         let tv: Vec<f64> = tr.tau.iter().map(|tau| tv_rate(&tr.t, tau, tail_from)).collect();
         rows.push(json!({
             "scenario": r.name,
             "description": s.description,
             "file": r.file.display().to_string(),
-            "law": sm["controller"],
-            "arm": sm["plant"],
-            "duration_s": sm["duration_s"],
-            "ticks": sm["ticks"],
+            "law": sm.controller(),
+            "arm": sm.plant(),
+            "duration_s": sm.duration_s(),
+            "ticks": sm.ticks(),
             "tracking": {
-                "rms_rad": sm["tracking"]["rms_rad"],
-                "tail_max_abs_rad": sm["tracking"]["tail_max_abs_rad"],
-                "tail_start_s": sm["tracking"]["tail_start_s"],
+                "rms_rad": track.rms_rad,
+                "tail_max_abs_rad": track.tail_max_abs_rad,
+                "tail_start_s": track.tail_start_s,
             },
             "torque": {
-                "peak_nm": sm["tracking"]["tau_peak_nm"],
-                "rms_nm": sm["tracking"]["tau_rms_nm"],
+                "peak_nm": track.tau_peak_nm,
+                "rms_nm": track.tau_rms_nm,
                 "tail_total_variation_nm_per_s": tv,
             },
-            "estimates": sm["estimates"],
-            "compute_us": { "p50": sm["timing"]["compute_us"]["p50"], "p99": sm["timing"]["compute_us"]["p99"], "max": sm["timing"]["compute_us"]["max"] },
+            "estimates": est,
+            "compute_us": { "p50": sm.compute_us().p50, "p99": sm.compute_us().p99, "max": sm.compute_us().max },
             "run_dir": r.dir.strip_prefix(out).unwrap_or(&r.dir).display().to_string(),
         }));
         traces.push((r.name.clone(), sm, tr));
@@ -280,12 +247,12 @@ fn shown_estimates(names: &[String]) -> Vec<usize> {
 /// Extracts one joint's (t, value) series from a trace.
 type SeriesOf = dyn Fn(&Trace, usize) -> Vec<(f64, f64)>;
 
-fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result<(), String> {
+fn figures(title: &str, out: &Path, traces: &[(String, RunSummary, Trace)]) -> Result<(), String> {
     let dof = traces.iter().map(|t| t.2.q_err.len()).max().unwrap_or(0);
     let dof_tau = traces.iter().map(|t| t.2.tau.len()).max().unwrap_or(0);
     // Legends name the scenario without the prefix all of them share.
     let prefix_len = common_prefix(traces.iter().map(|t| t.0.as_str()));
-    let label = |name: &str, _sm: &Value| name[prefix_len.min(name.len())..].to_string();
+    let label = |name: &str, _sm: &RunSummary| name[prefix_len.min(name.len())..].to_string();
     let task = traces.iter().any(|t| !t.2.x.is_empty());
     let per_joint = |f: &SeriesOf, y: &str, log: bool, task: bool| -> Vec<Panel> {
         let dof = if task { dof } else { dof_tau };
@@ -322,10 +289,10 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
     );
     let mut est = Vec::new();
     for (i, (n, sm, tr)) in traces.iter().enumerate() {
-        if sm["estimates"]["adaptive"].as_bool() != Some(true) || tr.theta.is_empty() {
+        if !sm.estimates().adaptive || tr.theta.is_empty() {
             continue;
         }
-        let truth = nums(&sm["estimates"]["true"]);
+        let truth = &sm.estimates().truth;
         let shown = shown_estimates(&tr.theta_names);
         let normalised = truth.len() == tr.theta.len() && shown.iter().all(|k| truth[*k].abs() > 1e-12);
         let mut series: Vec<Series> = shown
@@ -394,7 +361,7 @@ fn figures(title: &str, out: &Path, traces: &[(String, Value, Trace)]) -> Result
 }
 
 /// x_2 against x_1 of every task-space run (solid) and its desired path (dashed, same colour).
-fn path_panel(traces: &[(String, Value, Trace)], label: &dyn Fn(&str, &Value) -> String) -> Panel {
+fn path_panel(traces: &[(String, RunSummary, Trace)], label: &dyn Fn(&str, &RunSummary) -> String) -> Panel {
     let mut series = Vec::new();
     for (i, (n, sm, tr)) in traces.iter().enumerate() {
         if tr.x.len() < 2 {
