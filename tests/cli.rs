@@ -377,10 +377,10 @@ fn run_drives_the_udp_chain_and_the_skeleton_in_place_of_the_simulator() {
             scenario_file,
             &["--plant", plant, "--duration", "2", "--no-monitor"],
         );
-        assert_eq!(s["mode"], "realtime");
-        assert_eq!(s["ended_by"], "duration", "{plant}");
-        assert!(s["ticks"].as_u64().unwrap() > 1000, "{plant}: {}", s["ticks"]);
-        assert_eq!(s["rejected_states"], 0, "{plant}");
+        assert_eq!(s.mode, "realtime");
+        assert_eq!(s.ended_by, "duration", "{plant}");
+        assert!(s.ticks > 1000, "{plant}: {}", s.ticks);
+        assert_eq!(s.rejected_states, 0, "{plant}");
         assert_plant_timing_reached(&s);
         assert!(
             String::from_utf8_lossy(&o.stdout).contains("shared memory: clean"),

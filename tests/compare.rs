@@ -22,24 +22,20 @@ fn comparison_report_is_built_from_the_runs() {
     for r in runs {
         let dir = out.join(r["run_dir"].as_str().unwrap());
         let s = read_summary(&dir);
-        assert_eq!(r["law"], s["controller"]);
-        assert_eq!(r["tracking"]["tail_max_abs_rad"], s["tracking"]["tail_max_abs_rad"]);
-        assert_eq!(r["tracking"]["rms_rad"], s["tracking"]["rms_rad"]);
-        assert_eq!(r["torque"]["peak_nm"], s["tracking"]["tau_peak_nm"]);
-        assert_eq!(r["estimates"]["final"], s["estimates"]["final"]);
-        assert_eq!(s["duration_s"].as_f64(), Some(2.0));
+        assert_eq!(r["law"], s.controller);
+        // report.json (compare's own output) against the run's summary, through the schema.
+        let json = |v: &[f64]| serde_json::json!(v);
+        assert_eq!(r["tracking"]["tail_max_abs_rad"], json(&s.tracking.tail_max_abs_rad));
+        assert_eq!(r["tracking"]["rms_rad"], json(&s.tracking.rms_rad));
+        assert_eq!(r["torque"]["peak_nm"], json(&s.tracking.tau_peak_nm));
+        assert_eq!(r["estimates"]["final"], json(&s.estimates.final_));
+        assert_eq!(s.duration_s, 2.0);
         // Recompute the tail torque variation from the trace independently.
-        let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-        let mut lines = trace.lines();
-        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let (ti, tau1) = (0, header.iter().position(|h| *h == "tau1").unwrap());
-        let rows: Vec<Vec<f64>> = lines
-            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-            .collect();
-        let from = s["tracking"]["tail_start_s"].as_f64().unwrap();
-        let tail: Vec<&Vec<f64>> = rows.iter().filter(|r| r[ti] >= from).collect();
-        let tv: f64 = tail.windows(2).map(|w| (w[1][tau1] - w[0][tau1]).abs()).sum();
-        let span = tail.last().unwrap()[ti] - tail[0][ti];
+        let (_, rows) = records::csv::Reader::<records::TraceRow>::read_all(&dir.join("trace.csv")).unwrap();
+        let from = s.tracking.tail_start_s;
+        let tail: Vec<&records::TraceRow> = rows.iter().filter(|r| r.t >= from).collect();
+        let tv: f64 = tail.windows(2).map(|w| (w[1].tau[0] - w[0].tau[0]).abs()).sum();
+        let span = tail.last().unwrap().t - tail[0].t;
         let reported = r["torque"]["tail_total_variation_nm_per_s"][0].as_f64().unwrap();
         assert!(
             (reported - tv / span).abs() <= 1e-9 * (1.0 + reported.abs()),

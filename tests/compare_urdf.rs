@@ -28,8 +28,8 @@ fn shortened(set: &str, law: &str, into: &Path) {
     std::fs::write(into.join(format!("{set}_{law}.toml")), text).unwrap();
 }
 
-fn worst(v: &serde_json::Value) -> f64 {
-    nums(v).into_iter().fold(0.0, f64::max)
+fn worst(v: &[f64]) -> f64 {
+    v.iter().copied().fold(0.0, f64::max)
 }
 
 #[test]
@@ -70,17 +70,17 @@ fn adaptive_beats_computed_torque_with_the_same_wrong_urdf_model_tenfold() {
             .find(|r| r["scenario"] == name)
             .unwrap_or_else(|| panic!("no run {name} in {report}"));
         let s = read_summary(&out.join(r["run_dir"].as_str().unwrap()));
-        assert_eq!(s["duration_s"].as_f64(), Some(2.0), "{name}");
-        assert_eq!(s["tracking"]["tail_start_s"].as_f64(), Some(1.6), "{name}");
-        assert_eq!(s["safety"]["entered_safe"], 0, "{name}: {}", s["safety"]);
-        assert_eq!(s["safety"]["torque_clipped_ticks"], 0, "{name}: {}", s["safety"]);
+        assert_eq!(s.duration_s, 2.0, "{name}");
+        assert_eq!(s.tracking.tail_start_s, 1.6, "{name}");
+        assert_eq!(s.safety.entered_safe, 0, "{name}: {:?}", s.safety);
+        assert_eq!(s.safety.torque_clipped_ticks, 0, "{name}: {:?}", s.safety);
         s
     };
     for (_, arm, dof) in arms {
         let adaptive = find(&format!("{arm}_cmp_slotine_li"));
         let ct = find(&format!("{arm}_cmp_computed_torque"));
-        let tail = |s: &serde_json::Value| s["tracking"]["tail_max_abs_rad"].clone();
-        assert_eq!(nums(&tail(&adaptive)).len(), dof);
+        let tail = |s: &records::Summary| s.tracking.tail_max_abs_rad.clone();
+        assert_eq!(tail(&adaptive).len(), dof);
         let (e_ad, e_ct) = (worst(&tail(&adaptive)), worst(&tail(&ct)));
         println!(
             "{arm}: tail max |q~| slotine_li {e_ad:.3e} rad, computed_torque {e_ct:.3e} rad, ratio {:.0}",
@@ -92,13 +92,13 @@ fn adaptive_beats_computed_torque_with_the_same_wrong_urdf_model_tenfold() {
         );
         // Not 10x better because both fail: the adaptive arm tracks to a few mrad.
         assert!(e_ad < 5e-3, "{arm}: adaptive tail error {e_ad:.3e} rad");
-        assert_eq!(adaptive["estimates"]["adaptive"], true);
-        let p = adaptive["estimates"]["final"].as_array().unwrap().len();
+        assert!(adaptive.estimates.adaptive);
+        let p = adaptive.estimates.final_.len();
         assert!(p >= 10 * dof, "{arm}: {p} estimates for {dof} links");
         // The same wrong model for both laws, every nonzero parameter 30-50 % off the truth.
-        let model = nums(&ct["estimates"]["final"]);
-        assert_eq!(nums(&adaptive["estimates"]["initial"]), model, "{arm}");
-        for (k, (m, t)) in model.iter().zip(nums(&ct["estimates"]["true"])).enumerate() {
+        let model = ct.estimates.final_.clone();
+        assert_eq!(adaptive.estimates.initial.clone(), model, "{arm}");
+        for (k, (m, t)) in model.iter().zip(ct.estimates.truth.clone()).enumerate() {
             let off = if t == 0.0 {
                 *m == 0.0
             } else {
@@ -108,11 +108,13 @@ fn adaptive_beats_computed_torque_with_the_same_wrong_urdf_model_tenfold() {
         }
 
         // Every joint is excited: the measured motion spans at least 0.25 rad on each.
-        let (header, rows) = complete_rows(&out.join("runs").join(format!("{arm}_cmp_slotine_li")).join("trace.csv"));
+        let (layout, rows) = complete_rows::<records::TraceRow>(
+            &out.join("runs").join(format!("{arm}_cmp_slotine_li")).join("trace.csv"),
+        );
+        assert_eq!(layout.dof, dof);
         for j in 1..=dof {
-            let c = header.iter().position(|h| *h == format!("q{j}")).unwrap();
             let (lo, hi) = rows.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
-                (lo.min(r[c]), hi.max(r[c]))
+                (lo.min(r.q[j - 1]), hi.max(r.q[j - 1]))
             });
             assert!(hi - lo > 0.25, "{arm}: joint {j} moves only {:.3} rad", hi - lo);
         }

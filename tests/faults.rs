@@ -6,6 +6,7 @@
 mod common;
 use common::*;
 use msgs::{names, pack, status_flags, ControllerStatus, JointState, PlantInfo, TorqueCommand};
+use records::{RunSummary, TimingRow, TraceRow};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use transport::clock::now_ns;
@@ -76,8 +77,8 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
     assert_eq!(safe.2, "stale state");
     assert!(ev.iter().any(|e| e.1 == "plant_restarted" && e.0 > safe.0), "{ev:?}");
     assert!(ev.iter().any(|e| e.1 == "resumed" && e.0 > safe.0), "{ev:?}");
-    assert_eq!(s["safety"]["final_state"], "normal");
-    assert!(s["safety"]["safe_ticks"].as_u64().unwrap() > 0);
+    assert_eq!(s.safety.final_state, "normal");
+    assert!(s.safety.safe_ticks > 0);
     assert_no_leftovers(&inst);
 }
 
@@ -240,7 +241,7 @@ fn bad_states_are_rejected_named_counted_and_make_the_controller_safe() {
         .filter(|e| e.1 == "rejected")
         .map(|e| e.2)
         .collect();
-    assert_eq!(s["safety"]["rejected_states"].as_u64(), Some(4), "{details:?}");
+    assert_eq!(s.safety.rejected_states, 4, "{details:?}");
     for want in [
         "q[2] = NaN is not finite",
         "qd[1] = 99 is outside [-50, 50]",
@@ -491,7 +492,7 @@ fn controller_goes_safe_while_the_plant_announces_another_arm() {
     assert!(ev[restored..].iter().any(|e| e.1 == "resumed"), "{ev:?}");
     let held_ms = (ev[restored].0 - ev[changed].0) as f64 / 1e6;
     assert!((300.0..2000.0).contains(&held_ms), "safe for {held_ms} ms: {ev:?}");
-    assert_eq!(s["safety"]["plant_changes"], 1);
+    assert_eq!(s.safety.plant_changes, 1);
     assert_no_leftovers(&inst);
 }
 
@@ -537,14 +538,12 @@ fn kill_controller_and_check_its_records(tag: &str, lockstep: bool, min_ticks: u
     // Whatever was published before the kill is in the queue: the last tick the controller ran.
     let ran = newest(&mut last) + 1;
     term(&mut plant);
-    let (header, rows) = complete_rows(&out.join("trace.csv"));
-    assert_eq!(header.last().map(String::as_str), Some("flags"), "{header:?}");
-    let (th, timing) = complete_rows(&out.join("timing.csv"));
-    assert_eq!(th.len(), 5, "{th:?}");
+    // The schema's reader checks both headers (flags last, the five timing columns).
+    let (_, rows) = complete_rows::<TraceRow>(&out.join("trace.csv"));
+    let (_, timing) = complete_rows::<TimingRow>(&out.join("timing.csv"));
     // Every row recorded is there, in order (seq is the tick number).
-    let seq_col = header.iter().position(|h| h == "seq").unwrap();
     for (k, r) in rows.iter().enumerate() {
-        assert_eq!(r[seq_col] as usize, k, "trace row {} has seq {}", k + 2, r[seq_col]);
+        assert_eq!(r.seq as usize, k, "trace row {} has seq {}", k + 2, r.seq);
     }
     let lost = ran - rows.len().min(timing.len()) as u64;
     let lost_ms = lost as f64 / rate * 1e3;
@@ -619,19 +618,17 @@ fn armctl_writes_the_summary_of_a_controller_killed_in_real_time_and_fails() {
         reason.starts_with("armctl: run failed: controller-node killed by signal 9"),
         "{reason}"
     );
-    let s = read_summary(&out);
-    assert_eq!(s["ended_by"], "controller killed by signal 9", "{s}");
-    assert!(s["recovered"].as_str().is_some(), "{s}");
-    let (header, rows) = complete_rows(&out.join("trace.csv"));
-    assert_eq!(s["ticks"].as_u64(), Some(rows.len() as u64));
+    let s = match read_run_summary(&out) {
+        RunSummary::Recovered(s) => s,
+        other => panic!("the summary is not armctl's recovered one: {other:?}"),
+    };
+    assert_eq!(s.ended_by, "controller killed by signal 9", "{s:?}");
+    let (_, rows) = complete_rows::<TraceRow>(&out.join("trace.csv"));
+    assert_eq!(s.ticks, rows.len() as u64);
     assert!(rows.len() >= 1000, "{} rows", rows.len());
     // The recovered final estimates are the last complete row's.
     let last = rows.last().unwrap();
-    let theta: Vec<f64> = (0..header.len())
-        .filter(|&i| header[i].starts_with("theta_"))
-        .map(|i| last[i])
-        .collect();
-    assert_eq!(nums(&s["estimates"]["final"]), theta, "{s}");
+    assert_eq!(s.estimates.final_, last.theta, "{s:?}");
     assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
     // The printed summary is the one rendered from it, and `armctl report` reads it too.
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -654,17 +651,15 @@ fn armctl_lets_the_controller_record_a_plant_killed_in_real_time() {
     assert!(reason.contains("plant-sim-node killed by signal 9"), "{reason}");
     // The controller wrote its own summary, after recording the fault: armctl did not stop it
     // before it ended.
-    let s = read_summary(&out);
-    assert!(s["recovered"].is_null(), "armctl had to recover the summary: {s}");
-    assert_ne!(s["ended_by"], "signal", "armctl stopped the controller: {s}");
+    let s = match read_run_summary(&out) {
+        RunSummary::Full(s) => s,
+        other => panic!("armctl had to recover the summary: {other:?}"),
+    };
+    assert_ne!(s.ended_by, "signal", "armctl stopped the controller: {s:?}");
     let ev = events(&s);
     let safe = safe_after(&ev, t_kill, "the plant was killed under armctl run");
     assert_eq!(safe.2, "stale state");
-    assert!(
-        s["safety"]["final_state"].as_str().unwrap().contains("stale"),
-        "{}",
-        s["safety"]
-    );
+    assert!(s.safety.final_state.contains("stale"), "{:?}", s.safety);
     assert_no_leftovers(&inst);
 }
 
@@ -686,10 +681,10 @@ fn armctl_ends_a_lockstep_run_whose_plant_was_killed_with_a_summary() {
     );
     // Whoever wrote it (the controller, or armctl from the trace), the summary covers every
     // tick that ran: lockstep never drops a record.
-    let s = read_summary(&out);
-    let (_, rows) = complete_rows(&out.join("trace.csv"));
-    assert_eq!(s["ticks"].as_u64(), Some(rows.len() as u64), "{s}");
-    assert_eq!(s["mode"], "lockstep");
+    let s = read_run_summary(&out);
+    let (_, rows) = complete_rows::<TraceRow>(&out.join("trace.csv"));
+    assert_eq!(*s.ticks(), rows.len() as u64, "{s:?}");
+    assert_eq!(s.mode(), "lockstep");
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("== lewis_slotine_li"),
         "{}",

@@ -295,37 +295,31 @@ fn the_first_command_is_the_gravity_torque_at_the_measured_pose_and_the_arm_reac
     assert!(o.status.success(), "{}", text(&o));
     assert_no_leftovers(&inst);
     let summary = read_summary(&out.join("run"));
-    let safety = &summary["safety"];
-    assert_eq!(safety["final_state"], "normal", "{safety}");
-    for counter in [
-        "entered_safe",
-        "rejected_states",
-        "torque_clipped_ticks",
-        "torque_rate_clipped_ticks",
+    let safety = &summary.safety;
+    assert_eq!(safety.final_state, "normal", "{safety:?}");
+    for (counter, n) in [
+        ("entered_safe", safety.entered_safe),
+        ("rejected_states", safety.rejected_states),
+        ("torque_clipped_ticks", safety.torque_clipped_ticks),
+        ("torque_rate_clipped_ticks", safety.torque_rate_clipped_ticks),
     ] {
-        assert_eq!(safety[counter], 0, "{counter}: {safety}");
+        assert_eq!(n, 0, "{counter}: {safety:?}");
     }
 
-    let trace = std::fs::read_to_string(out.join("run/trace.csv")).unwrap();
-    let mut lines = trace.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let (layout, rows) = records::csv::Reader::<records::TraceRow>::read_all(&out.join("run/trace.csv")).unwrap();
+    assert_eq!(layout.dof, 7);
     assert_eq!(rows.len() as u64, s.ticks() + 1);
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let joints = |row: &[f64], p: &str| -> Vec<f64> { (1..=7).map(|j| row[col(&format!("{p}{j}"))]).collect() };
     let max_diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
 
     // The start: the arm where the plant put it, the trajectory starting there at rest.
     let first = &rows[0];
-    let q0 = joints(first, "q");
+    let q0 = first.q.clone();
     assert_eq!(q0, s.plant.q0, "the plant starts at its q0");
-    assert_eq!(joints(first, "q_des"), q0, "q_d(0) is the measured pose");
-    assert_eq!(joints(first, "qd_des"), vec![0.0; 7]);
+    assert_eq!(first.q_des, q0, "q_d(0) is the measured pose");
+    assert_eq!(first.qd_des, vec![0.0; 7]);
     // PD + gravity with q~ = 0 and q' = 0 commands g(q0): the arm is held, not pulled.
     let g0 = s.plant_model().gravity(&pad(&q0));
-    let tau0 = joints(first, "tau");
+    let tau0 = first.tau.clone();
     assert!(
         max_diff(&tau0, &g0.as_slice()[..7]) < 1e-9,
         "tau(0) = {tau0:?}, g(q0) = {g0:?}"
@@ -340,25 +334,23 @@ fn the_first_command_is_the_gravity_torque_at_the_measured_pose_and_the_arm_reac
         s.safety.tau_max
     );
     // No jump anywhere after: the command changes smoothly (well under the rate limit).
-    let steps = rows
-        .windows(2)
-        .map(|w| max_diff(&joints(&w[0], "tau"), &joints(&w[1], "tau")));
+    let steps = rows.windows(2).map(|w| max_diff(&w[0].tau, &w[1].tau));
     let max_step = steps.fold(0.0, f64::max);
     assert!(max_step < 0.1, "torque changed by {max_step} N m in one tick");
 
     // Held through the hold, then at ready at the end, at rest.
-    let hold_end = rows.iter().find(|r| r[col("t")] >= 0.29).unwrap();
-    assert_eq!(joints(hold_end, "q_des"), q0);
+    let hold_end = rows.iter().find(|r| r.t >= 0.29).unwrap();
+    assert_eq!(hold_end.q_des, q0);
     let last = rows.last().unwrap();
-    let err = max_diff(&joints(last, "q"), &READY);
-    let speed = joints(last, "qd").iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let err = max_diff(&last.q, &READY);
+    let speed = last.qd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(
         err < 1e-3 && speed < 1e-2,
         "at the end: |q - ready| = {err}, |q'| = {speed}"
     );
     let peak = rows
         .iter()
-        .map(|r| joints(r, "qd").iter().fold(0.0f64, |m, v| m.max(v.abs())))
+        .map(|r| r.qd.iter().fold(0.0f64, |m, v| m.max(v.abs())))
         .fold(0.0, f64::max);
     eprintln!(
         "first motion: tau(0) = g(q0) to {:.1e}, largest torque step {max_step:.4} N m, peak |q'| {peak:.3} rad/s, final |q - ready| {err:.2e} rad",

@@ -48,7 +48,7 @@ fn a_tripped_run_ends_with_the_controllers_fault_as_the_reason() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let s = read_summary(&out);
-    let fault = s["fault"].as_str().expect("the controller's fault").to_string();
+    let fault = s.fault.as_deref().expect("the controller's fault").to_string();
     assert!(fault.starts_with("the run ended in the safe state"), "{fault}");
     assert_eq!(
         last_stderr_line(&o),

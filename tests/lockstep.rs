@@ -8,18 +8,18 @@ use std::process::Command;
 #[test]
 fn slotine_li_converges_from_zero_estimates_across_processes() {
     let (out, s, o) = armctl_run("sl", "lewis_slotine_li.toml", &["--lockstep"]);
-    assert_eq!(s["mode"], "lockstep");
-    assert_eq!(s["ticks"], 10001);
-    assert_eq!(s["ended_by"], "end_of_run");
-    assert_eq!(s["trace_records_dropped"], 0);
-    let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+    assert_eq!(s.mode, "lockstep");
+    assert_eq!(s.ticks, 10001);
+    assert_eq!(s.ended_by, "end_of_run");
+    assert_eq!(s.trace_records_dropped, 0);
+    let tail = s.tracking.tail_max_abs_rad.clone();
     assert_eq!(tail.len(), 2);
     for (j, e) in tail.iter().enumerate() {
         assert!(*e < 1e-3, "joint {}: tail max |q~| = {e} rad", j + 1);
     }
     // Estimates from theta^(0) = 0 end close to the true masses (0.8, 2.3 kg).
-    let (fin, truth) = (nums(&s["estimates"]["final"]), nums(&s["estimates"]["true"]));
-    assert_eq!(nums(&s["estimates"]["initial"]), vec![0.0, 0.0]);
+    let (fin, truth) = (s.estimates.final_.clone(), s.estimates.truth.clone());
+    assert_eq!(s.estimates.initial.clone(), vec![0.0, 0.0]);
     for k in 0..2 {
         assert!(
             (fin[k] - truth[k]).abs() < 0.05 * truth[k],
@@ -48,25 +48,25 @@ fn pd_gravity_leaves_an_error_ten_times_larger() {
     let (_, pd, _) = armctl_run("pd", "lewis_pd.toml", &["--lockstep"]);
     let (_, sl, _) = armctl_run("pd-vs-sl", "lewis_slotine_li.toml", &["--lockstep"]);
     let (pd_tail, sl_tail) = (
-        nums(&pd["tracking"]["tail_max_abs_rad"]),
-        nums(&sl["tracking"]["tail_max_abs_rad"]),
+        pd.tracking.tail_max_abs_rad.clone(),
+        sl.tracking.tail_max_abs_rad.clone(),
     );
     let worst = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
     assert!(
         worst(&pd_tail) > 10.0 * worst(&sl_tail),
         "PD {pd_tail:?} vs Slotine-Li {sl_tail:?}"
     );
-    assert_eq!(pd["estimates"]["adaptive"], false);
+    assert!(!pd.estimates.adaptive);
 }
 
 #[test]
 fn computed_torque_with_a_wrong_model_settles_at_a_model_error_floor() {
     let (_, ct, _) = armctl_run("ct", "lewis_computed_torque.toml", &["--lockstep"]);
-    let tail = nums(&ct["tracking"]["tail_max_abs_rad"]);
+    let tail = ct.tracking.tail_max_abs_rad.clone();
     // Bounded (the loop is stable) but far above the discrete-time floor of ~1e-4 rad.
     assert!(tail.iter().all(|e| *e < 0.1), "{tail:?}");
     assert!(tail.iter().any(|e| *e > 1e-3), "{tail:?}");
-    let (model, truth) = (nums(&ct["estimates"]["final"]), nums(&ct["estimates"]["true"]));
+    let (model, truth) = (ct.estimates.final_.clone(), ct.estimates.truth.clone());
     for (m, t) in model.iter().zip(&truth) {
         assert!(
             (m - 1.3 * t).abs() < 1e-12,
@@ -78,7 +78,7 @@ fn computed_torque_with_a_wrong_model_settles_at_a_model_error_floor() {
 #[test]
 fn one_dof_link_tracks_with_slotine_li() {
     let (_, s, _) = armctl_run("link1", "pendulum_slotine_li.toml", &["--lockstep"]);
-    let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+    let tail = s.tracking.tail_max_abs_rad.clone();
     assert!(tail[0] < 1e-3, "{tail:?}");
 }
 

@@ -11,7 +11,6 @@
 mod common;
 use arm_core::model::{pad_params, ArmModel, MAX_DOF, MAX_PARAMS};
 use common::*;
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
@@ -93,7 +92,7 @@ struct Run {
     dir: PathBuf,
     ok: bool,
     output: String,
-    summary: Option<Value>,
+    summary: Option<records::Summary>,
 }
 
 fn scenario_file(law: &str) -> PathBuf {
@@ -111,9 +110,11 @@ fn run(law: &'static str) -> Run {
         .output()
         .expect("armctl runs");
     assert_no_leftovers(&inst);
-    let summary = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
+    // A run that wrote none fails below; one that does not fit the schema fails here.
+    let path = dir.join("summary.json");
+    let summary = path
+        .exists()
+        .then(|| records::read_json(&path).unwrap_or_else(|e| panic!("{e:#}")));
     Run {
         law,
         file,
@@ -156,25 +157,19 @@ fn prediction_error(file: &Path, dir: &Path, truth: &[f64]) -> Vec<(f64, f64)> {
     let s = scenario::load(file).unwrap();
     let (arm, traj) = (s.plant_model(), s.build_trajectory::<MAX_DOF>());
     let theta = pad_params::<MAX_PARAMS>(truth);
-    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-    let mut lines = trace.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let first = header
-        .iter()
-        .position(|h| h.starts_with("theta_"))
-        .expect("theta columns");
+    let rows = records::csv::Reader::<records::TraceRow>::open(&dir.join("trace.csv")).unwrap();
     assert_eq!(
-        header.iter().filter(|h| h.starts_with("theta_")).count(),
+        rows.layout().theta.len(),
         truth.len(),
         "one estimate column per parameter"
     );
     let mut out = Vec::new();
-    for line in lines.step_by(20) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        let t = v[0];
+    for row in rows.step_by(20) {
+        let row = row.unwrap();
+        let t = row.t;
         let d = traj.eval(t);
         let y = arm.regressor(&d.q, &d.qd, &d.qd, &d.qdd);
-        let est = pad_params::<MAX_PARAMS>(&v[first..first + truth.len()]);
+        let est = pad_params::<MAX_PARAMS>(&row.theta);
         out.push((t, (y * (est - theta)).norm()));
     }
     out
@@ -218,41 +213,41 @@ fn every_law_converges_on_the_panda_from_a_wrong_model_across_processes() {
         if !r.ok {
             fail(format!("armctl run failed\n{}", r.output));
         }
-        if s["ended_by"] != "end_of_run" || !s["fault"].is_null() {
-            fail(format!("ended by {} with fault {}", s["ended_by"], s["fault"]));
+        if s.ended_by != "end_of_run" || s.fault.is_some() {
+            fail(format!("ended by {} with fault {:?}", s.ended_by, s.fault));
         }
-        let sf = &s["safety"];
-        if sf["entered_safe"] != 0 || sf["final_state"] != "normal" || s["rejected_states"] != 0 {
+        let sf = &s.safety;
+        if sf.entered_safe != 0 || sf.final_state != "normal" || s.rejected_states != 0 {
             fail(format!(
                 "safe state {} times (final {}), {} states rejected",
-                sf["entered_safe"], sf["final_state"], s["rejected_states"]
+                sf.entered_safe, sf.final_state, s.rejected_states
             ));
         }
-        if s["ticks"].as_u64() != Some((RUN_S * 1000.0) as u64 + 1) {
-            fail(format!("{} ticks", s["ticks"]));
+        if s.ticks != (RUN_S * 1000.0) as u64 + 1 {
+            fail(format!("{} ticks", s.ticks));
         }
         // The enforced limit is the URDF's effort, and the law's own command stayed inside it:
         // nothing was clipped by the controller or saturated by the plant.
-        let (limit, peak) = (nums(&sf["tau_max_nm"]), nums(&s["tracking"]["tau_peak_nm"]));
+        let (limit, peak) = (sf.tau_max_nm.clone(), s.tracking.tau_peak_nm.clone());
         if limit != EFFORT_NM {
             fail(format!("torque limit {limit:?}, URDF effort {EFFORT_NM:?}"));
         }
         if peak.iter().zip(EFFORT_NM).any(|(p, l)| *p > l) || peak.iter().all(|p| *p == 0.0) {
             fail(format!("peak torque {peak:?} N m vs effort {EFFORT_NM:?}"));
         }
-        for k in [
-            "torque_clipped_ticks",
-            "torque_rate_clipped_ticks",
-            "saturated_plant_steps",
+        for (k, n) in [
+            ("torque_clipped_ticks", sf.torque_clipped_ticks),
+            ("torque_rate_clipped_ticks", sf.torque_rate_clipped_ticks),
+            ("saturated_plant_steps", sf.saturated_plant_steps),
         ] {
-            if sf[k] != 0 {
-                fail(format!("{k} = {}", sf[k]));
+            if n != 0 {
+                fail(format!("{k} = {n}"));
             }
         }
         // The controller's model (or theta^(0)) is the wrong one: every parameter 0.6 x the
         // plant's. The network has no model (its estimates are weights).
         if r.law != "neural_network" {
-            let (model, truth) = (nums(&s["estimates"]["initial"]), nums(&s["estimates"]["true"]));
+            let (model, truth) = (s.estimates.initial.clone(), s.estimates.truth.clone());
             let off = model
                 .iter()
                 .zip(&truth)
@@ -263,7 +258,7 @@ fn every_law_converges_on_the_panda_from_a_wrong_model_across_processes() {
                 ));
             }
         }
-        let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+        let tail = s.tracking.tail_max_abs_rad.clone();
         if tail.len() != 7 || tail.iter().any(|e| !e.is_finite()) {
             fail(format!("tail {tail:?}"));
             continue;
@@ -298,8 +293,8 @@ fn every_law_converges_on_the_panda_from_a_wrong_model_across_processes() {
                     }
                 }
                 let s = r.summary.as_ref().unwrap();
-                assert_eq!(s["estimates"]["adaptive"], true, "{law}");
-                let e = prediction_error(&r.file, &r.dir, &nums(&s["estimates"]["true"]));
+                assert!(s.estimates.adaptive, "{law}");
+                let e = prediction_error(&r.file, &r.dir, &s.estimates.truth.clone());
                 let early = mean(e.iter().filter(|x| x.0 <= 0.2).map(|x| x.1));
                 let late = mean(e.iter().filter(|x| x.0 >= 0.8 * RUN_S).map(|x| x.1));
                 eprintln!("{law}: |Y_d theta~| mean {early:.3} N m over 0-0.2 s, {late:.3} N m over the tail");

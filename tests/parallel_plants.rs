@@ -8,17 +8,14 @@ use common::*;
 
 fn tracks(tag: &str, file: &str, arm: &str, n: usize, tail_max: f64) {
     let (_, s, o) = armctl_run(tag, file, &["--lockstep"]);
-    assert_eq!(s["plant"], arm, "{}", text(&o));
-    assert_eq!(s["controller"], "computed_torque");
-    assert_eq!(s["ended_by"], "end_of_run");
-    assert_eq!(s["ticks"], 4001);
-    assert_eq!(s["safety"]["final_state"], "normal");
+    assert_eq!(s.plant, arm, "{}", text(&o));
+    assert_eq!(s.controller, "computed_torque");
+    assert_eq!(s.ended_by, "end_of_run");
+    assert_eq!(s.ticks, 4001);
+    assert_eq!(s.safety.final_state, "normal");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains(&format!("computed_torque on {arm}")), "{stdout}");
-    let (tail, rms) = (
-        nums(&s["tracking"]["tail_max_abs_rad"]),
-        nums(&s["tracking"]["rms_rad"]),
-    );
+    let (tail, rms) = (s.tracking.tail_max_abs_rad.clone(), s.tracking.rms_rad.clone());
     assert_eq!(tail.len(), n);
     // The law starts with q~' = -q'_d(0) (the chain at rest, q_d moving): a transient, then the
     // tail error of an exact model, far below the 0.05-0.1 rad amplitude of q_d.

@@ -99,10 +99,10 @@ fn a_plant_description_alone_drives_plant_sim_node_under_the_controller() {
     assert!(log.contains("m2 = 3.1"), "the plant's log names its truth: {log}");
 
     let s = read_summary(&out);
-    assert_eq!(s["ticks"], 10001);
-    let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+    assert_eq!(s.ticks, 10001);
+    let tail = s.tracking.tail_max_abs_rad.clone();
     assert!(tail.iter().all(|e| *e < 1e-3), "tail max |q~| = {tail:?} rad");
-    let (fin, truth) = (nums(&s["estimates"]["final"]), nums(&s["estimates"]["true"]));
+    let (fin, truth) = (s.estimates.final_.clone(), s.estimates.truth.clone());
     assert_eq!(truth, vec![0.8, 3.1]);
     for k in 0..2 {
         assert!(
@@ -213,7 +213,7 @@ fn a_scenario_naming_a_description_gives_the_same_trace_as_the_inline_one() {
     assert!(ob.status.success(), "{}", text(&ob));
     let (sa, sb) = (read_summary(&a), read_summary(&b));
     assert_eq!(
-        (&sa["ended_by"], &sb["ended_by"]),
+        (&sa.ended_by, &sb.ended_by),
         (&"end_of_run".into(), &"end_of_run".into())
     );
     let read = |d: &Path| std::fs::read(d.join("trace.csv")).unwrap();
@@ -224,7 +224,7 @@ fn a_scenario_naming_a_description_gives_the_same_trace_as_the_inline_one() {
         "header and 3001 ticks"
     );
     assert!(ta == tb, "the split scenario's trace differs from the inline one's");
-    assert_eq!(sa["estimates"], sb["estimates"]);
+    assert_eq!(sa.estimates, sb.estimates);
     // armctl run gave plant-sim-node the description, and the controller the scenario.
     let log = String::from_utf8_lossy(&ob.stderr);
     let plant_up = log

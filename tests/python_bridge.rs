@@ -161,7 +161,7 @@ fn bridge_script() -> String {
         .to_string()
 }
 
-fn controller(inst: &str, out: &Path, extra: &[&str]) -> Value {
+fn controller(inst: &str, out: &Path, extra: &[&str]) -> records::Summary {
     let cfg = scenario(SCENARIO);
     let o = run(Command::new(CONTROLLER)
         .args(["--config", cfg.to_str().unwrap(), "--instance", inst, "--out"])
@@ -177,16 +177,22 @@ fn read_json(p: &Path) -> Value {
     serde_json::from_str(&t).unwrap()
 }
 
-fn tail(s: &Value) -> f64 {
-    nums(&s["tracking"]["tail_max_abs_rad"])[0]
+fn tail(s: &records::Summary) -> f64 {
+    s.tracking.tail_max_abs_rad[0]
 }
 
 /// The trace's rows as numbers (t, seq, state_seq, q1, qd1, q_des1, qd_des1, tau1, theta^...).
 fn trace(dir: &Path) -> Vec<Vec<f64>> {
-    let t = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-    t.lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
+    let (_, rows) = records::csv::Reader::<records::TraceRow>::read_all(&dir.join("trace.csv")).unwrap();
+    rows.into_iter()
+        .map(|r| {
+            let mut v = vec![r.t, r.seq as f64, r.state_seq as f64];
+            for x in [&r.q, &r.qd, &r.q_des, &r.qd_des, &r.tau, &r.theta] {
+                v.extend_from_slice(x);
+            }
+            v.push(f64::from(r.flags));
+            v
+        })
         .collect()
 }
 
@@ -217,7 +223,7 @@ fn lockstep_python_bridge_tracks_like_plant_sim_node() {
     );
     let py = controller(&inst_py, &out_py.join("ctl"), &["--lockstep", "--duration", secs]);
     let (st, log) = bridge.wait(Duration::from_secs(30));
-    assert!(st.success(), "bridge failed: {st}\n{log}");
+    assert!(st.success(), "bridge failed: {st:?}\n{log}");
     assert_no_leftovers(&inst_py);
 
     // plant-sim-node, same scenario.
@@ -232,16 +238,16 @@ fn lockstep_python_bridge_tracks_like_plant_sim_node() {
     );
     let sim = controller(&inst_sim, &out_sim.join("ctl"), &["--lockstep", "--duration", secs]);
     let (st, log) = plant.wait(Duration::from_secs(30));
-    assert!(st.success(), "plant-sim-node failed: {st}\n{log}");
+    assert!(st.success(), "plant-sim-node failed: {st:?}\n{log}");
     assert_no_leftovers(&inst_sim);
 
     // The controller ran the whole run against the bridge, without rejecting or missing states.
     for s in [&py, &sim] {
-        assert_eq!(s["mode"], "lockstep");
-        assert_eq!(s["ticks"], 10001);
-        assert_eq!(s["ended_by"], "end_of_run");
-        assert_eq!(s["rejected_states"], 0);
-        assert_eq!(s["stale_ticks"], 0);
+        assert_eq!(s.mode, "lockstep");
+        assert_eq!(s.ticks, 10001);
+        assert_eq!(s.ended_by, "end_of_run");
+        assert_eq!(s.rejected_states, 0);
+        assert_eq!(s.stale_ticks, 0);
     }
     let b = read_json(&bridge_json);
     assert_eq!(b["states"], 10001, "{b}");
@@ -252,7 +258,7 @@ fn lockstep_python_bridge_tracks_like_plant_sim_node() {
     // Convergence: the tracking error of the last 20 % is a small fraction of the transient's
     // (Slotine-Li from theta^ = 0: the error decays), and it is the simulator's.
     let (tp, ts) = (tail(&py), tail(&sim));
-    let max_err = nums(&py["tracking"]["max_abs_rad"])[0];
+    let max_err = py.tracking.max_abs_rad[0];
     assert!(tp < 0.1 * max_err, "no convergence: tail {tp} rad vs max {max_err} rad");
     assert!(tp < 2e-3, "tail max |q~| = {tp} rad");
     assert!(
@@ -272,7 +278,7 @@ fn lockstep_python_bridge_tracks_like_plant_sim_node() {
     }
     assert!(worst < 1e-9, "bridge and plant-sim-node traces differ by up to {worst}");
     // And the estimates moved from zero the same way.
-    let (fp, fs) = (nums(&py["estimates"]["final"]), nums(&sim["estimates"]["final"]));
+    let (fp, fs) = (py.estimates.final_.clone(), sim.estimates.final_.clone());
     assert!(fp.iter().any(|x| *x != 0.0), "{fp:?}");
     for (x, y) in fp.iter().zip(&fs) {
         assert!((x - y).abs() < 1e-9, "estimates {fp:?} vs {fs:?}");
@@ -307,16 +313,16 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     let s = controller(&inst, &out.join("ctl"), &["--duration", "4"]);
     bridge.signal(libc::SIGTERM);
     let (st, log) = bridge.wait(Duration::from_secs(10));
-    assert!(st.success(), "bridge did not stop cleanly on SIGTERM: {st}\n{log}");
+    assert!(st.success(), "bridge did not stop cleanly on SIGTERM: {st:?}\n{log}");
     assert_no_leftovers(&inst);
 
-    assert_eq!(s["mode"], "realtime");
-    assert_eq!(s["ended_by"], "duration");
-    let ticks = s["ticks"].as_u64().unwrap();
+    assert_eq!(s.mode, "realtime");
+    assert_eq!(s.ended_by, "duration");
+    let ticks = s.ticks;
     assert!(ticks > 1000, "{ticks} ticks in 4 s");
     // No storms: the controller took the bridge's states (never rejected one), mostly fresh.
-    assert_eq!(s["rejected_states"], 0, "{s}");
-    let stale = s["stale_ticks"].as_u64().unwrap();
+    assert_eq!(s.rejected_states, 0, "{s:?}");
+    let stale = s.stale_ticks;
     assert!(stale < ticks / 3, "{stale} of {ticks} ticks found no fresh state");
     // The bridge's PlantTiming reached the controller.
     assert_plant_timing_reached(&s);
@@ -326,11 +332,11 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     assert!(b["sensor_to_actuation"]["count"].as_u64().unwrap() > 0, "{b}");
     // Tracking converges (loosely: real time on a shared machine): the error of the last 20 %
     // is well below the transient's, and the estimates moved.
-    let (tp, max_err) = (tail(&s), nums(&s["tracking"]["max_abs_rad"])[0]);
+    let (tp, max_err) = (tail(&s), s.tracking.max_abs_rad[0]);
     assert!(
         tp < 0.5 * max_err && tp < 0.05,
-        "tail max |q~| {tp} rad, max {max_err} rad; stale {stale}/{ticks}, stalls {}, bridge {b}",
-        s["stalls"]
+        "tail max |q~| {tp} rad, max {max_err} rad; stale {stale}/{ticks}, stalls {:?}, bridge {b}",
+        s.stalls
     );
     assert!(
         estimates_moved(&out.join("ctl").join("trace.csv")),
@@ -338,8 +344,8 @@ fn realtime_python_bridge_is_controlled_and_stops_cleanly_on_sigterm() {
     );
     eprintln!(
         "python bridge, real time: tail max |q~| {tp:.2e} rad, stale {stale}/{ticks}, controller state_age p50 {} us p99 {} us, bridge sensor-to-actuation p50 {} ns p99 {} ns",
-        s["timing"]["state_age_us"]["p50"],
-        s["timing"]["state_age_us"]["p99"],
+        s.timing.state_age_us.p50,
+        s.timing.state_age_us.p99,
         b["sensor_to_actuation"]["p50_ns"],
         b["sensor_to_actuation"]["p99_ns"]
     );
@@ -367,7 +373,7 @@ fn python_bridge_conforms() {
         pass,
         "the Python bridge fails the conformance check:\n{report}\nbridge log:\n{log}"
     );
-    assert!(st.success(), "{st}\n{log}");
+    assert!(st.success(), "{st:?}\n{log}");
     assert_no_leftovers(&inst);
 }
 

@@ -4,41 +4,44 @@
 
 mod common;
 use common::*;
+use records::TraceRow;
 
 #[test]
 fn realtime_run_exchanges_data_reports_timing_and_exits_cleanly() {
     let (out, s, o) = armctl_run("rt", "lewis_slotine_li.toml", &["--duration", "3"]);
-    assert_eq!(s["mode"], "realtime");
-    assert_eq!(s["ended_by"], "duration");
-    let ticks = s["ticks"].as_u64().unwrap();
+    assert_eq!(s.mode, "realtime");
+    assert_eq!(s.ended_by, "duration");
+    let ticks = s.ticks;
     assert!(ticks > 0, "no tick ran");
-    for k in ["lateness_us", "compute_us", "state_age_us"] {
-        let t = &s["timing"][k];
-        assert_eq!(t["count"].as_u64(), Some(ticks), "{k}: {t}");
-        for p in ["p50", "p99", "p999", "max"] {
-            assert!(
-                t[p].as_f64().is_some_and(|x| x.is_finite() && x >= 0.0),
-                "{k}.{p} = {}",
-                t[p]
-            );
+    let tm = &s.timing;
+    for (k, t) in [
+        ("lateness_us", &tm.lateness_us),
+        ("compute_us", &tm.compute_us),
+        ("state_age_us", &tm.state_age_us),
+    ] {
+        assert_eq!(t.count, ticks, "{k}: {t:?}");
+        for (p, x) in [("p50", t.p50), ("p99", t.p99), ("p999", t.p999), ("max", t.max)] {
+            assert!(x.is_finite() && x >= 0.0, "{k}.{p} = {x}");
         }
-        assert!(t["p50"].as_f64() <= t["max"].as_f64(), "{k}: {t}");
+        assert!(t.p50 <= t.max, "{k}: {t:?}");
     }
-    assert!(s["missed_ticks"].as_u64().is_some());
     // Torques answered states: the arm moved and the estimates changed.
     assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
-    assert!(s["preflight"]["policy"].as_str().is_some());
+    assert!(s.preflight.policy.starts_with("SCHED_"), "{:?}", s.preflight);
     let lines = std::fs::read_to_string(out.join("trace.csv")).unwrap().lines().count() as u64;
-    assert_eq!(lines, ticks + 1 - s["trace_records_dropped"].as_u64().unwrap());
+    assert_eq!(lines, ticks + 1 - s.trace_records_dropped);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("wake-up lateness us"), "{stdout}");
     // The plant's own view arrived, and missed periods are classified.
     assert_plant_timing_reached(&s);
-    let st = &s["stalls"];
+    let st = s
+        .stalls
+        .as_ref()
+        .expect("a real-time run classifies its missed periods");
     assert_eq!(
-        st["missed_in_machine_stalls"].as_u64().unwrap() + st["missed_overruns"].as_u64().unwrap(),
-        s["missed_ticks"].as_u64().unwrap(),
-        "{st}"
+        st.missed_in_machine_stalls + st.missed_overruns,
+        s.missed_ticks,
+        "{st:?}"
     );
 }
 
@@ -52,23 +55,22 @@ fn plant_clocked_loop_ticks_once_per_state_published() {
         "lewis_slotine_li.toml",
         &["--duration", "2", "--clock", "plant", "--wait", "hybrid"],
     );
-    assert_eq!(s["clock"], "plant");
-    assert_eq!(s["wait"], "hybrid");
-    let ticks = s["ticks"].as_u64().unwrap();
-    let safe_ticks = s["safety"]["safe_ticks"].as_u64().unwrap();
-    assert_eq!(s["stale_ticks"], 0, "a plant-clocked tick found no new state");
-    let (header, rows) = complete_rows(&out.join("trace.csv"));
-    assert_eq!(rows.len() as u64, ticks - s["trace_records_dropped"].as_u64().unwrap());
-    let ss = header.iter().position(|h| h == "state_seq").unwrap();
-    let repeats = rows.windows(2).filter(|w| w[1][ss] == w[0][ss]).count() as u64;
+    assert_eq!(s.clock, "plant");
+    assert_eq!(s.wait, "hybrid");
+    let ticks = s.ticks;
+    let safe_ticks = s.safety.safe_ticks;
+    assert_eq!(s.stale_ticks, 0, "a plant-clocked tick found no new state");
+    let (_, rows) = complete_rows::<TraceRow>(&out.join("trace.csv"));
+    assert_eq!(rows.len() as u64, ticks - s.trace_records_dropped);
+    let repeats = rows.windows(2).filter(|w| w[1].state_seq == w[0].state_seq).count() as u64;
     assert!(
         repeats <= safe_ticks,
         "{repeats} ticks reused a state ({safe_ticks} safe ticks)"
     );
     // The states the plant published while the controller ran, from the first to the last it
     // used: the loop ticked on each, except those it counted as missed (late samples).
-    let published = (rows.last().unwrap()[ss] - rows[0][ss]) as u64 + 1;
-    let missed = s["missed_ticks"].as_u64().unwrap();
+    let published = rows.last().unwrap().state_seq - rows[0].state_seq + 1;
+    let missed = s.missed_ticks;
     eprintln!("plant clock: {ticks} ticks on {published} states published, {missed} missed, {repeats} repeats");
     assert!(ticks <= published + safe_ticks, "{ticks} ticks on {published} states");
     assert!(
@@ -117,14 +119,10 @@ fn sigint_stops_the_run_cleanly_and_keeps_the_recording() {
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let s = read_summary(&out);
-    assert_eq!(s["ended_by"], "signal");
-    let ticks = s["ticks"].as_u64().unwrap();
-    assert!(ticks > 0 && s["duration_s"].as_f64().unwrap() < 60.0, "{s}");
+    assert_eq!(s.ended_by, "signal");
+    let ticks = s.ticks;
+    assert!(ticks > 0 && s.duration_s < 60.0, "{s:?}");
     let rows = std::fs::read_to_string(out.join("trace.csv")).unwrap().lines().count() as u64 - 1;
-    assert_eq!(
-        rows,
-        ticks - s["trace_records_dropped"].as_u64().unwrap(),
-        "trace lost records"
-    );
+    assert_eq!(rows, ticks - s.trace_records_dropped, "trace lost records");
     assert_no_leftovers(&inst);
 }

@@ -8,7 +8,7 @@ use std::process::Command;
 
 /// The Panda at its ready pose under PD + gravity, with joint 4's `safety.q_max` below its start:
 /// the first state is rejected and the safe state (never resumed) lasts the whole run.
-fn held(tag: &str, action: Option<&str>) -> (f64, serde_json::Value) {
+fn held(tag: &str, action: Option<&str>) -> (f64, records::Summary) {
     let dir = out_dir(&format!("{tag}-cfg"));
     let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/panda.urdf");
     let action = action.map_or(String::new(), |a| format!("safe_action = \"{a}\"\n"));
@@ -46,16 +46,11 @@ damping = [20.0, 20.0, 20.0, 20.0, 2.0, 2.0, 1.0]
     // A run that ends in the safe state is a fault (exit 1), with its reason.
     assert_eq!(o.status.code(), Some(1), "{}", text_of(&o));
     let s = read_summary(&out);
-    assert_eq!(s["safety"]["entered_safe"].as_u64(), Some(1), "{}", s["fault"]);
-    let trace = std::fs::read_to_string(out.join("trace.csv")).unwrap();
-    let mut lines = trace.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let q4 = head.iter().position(|c| *c == "q4").expect("q4 column");
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect())
-        .collect();
+    assert_eq!(s.safety.entered_safe, 1, "{:?}", s.fault);
+    let (layout, rows) = records::csv::Reader::<records::TraceRow>::read_all(&out.join("trace.csv")).unwrap();
+    assert!(layout.dof >= 4, "no q4 column: {layout:?}");
     assert!(rows.len() > 900, "{} rows", rows.len());
-    let drift = (rows.last().unwrap()[q4] - rows[0][q4]).abs();
+    let drift = (rows.last().unwrap().q[3] - rows[0].q[3]).abs();
     assert_no_leftovers(&inst);
     (drift, s)
 }
@@ -71,9 +66,9 @@ fn a_urdf_arm_that_goes_safe_is_held_against_gravity() {
     let (held_drift, s) = held("safe-hold-gravity", None);
     assert!(held_drift < 1e-6, "joint 4 drifted {held_drift} rad in the safe state");
     assert!(
-        s["fault"].as_str().unwrap_or("").contains("safe state"),
-        "the reason is named: {}",
-        s["fault"]
+        s.fault.as_deref().unwrap_or("").contains("safe state"),
+        "the reason is named: {:?}",
+        s.fault
     );
     // Damping alone cannot hold it: joint 4 sinks (at first g/d = 22/20 ~ 1 rad/s).
     let (fell, _) = held("safe-hold-damping", Some("damping"));

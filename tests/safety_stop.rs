@@ -45,7 +45,7 @@ fn armctl(cfg: &std::path::Path, inst: &str, out: &std::path::Path, extra: &[&st
 
 /// What a tripped run must show: exit 1, the safety block and the fault line, a summary.json
 /// with the fault, every state the plant published answered and applied.
-fn assert_tripped(o: &Output, s: &serde_json::Value) {
+fn assert_tripped(o: &Output, s: &records::Summary) {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{}", text(o));
     assert!(
@@ -54,14 +54,14 @@ fn assert_tripped(o: &Output, s: &serde_json::Value) {
         text(o)
     );
     assert!(stdout.contains("FAULT: the run ended in the safe state"), "{}", text(o));
-    assert!(s["fault"].as_str().unwrap().contains("q[1] = "), "{}", s["fault"]);
-    let safety = &s["safety"];
-    assert!(safety["rejected_states"].as_u64().unwrap() > 0);
-    assert_eq!(safety["tau_max_nm"], serde_json::json!([100.0, 100.0]));
+    assert!(s.fault.as_deref().unwrap_or("").contains("q[1] = "), "{:?}", s.fault);
+    let safety = &s.safety;
+    assert!(safety.rejected_states > 0);
+    assert_eq!(safety.tau_max_nm, [100.0, 100.0]);
     // Every command answered a state the plant still accepted (before the fix it rejected all
     // of them; a machine stall may make a few too old).
-    let ticks = s["ticks"].as_u64().unwrap();
-    let rejected = safety["rejected_commands"].as_u64().unwrap();
+    let ticks = s.ticks;
+    let rejected = safety.rejected_commands;
     assert!(
         rejected * 10 <= ticks,
         "the plant rejected {rejected} of {ticks} commands"
@@ -78,13 +78,9 @@ fn a_tripped_lockstep_run_answers_every_state_and_ends_at_its_duration_with_a_su
     let s = read_summary(&out);
     assert_tripped(&o, &s);
     // No dead-lock: the plant moved on through every state (3 s at 1 kHz, and its last).
-    assert_eq!(s["ticks"].as_u64(), Some(3001), "{}", text(&o));
+    assert_eq!(s.ticks, 3001, "{}", text(&o));
     assert!(wall < 20.0, "took {wall:.1} s");
-    assert!(
-        s["duration_s"].as_f64().unwrap() > 2.9,
-        "trajectory time {}",
-        s["duration_s"]
-    );
+    assert!(s.duration_s > 2.9, "trajectory time {}", s.duration_s);
     assert_no_leftovers(&inst);
 }
 
@@ -97,7 +93,7 @@ fn a_tripped_realtime_run_lasts_its_wall_duration_and_the_plant_applies_the_safe
     let wall = t0.elapsed().as_secs_f64();
     let s = read_summary(&out);
     assert_tripped(&o, &s);
-    let run_wall = s["wall_time_s"].as_f64().unwrap();
+    let run_wall = s.wall_time_s;
     eprintln!("tripped real-time run: {run_wall:.3} s of loop, {wall:.1} s for armctl");
     assert!((1.9..3.0).contains(&run_wall), "the 2 s run took {run_wall} s");
     assert_no_leftovers(&inst);
@@ -245,10 +241,10 @@ fn a_state_stamped_an_hour_ahead_is_rejected_and_the_run_keeps_its_own_time() {
                 && d.contains("replayed or going backwards")),
         "{details:?}"
     );
-    assert_eq!(s["safety"]["plant_restarts"].as_u64(), Some(1), "{details:?}");
-    assert_eq!(s["ended_by"], "duration");
+    assert_eq!(s.safety.plant_restarts, 1, "{details:?}");
+    assert_eq!(s.ended_by, "duration");
     // The run kept its own time: it neither ended early nor reached an hour.
-    let (d, wall) = (s["duration_s"].as_f64().unwrap(), s["wall_time_s"].as_f64().unwrap());
+    let (d, wall) = (s.duration_s, s.wall_time_s);
     assert!(d < 1.6 && wall > 1.4, "duration_s {d}, wall {wall}");
     // The state from the future was answered, with the safe action, within the limit.
     let answer = rogue
@@ -281,12 +277,7 @@ fn huge_finite_states_never_make_a_command_beyond_the_plants_announced_limit() {
     });
     let o = finish(ctl);
     let s = read_summary(&out);
-    assert_eq!(
-        s["safety"]["tau_max_nm"],
-        serde_json::json!([50.0, 50.0]),
-        "{}",
-        text(&o)
-    );
+    assert_eq!(s.safety.tau_max_nm, [50.0, 50.0], "{}", text(&o));
     assert!(rogue.seen.len() > 300, "{} commands", rogue.seen.len());
     let peak = rogue
         .seen
@@ -359,8 +350,8 @@ fn kill_9_of_the_plant_in_lockstep_ends_the_run_with_a_fault_and_a_summary() {
     eprintln!("lockstep controller ended {detected:.2} s after kill -9 of the plant");
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let s = read_summary(&out);
-    assert_eq!(s["ended_by"], "fault");
-    let fault = s["fault"].as_str().unwrap();
+    assert_eq!(s.ended_by, "fault");
+    let fault = s.fault.as_deref().expect("the fault that ended the run");
     assert!(fault.contains("the plant is gone"), "{fault}");
     assert!(String::from_utf8_lossy(&o.stderr).contains(fault), "{}", text(&o));
     assert!(detected < 5.0, "took {detected:.1} s (peer timeout 30 s)");
@@ -390,9 +381,9 @@ fn a_plant_on_another_clock_is_rejected_and_cannot_end_the_run_early() {
         "{}\n{details:?}",
         text(&o)
     );
-    let (d, wall) = (s["duration_s"].as_f64().unwrap(), s["wall_time_s"].as_f64().unwrap());
+    let (d, wall) = (s.duration_s, s.wall_time_s);
     assert!((1.45..1.7).contains(&d) && wall > 1.45, "duration_s {d}, wall {wall}");
-    assert_eq!(s["ended_by"], "duration");
+    assert_eq!(s.ended_by, "duration");
 }
 
 #[test]
@@ -463,9 +454,9 @@ fn a_lockstep_plant_whose_stamp_or_seq_jumps_is_rejected_and_the_run_keeps_its_s
         );
     }
     // Every state was answered, the jumps with the safe action; the run lasted its 1001 steps.
-    assert_eq!(s["ticks"].as_u64(), Some(1001), "{}", text(&o));
-    assert_eq!(s["ended_by"], "duration");
-    let d = s["duration_s"].as_f64().unwrap();
+    assert_eq!(s.ticks, 1001, "{}", text(&o));
+    assert_eq!(s.ended_by, "duration");
+    let d = s.duration_s;
     assert!(d <= 1.0 + 1e-9, "trajectory time {d}");
     let jumped = rogue.seen.iter().find(|c| c.state_seq == 300).unwrap();
     assert!(jumped.flags & command_flags::SAFE != 0, "{jumped:?}");
@@ -500,7 +491,7 @@ fn ctrl_c_of_a_lockstep_run_stops_every_process_cleanly_with_exit_0() {
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let s = read_summary(&out);
-    assert_eq!(s["ended_by"], "signal");
-    assert!(s["fault"].is_null(), "{}", s["fault"]);
+    assert_eq!(s.ended_by, "signal");
+    assert!(s.fault.is_none(), "{:?}", s.fault);
     assert_no_leftovers(&inst);
 }

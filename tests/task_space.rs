@@ -6,24 +6,14 @@
 
 mod common;
 use common::*;
+use records::csv::Reader;
+use records::{Layout, TraceRow};
 use std::path::Path;
 use std::process::Command;
 
-/// The trace's columns and rows (all numbers).
-fn trace(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let t = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-    let mut lines = t.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
-        .collect();
-    (head, rows)
-}
-
-fn col(head: &[String], name: &str) -> usize {
-    head.iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name} in {head:?}"))
+/// The trace's layout and rows, through the schema.
+fn trace(dir: &Path) -> (Layout, Vec<TraceRow>) {
+    Reader::<TraceRow>::read_all(&dir.join("trace.csv")).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// Runs `file` in lockstep and checks it tracks: tail max |x~_i| < `bound` for the first
@@ -32,36 +22,36 @@ fn col(head: &[String], name: &str) -> usize {
 fn tracks(file: &str, law: &str, m: usize, checked: usize, bound: f64) -> std::path::PathBuf {
     let tag = Path::new(file).file_stem().unwrap().to_str().unwrap().to_string();
     let (dir, s, o) = armctl_run(&tag, file, &["--lockstep"]);
-    assert_eq!(s["controller"], law, "{}", text(&o));
-    assert_eq!(s["ended_by"], "end_of_run");
-    assert_eq!(s["tracking"]["space"], "task");
-    assert_eq!(s["safety"]["final_state"], "normal", "{file}: {}", s["safety"]);
-    assert_eq!(s["safety"]["torque_clipped_ticks"], 0, "{file}");
-    let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+    assert_eq!(s.controller, law, "{}", text(&o));
+    assert_eq!(s.ended_by, "end_of_run");
+    assert_eq!(s.tracking.space, records::Space::Task);
+    assert_eq!(s.safety.final_state, "normal", "{file}: {:?}", s.safety);
+    assert_eq!(s.safety.torque_clipped_ticks, 0, "{file}");
+    let tail = s.tracking.tail_max_abs_rad.clone();
     assert_eq!(tail.len(), m, "{file}");
     for (i, e) in tail.iter().take(checked).enumerate() {
         eprintln!("[{tag}] tail max |x~{}| = {e:.3e}", i + 1);
         assert!(*e < bound, "{file}: tail max |x~{}| = {e:.3e} >= {bound:.1e}", i + 1);
     }
-    let (head, _) = trace(&dir);
-    for i in 1..=m {
-        col(&head, &format!("x{i}"));
-        col(&head, &format!("x_des{i}"));
-    }
+    // The x1..xm and x_des1..x_desm columns (the reader checked the header against them).
+    let (layout, rows) = trace(&dir);
+    assert_eq!(layout.task, m, "{file}");
+    assert!(rows.iter().all(|r| r.x.len() == m && r.x_des.len() == m));
     dir
 }
 
 /// The adaptive laws: every estimate starts at `scale` x the truth (theta_scale); at the end
 /// the estimates as a whole sit closer to the truth than at the start.
 fn estimates_moved(dir: &Path, scale: f64) {
-    let (head, rows) = trace(dir);
-    let th: Vec<usize> = (0..head.len()).filter(|&i| head[i].starts_with("theta_")).collect();
-    assert!(!th.is_empty(), "no estimate columns in {head:?}");
+    let (layout, rows) = trace(dir);
+    assert!(!layout.theta.is_empty(), "no estimate columns in {layout:?}");
     let (first, last) = (&rows[0], rows.last().unwrap());
     // theta^(0) = scale theta: the truth is theta^(0) / scale (zero parameters stay zero).
-    let dist = |r: &Vec<f64>| -> f64 {
-        th.iter()
-            .map(|&i| (r[i] - first[i] / scale).powi(2))
+    let dist = |r: &TraceRow| -> f64 {
+        r.theta
+            .iter()
+            .zip(&first.theta)
+            .map(|(x, x0)| (x - x0 / scale).powi(2))
             .sum::<f64>()
             .sqrt()
     };
@@ -135,10 +125,16 @@ fn the_panda_tracks_in_task_space_with_a_null_space_posture() {
     );
     // 77 estimates and a payload on one circle: not persistently exciting, so theta^ need not
     // approach the truth (measured: ||theta^ - theta|| 3.00 -> 3.51); the estimates adapt.
-    let (head, rows) = trace(&d);
-    let th: Vec<usize> = (0..head.len()).filter(|&i| head[i].starts_with("theta_")).collect();
-    assert_eq!(th.len(), 77);
-    let moved: f64 = th.iter().map(|&i| (rows.last().unwrap()[i] - rows[0][i]).abs()).sum();
+    let (layout, rows) = trace(&d);
+    assert_eq!(layout.theta.len(), 77);
+    let moved: f64 = rows
+        .last()
+        .unwrap()
+        .theta
+        .iter()
+        .zip(&rows[0].theta)
+        .map(|(a, b)| (a - b).abs())
+        .sum();
     assert!(moved > 1e-3, "the estimates did not adapt: sum |dtheta^| = {moved}");
     // A 6-D pose task, position and orientation: the orientation error is the rotation vector of
     // R R_d^T, so it is small although the hand points down (a rotation of pi, where rotation
@@ -248,10 +244,10 @@ fn a_leg_pushed_straight_at_run_time_sends_the_controller_safe() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert_no_leftovers(&inst);
     let s = read_summary(&out);
-    let sf = &s["safety"];
-    assert_eq!(sf["final_state"], "safe (near a singularity)", "{}", sf["reasons"]);
-    assert_eq!(sf["final_safe_latched"], true);
-    assert_eq!(sf["reasons"]["near a singularity"], 1, "{}", sf["reasons"]);
+    let sf = &s.safety;
+    assert_eq!(sf.final_state, "safe (near a singularity)", "{:?}", sf.reasons);
+    assert!(sf.final_safe_latched);
+    assert_eq!(sf.reasons.get("near a singularity"), Some(&1), "{:?}", sf.reasons);
     let ev = events(&s);
     let fault = ev
         .iter()
@@ -260,7 +256,7 @@ fn a_leg_pushed_straight_at_run_time_sends_the_controller_safe() {
     assert!(fault.2.contains("near a type-1"), "{fault:?}");
     assert!(fault.2.contains("measure"), "{fault:?}");
     // Not at once: the disturbance had to push the end point there first.
-    let t = s["safety"]["events"][0]["t"].as_f64().unwrap();
+    let t = s.safety.events[0].t;
     assert!(t > 0.5, "safe at t = {t}");
 }
 

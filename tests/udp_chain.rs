@@ -62,7 +62,7 @@ fn term_ok(c: &mut Child, what: &str) -> String {
     let st = c.wait().unwrap();
     let mut s = String::new();
     c.stderr.take().unwrap().read_to_string(&mut s).unwrap();
-    assert!(st.success(), "{what} exited with {st}:\n{s}");
+    assert!(st.success(), "{what} exited with {st:?}:\n{s:?}");
     s
 }
 
@@ -134,16 +134,16 @@ fn udp_chain_tracks_and_the_bridge_watchdog_engages_when_the_controller_dies() {
     let report = out.join("device1.json");
     assert!(o.status.success(), "{}", text(&o));
     let s = read_summary(&out);
-    assert_eq!(s["mode"], "realtime");
-    assert_eq!(s["ended_by"], "duration");
-    assert!(s["ticks"].as_u64().unwrap() > 0);
-    assert_eq!(s["rejected_states"], 0, "{}", s["safety"]);
+    assert_eq!(s.mode, "realtime");
+    assert_eq!(s.ended_by, "duration");
+    assert!(s.ticks > 0);
+    assert_eq!(s.rejected_states, 0, "{:?}", s.safety);
     // Loose: plant-sim-node gets a few mrad in the last 0.8 s of a 4 s run; lockstep over 10 s
     // gets below 1e-3.
-    let tail = nums(&s["tracking"]["tail_max_abs_rad"]);
+    let tail = s.tracking.tail_max_abs_rad.clone();
     eprintln!(
-        "udp chain: tail max |q~| = {tail:?} rad, stale ticks {}, bridge sensor-to-actuation {}",
-        s["stale_ticks"], s["timing"]["plant_sensor_to_actuation_us"]
+        "udp chain: tail max |q~| = {tail:?} rad, stale ticks {}, bridge sensor-to-actuation {:?}",
+        s.stale_ticks, s.timing.plant_sensor_to_actuation_us
     );
     assert!(tail.iter().all(|e| *e < 0.05), "tail max |q~| = {tail:?} rad");
     assert!(estimates_moved(&out.join("trace.csv")), "estimates never moved");
@@ -336,6 +336,6 @@ fn a_stalled_bridge_publishes_the_newest_state_not_the_backlog() {
     // ~150 queued at 1 kHz; loose, as a stall of the whole machine also stops the device.
     eprintln!("bridge stalled 150 ms: {superseded} queued states superseded");
     assert!(superseded >= 20, "{superseded} superseded\n{blog}");
-    assert_eq!(read_summary(&out)["rejected_states"], 0);
+    assert_eq!(read_summary(&out).rejected_states, 0);
     assert_no_leftovers(&inst);
 }

@@ -73,7 +73,7 @@ fn the_same_bridge_at_this_wire_version_is_controlled() {
     let o = with_bridge("wire-v3-ctl", |_| link1_info(), |inst| controller(inst, &out));
     assert!(o.status.success(), "{}", text(&o));
     let s = read_summary(&out);
-    assert!(s["ticks"].as_u64().unwrap() > 0, "{s}");
+    assert!(s.ticks > 0, "{s:?}");
 }
 
 #[test]

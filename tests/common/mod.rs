@@ -4,7 +4,8 @@
 
 pub mod fake_bridge;
 
-use serde_json::Value;
+use records::csv::Reader;
+use records::{Layout, RunSummary, Summary, TraceRow};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -44,7 +45,7 @@ pub fn text(o: &Output) -> String {
 
 /// `armctl run <scenario> --instance <unique> --out <dir> <extra...>`; panics with the full output
 /// if it does not succeed.
-pub fn armctl_run(tag: &str, scenario_file: &str, extra: &[&str]) -> (PathBuf, Value, Output) {
+pub fn armctl_run(tag: &str, scenario_file: &str, extra: &[&str]) -> (PathBuf, Summary, Output) {
     let out = out_dir(tag);
     let inst = instance(tag);
     let o = Command::new(ARMCTL)
@@ -65,18 +66,14 @@ pub fn armctl_run(tag: &str, scenario_file: &str, extra: &[&str]) -> (PathBuf, V
     (out, summary, o)
 }
 
-pub fn read_summary(dir: &Path) -> Value {
-    let t = std::fs::read_to_string(dir.join("summary.json"))
-        .unwrap_or_else(|e| panic!("summary.json in {}: {e}", dir.display()));
-    serde_json::from_str(&t).unwrap()
+/// The controller's own summary.json of a run, through the schema.
+pub fn read_summary(dir: &Path) -> Summary {
+    records::read_json(&dir.join("summary.json")).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
-pub fn nums(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
+/// A run's summary.json, the controller's own or one armctl recovered.
+pub fn read_run_summary(dir: &Path) -> RunSummary {
+    RunSummary::read(&dir.join("summary.json")).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 pub fn assert_no_leftovers(instance: &str) {
@@ -165,18 +162,11 @@ pub fn failed_checks(v: &serde_json::Value) -> Vec<String> {
 }
 
 /// The safety events of a summary.json: (at_ns, kind, detail).
-pub fn events(s: &serde_json::Value) -> Vec<(u64, String, String)> {
-    s["safety"]["events"]
-        .as_array()
-        .unwrap()
+pub fn events(s: &Summary) -> Vec<(u64, String, String)> {
+    s.safety
+        .events
         .iter()
-        .map(|e| {
-            (
-                e["at_ns"].as_u64().unwrap(),
-                e["kind"].as_str().unwrap().to_string(),
-                e["detail"].as_str().unwrap().to_string(),
-            )
-        })
+        .map(|e| (e.at_ns, e.kind.clone(), e.detail.clone()))
         .collect()
 }
 
@@ -196,13 +186,11 @@ pub fn log_stamps(log: &str, what: &str) -> Vec<u64> {
 }
 
 /// The plant's PlantTiming reached the controller (its summary.json has the plant's view).
-pub fn assert_plant_timing_reached(s: &Value) {
+pub fn assert_plant_timing_reached(s: &Summary) {
     assert!(
-        s["timing"]["plant_sensor_to_actuation_us"]["count"]
-            .as_u64()
-            .is_some_and(|c| c > 0),
-        "no PlantTiming reached the controller: {}",
-        s["timing"]
+        s.timing.plant_sensor_to_actuation_us.is_some_and(|p| p.count > 0),
+        "no PlantTiming reached the controller: {:?}",
+        s.timing
     );
 }
 
@@ -271,9 +259,9 @@ pub fn complete_lines(path: &Path) -> usize {
         .unwrap_or(0)
 }
 
-/// The rows of a CSV file left by a killed process, as numbers. Panics unless the file ends in
+/// The rows of a CSV file left by a killed process, through the schema. Panics unless the file ends in
 /// a complete row and every row has the header's column count and parses.
-pub fn complete_rows(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+pub fn complete_rows<R: records::Row>(path: &Path) -> (Layout, Vec<R>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert!(
         text.ends_with('\n'),
@@ -281,31 +269,19 @@ pub fn complete_rows(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
         path.display(),
         &text[text.len().saturating_sub(200)..]
     );
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().expect("a header").split(',').map(String::from).collect();
-    let rows = lines
-        .enumerate()
-        .map(|(n, l)| {
-            let v: Vec<f64> = l
-                .split(',')
-                .map(|x| {
-                    x.parse()
-                        .unwrap_or_else(|e| panic!("{}:{}: {x:?}: {e}", path.display(), n + 2))
-                })
-                .collect();
-            assert_eq!(v.len(), header.len(), "{}:{}: {l}", path.display(), n + 2);
-            v
-        })
-        .collect();
-    (header, rows)
+    // The schema's reader checks the header and every row's columns, naming file:line: column.
+    Reader::<R>::read_all(path).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 /// Whether the adaptive estimates changed during the run: some `theta_*` column of the trace
 /// leaves its first row's value. (The final estimate alone can sit back on its start, e.g. a
 /// mass projected onto its lower bound 0 after an overshoot on a loaded machine.)
 pub fn estimates_moved(trace: &Path) -> bool {
-    let (header, rows) = complete_rows(trace);
-    let cols: Vec<usize> = (0..header.len()).filter(|&i| header[i].starts_with("theta_")).collect();
-    assert!(!cols.is_empty(), "{}: no theta_ column in {header:?}", trace.display());
-    rows.iter().any(|r| cols.iter().any(|&c| r[c] != rows[0][c]))
+    let (layout, rows) = complete_rows::<TraceRow>(trace);
+    assert!(
+        !layout.theta.is_empty(),
+        "{}: no theta_ column in {layout:?}",
+        trace.display()
+    );
+    rows.iter().any(|r| r.theta != rows[0].theta)
 }
