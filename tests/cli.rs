@@ -460,8 +460,10 @@ fn report_of_a_corrupt_summary_is_bad_input() {
             .output()
             .unwrap();
         assert_eq!(o.status.code(), Some(2), "{what}: {}", text(&o));
+        // Named as file:line:col, as every bad input.
+        let err = String::from_utf8_lossy(&o.stderr);
         assert!(
-            String::from_utf8_lossy(&o.stderr).contains("summary.json is not valid JSON"),
+            err.contains("summary.json:1:") && err.contains(": not valid JSON: "),
             "{what}: {}",
             text(&o)
         );

@@ -32,7 +32,11 @@ pub fn from_json<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T> {
         // serde_json says "reason at line L column C": put the place first, as every error here.
         let why = e.to_string();
         let why = why.split(" at line ").next().unwrap_or(&why).to_string();
-        anyhow!("{}:{}:{}: {why}", path.display(), e.line(), e.column())
+        let what = match e.classify() {
+            serde_json::error::Category::Syntax | serde_json::error::Category::Eof => "not valid JSON: ",
+            _ => "",
+        };
+        anyhow!("{}:{}:{}: {what}{why}", path.display(), e.line(), e.column())
     })
 }
 

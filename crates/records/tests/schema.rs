@@ -196,3 +196,14 @@ fn run_dir_gives_summary_and_rows() {
     let e = records::RunDir::open(&d.join("nothing")).unwrap_err().to_string();
     assert!(e.contains("summary.json"), "{e}");
 }
+
+#[test]
+fn a_file_that_is_not_json_says_so_with_its_place() {
+    let p = temp("not_json.json");
+    std::fs::write(&p, "{\"ticks\": 12").unwrap();
+    let e = RunSummary::read(&p).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&format!("{}:1:", p.display())) && e.contains(": not valid JSON: "),
+        "{e}"
+    );
+}
