@@ -377,10 +377,10 @@ fn run_drives_the_udp_chain_and_the_skeleton_in_place_of_the_simulator() {
             scenario_file,
             &["--plant", plant, "--duration", "2", "--no-monitor"],
         );
-        assert_eq!(s["mode"], "realtime");
-        assert_eq!(s["ended_by"], "duration", "{plant}");
-        assert!(s["ticks"].as_u64().unwrap() > 1000, "{plant}: {}", s["ticks"]);
-        assert_eq!(s["rejected_states"], 0, "{plant}");
+        assert_eq!(s.mode, "realtime");
+        assert_eq!(s.ended_by, "duration", "{plant}");
+        assert!(s.ticks > 1000, "{plant}: {}", s.ticks);
+        assert_eq!(s.rejected_states, 0, "{plant}");
         assert_plant_timing_reached(&s);
         assert!(
             String::from_utf8_lossy(&o.stdout).contains("shared memory: clean"),
@@ -460,8 +460,10 @@ fn report_of_a_corrupt_summary_is_bad_input() {
             .output()
             .unwrap();
         assert_eq!(o.status.code(), Some(2), "{what}: {}", text(&o));
+        // Named as file:line:col, as every bad input.
+        let err = String::from_utf8_lossy(&o.stderr);
         assert!(
-            String::from_utf8_lossy(&o.stderr).contains("summary.json is not valid JSON"),
+            err.contains("summary.json:1:") && err.contains(": not valid JSON: "),
             "{what}: {}",
             text(&o)
         );

@@ -154,23 +154,21 @@ fn safe_entry_resume_and_a_flood_of_rejections_arrive_on_the_events_service() {
 
     // t and stamp are those of the ticks: the safe stretch of trace.csv begins on the tick with
     // the event's t, and the last safe tick before the law runs again has the resume's t.
-    let (header, rows) = complete_rows(&out.join("trace.csv"));
-    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
-    let (tc, fc) = (col("t"), col("flags"));
-    let is_safe = |r: &Vec<f64>| (r[fc] as u32) & trace_flags::SAFE != 0;
+    let (_, rows) = complete_rows::<records::TraceRow>(&out.join("trace.csv"));
+    let is_safe = |r: &records::TraceRow| r.flags & trace_flags::SAFE != 0;
     let first_safe = rows.iter().position(is_safe).expect("a safe tick in trace.csv");
     let back = first_safe + rows[first_safe..].iter().position(|r| !is_safe(r)).unwrap();
     assert!(
-        (rows[first_safe][tc] - safe.t).abs() < 1e-6,
+        (rows[first_safe].t - safe.t).abs() < 1e-6,
         "safe event t {} vs first safe tick t {}",
         safe.t,
-        rows[first_safe][tc]
+        rows[first_safe].t
     );
     assert!(
-        (rows[back - 1][tc] - resumed.t).abs() < 1e-6,
+        (rows[back - 1].t - resumed.t).abs() < 1e-6,
         "resumed event t {} vs last safe tick t {}",
         resumed.t,
-        rows[back - 1][tc]
+        rows[back - 1].t
     );
     assert!(safe.stamp_ns <= resumed.stamp_ns && resumed.stamp_ns <= now_ns());
     assert_eq!(
@@ -185,7 +183,7 @@ fn safe_entry_resume_and_a_flood_of_rejections_arrive_on_the_events_service() {
         .iter()
         .filter(|e| e.kind == event_kind::REJECTED)
         .collect();
-    let rejected = s["safety"]["rejected_states"].as_u64().unwrap() - 1;
+    let rejected = s.safety.rejected_states - 1;
     assert!(rejected >= 150, "only {rejected} states of the flood were rejected");
     assert!(
         (3..=rejected as usize / 5).contains(&flood.len()),

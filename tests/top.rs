@@ -75,7 +75,7 @@ fn headless_top_attached_before_a_realtime_run_shows_the_law_and_ticks_then_the_
         .iter()
         .find(|f| f.contains("law slotine_li") && ticks(f).is_some_and(|t| t > 0))
         .unwrap_or_else(|| panic!("no attached frame with the law and ticks > 0:\n{out}"));
-    assert!(ticks(seen).unwrap() <= summary["ticks"].as_u64().unwrap(), "{seen}");
+    assert!(ticks(seen).unwrap() <= summary.ticks, "{seen}");
     assert!(
         seen.contains("lateness") && seen.contains("plant: lewis 2 DOF"),
         "{seen}"

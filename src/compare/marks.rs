@@ -3,8 +3,8 @@
 //! change, torque saturation) as marks on every time axis.
 
 use super::svg::{Mark, MarkKind};
+use records::RunSummary;
 use scenario::Scenario;
-use serde_json::Value;
 
 /// The true parameters in the controller's parameters as a step function: (from t, theta),
 /// the first from t = 0 (`[plant] theta`), then the scenario's change if it has one.
@@ -44,16 +44,15 @@ const SPAN_GAP_S: f64 = 0.02;
 
 /// The marks of one run: its safety events (summary.json), the scenario's change and the
 /// spans of ticks whose trace flags say the plant saturated the torque.
-pub fn run_marks(run: &str, sm: &Value, s: Option<&Scenario>, t: &[f64], flags: &[u32]) -> Vec<Mark> {
+pub fn run_marks(run: &str, sm: &RunSummary, s: Option<&Scenario>, t: &[f64], flags: &[u32]) -> Vec<Mark> {
     let mut out = Vec::new();
-    for e in sm["safety"]["events"].as_array().into_iter().flatten() {
-        let kind = match e["kind"].as_str() {
-            Some("safe") => MarkKind::SafeEntry,
-            Some("resumed") => MarkKind::SafeExit,
+    for e in &sm.safety().events {
+        let kind = match e.kind.as_str() {
+            "safe" => MarkKind::SafeEntry,
+            "resumed" => MarkKind::SafeExit,
             _ => continue,
         };
-        let Some(at) = e["t"].as_f64() else { continue };
-        let detail = e["detail"].as_str().unwrap_or("");
+        let (at, detail) = (e.t, &e.detail);
         out.push(Mark {
             t0: at,
             t1: at,
