@@ -3,9 +3,9 @@
 //! ControllerStatus), which `armctl compare` and `armctl report` read like a run's own.
 
 use super::source::Names;
-use msgs::{status_flags, ControllerStatus, JointState, LatencySummary, MAX_DOF};
+use msgs::{status_flags, JointState, LatencySummary, MAX_DOF};
 use recording::{Recording, Wire};
-use serde::Serialize;
+use records::{Estimates, MicrosSummary, Recovered, RecoveredTiming, SafetyReport, Space, TraceRow, Tracking};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -204,44 +204,35 @@ pub fn export(rec: &Recording, source: &Path, dir: &Path) -> Result<Exported, St
     put("plant_timing.csv", pt)?;
     put("plant_info.csv", pi)?;
     put("events.csv", ev)?;
-    let (trace, rows) = trace_rows(rec, &names, dof, n_params);
-    put("trace.csv", trace)?;
+    // trace.csv through the run-directory schema's own writer (none for a task-space law).
+    let rows = match trace_rows(rec, &names, dof, n_params) {
+        Some((layout, rows)) => {
+            let mut text = layout.header::<TraceRow>() + "\n";
+            let mut buf = Vec::new();
+            for r in &rows {
+                layout.write_row(&mut buf, r).map_err(|e| e.to_string())?;
+            }
+            text.push_str(&String::from_utf8_lossy(&buf));
+            put("trace.csv", text)?;
+            rows
+        }
+        None => Vec::new(),
+    };
     let summary = summarize(rec, source, &names, &rows, dof);
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n";
     put("summary.json", text)?;
     Ok(Exported { files })
 }
 
-/// One trace.csv row at the status rate.
-struct Row {
-    t: f64,
-    q_err: Vec<f64>,
-    tau: Vec<f64>,
-    theta: Vec<f64>,
-    flags: u32,
-}
-
-/// trace.csv at the status rate: per ControllerStatus, q and q' of the state it answered (the
-/// newest state stamped at or before the status: lockstep statuses carry that state's stamp),
-/// q_des = q - q~ and tau, theta^ from the status. q_d' is not on the wire: no qd_des columns.
-/// A task-space law's q_err is x~: its rows have x~ columns (`x_err<j>`) instead of q_des.
-fn trace_rows(rec: &Recording, names: &Names, dof: usize, n_params: usize) -> (String, Vec<Row>) {
-    let task = names.task.len();
-    let mut out = String::from("t,seq,state_seq");
-    for (p, k) in [("q", dof), ("qd", dof)] {
-        (1..=k).for_each(|j| {
-            let _ = write!(out, ",{p}{j}");
-        });
+/// trace.csv at the status rate, in the run-directory schema (`records::TraceRow`): per
+/// ControllerStatus, q and q' of the state it answered (the newest state stamped at or before
+/// the status: lockstep statuses carry that state's stamp), q_d = q - q~, tau and theta^ from the
+/// status. q_d' is not on the wire: its columns are NaN. A task-space law's status carries x~
+/// but neither x nor x_d: such a recording gets no trace.csv (None).
+fn trace_rows(rec: &Recording, names: &Names, dof: usize, n_params: usize) -> Option<(records::Layout, Vec<TraceRow>)> {
+    if !names.task.is_empty() {
+        return None;
     }
-    let (err_prefix, n_err) = if task > 0 { ("x_err", task) } else { ("q_des", dof) };
-    (1..=n_err).for_each(|j| {
-        let _ = write!(out, ",{err_prefix}{j}");
-    });
-    (1..=dof).for_each(|j| {
-        let _ = write!(out, ",tau{j}");
-    });
-    cols(&mut out, "theta_", &names.params);
-    out.push_str(",flags\n");
     let mut states: Vec<JointState> = rec
         .of(msgs::names::JOINT_STATE)
         .filter_map(|m| match m.wire {
@@ -250,140 +241,51 @@ fn trace_rows(rec: &Recording, names: &Names, dof: usize, n_params: usize) -> (S
         })
         .collect();
     states.sort_by_key(|s| s.stamp_ns);
-    let statuses: Vec<ControllerStatus> = rec
-        .of(msgs::names::CONTROLLER_STATUS)
-        .filter_map(|m| match m.wire {
-            Wire::ControllerStatus(s) => Some(s),
-            _ => None,
-        })
-        .collect();
     let mut rows = Vec::new();
-    for st in &statuses {
+    for m in rec.of(msgs::names::CONTROLLER_STATUS) {
+        let Wire::ControllerStatus(st) = m.wire else { continue };
         let i = states.partition_point(|s| s.stamp_ns <= st.stamp_ns);
         let Some(js) = i.checked_sub(1).map(|i| states[i]) else {
             continue;
         };
-        let _ = write!(out, "{},{},{}", st.t, st.seq, js.seq);
-        vals(&mut out, &js.q[..dof]);
-        vals(&mut out, &js.qd[..dof]);
-        if task > 0 {
-            vals(&mut out, &st.q_err[..task]);
-        } else {
-            let q_des: Vec<f64> = (0..dof).map(|j| js.q[j] - st.q_err[j]).collect();
-            vals(&mut out, &q_des);
-        }
-        vals(&mut out, &st.tau[..dof]);
-        vals(&mut out, &st.theta_hat[..n_params]);
-        let mut flags = 0;
-        if st.flags & status_flags::SAFE_STATE != 0 {
-            flags |= controller_node::trace_flags::SAFE;
-        }
-        if st.flags & status_flags::STALE_STATE != 0 {
-            flags |= controller_node::trace_flags::STALE;
-        }
-        if st.flags & status_flags::TORQUE_CLIPPED != 0 {
-            flags |= controller_node::trace_flags::CLIPPED;
-        }
-        if js.flags & msgs::state_flags::TORQUE_SATURATED != 0 {
-            flags |= controller_node::trace_flags::SATURATED;
-        }
-        let _ = writeln!(out, ",{flags}");
-        rows.push(Row {
+        use records::trace_flags as f;
+        let bits = [
+            (st.flags & status_flags::SAFE_STATE != 0, f::SAFE),
+            (st.flags & status_flags::STALE_STATE != 0, f::STALE),
+            (st.flags & status_flags::TORQUE_CLIPPED != 0, f::CLIPPED),
+            (js.flags & msgs::state_flags::TORQUE_SATURATED != 0, f::SATURATED),
+        ];
+        rows.push(TraceRow {
             t: st.t,
-            q_err: st.q_err[..n_err].to_vec(),
+            seq: st.seq,
+            state_seq: js.seq,
+            q: js.q[..dof].to_vec(),
+            qd: js.qd[..dof].to_vec(),
+            q_des: (0..dof).map(|j| js.q[j] - st.q_err[j]).collect(),
+            qd_des: vec![f64::NAN; dof],
             tau: st.tau[..dof].to_vec(),
             theta: st.theta_hat[..n_params].to_vec(),
-            flags,
+            flags: bits.iter().fold(0, |a, (on, b)| if *on { a | b } else { a }),
+            ..Default::default()
         });
     }
-    (out, rows)
+    let layout = records::Layout {
+        dof,
+        task: 0,
+        theta: names.params.clone(),
+    };
+    Some((layout, rows))
 }
 
-/// summary.json of an export: the fields of a run's summary that the recording holds.
-#[derive(Debug, Serialize)]
-pub struct ExportSummary {
-    pub scenario: String,
-    pub scenario_file: String,
-    pub controller: String,
-    pub plant: String,
-    pub mode: String,
-    pub duration_s: f64,
-    /// From the first to the last message received by the recorder.
-    pub wall_time_s: f64,
-    pub speed_vs_realtime: f64,
-    pub rate_hz: f64,
-    pub ticks: u64,
-    pub missed_ticks: u64,
-    pub stale_ticks: u64,
-    pub tracking: Tracking,
-    pub estimates: Estimates,
-    pub timing: Timing,
-    pub ended_by: String,
-    pub fault: Option<String>,
-    /// Where this came from and at what rate (trace.csv is at the status rate).
-    pub exported: String,
+fn micros(l: &LatencySummary) -> MicrosSummary {
+    MicrosSummary::from_ns(
+        l.count,
+        l.mean_ns,
+        [l.p50_ns, l.p90_ns, l.p99_ns, l.p999_ns, l.p9999_ns, l.max_ns],
+    )
 }
 
-#[derive(Debug, Serialize)]
-pub struct Tracking {
-    pub samples: u64,
-    pub space: &'static str,
-    pub rms_rad: Vec<f64>,
-    pub tail_max_abs_rad: Vec<f64>,
-    pub max_abs_rad: Vec<f64>,
-    pub tail_start_s: f64,
-    pub tail_exact: bool,
-    pub tau_peak_nm: Vec<f64>,
-    pub tau_rms_nm: Vec<f64>,
-}
-
-#[derive(Debug, Serialize)]
-pub struct Estimates {
-    pub adaptive: bool,
-    pub names: Vec<String>,
-    pub initial: Vec<f64>,
-    #[serde(rename = "final")]
-    pub final_: Vec<f64>,
-    #[serde(rename = "true")]
-    pub truth: Vec<f64>,
-}
-
-#[derive(Debug, Serialize)]
-pub struct Micros {
-    pub count: u64,
-    pub p50: f64,
-    pub p90: f64,
-    pub p99: f64,
-    pub p999: f64,
-    pub p9999: f64,
-    pub max: f64,
-}
-
-impl From<&LatencySummary> for Micros {
-    fn from(l: &LatencySummary) -> Self {
-        let us = |ns: u64| ns as f64 / 1e3;
-        Micros {
-            count: l.count,
-            p50: us(l.p50_ns),
-            p90: us(l.p90_ns),
-            p99: us(l.p99_ns),
-            p999: us(l.p999_ns),
-            p9999: us(l.p9999_ns),
-            max: us(l.max_ns),
-        }
-    }
-}
-
-/// From the controller's last LoopTiming.
-#[derive(Debug, Serialize)]
-pub struct Timing {
-    pub lateness_us: Micros,
-    pub compute_us: Micros,
-    pub state_age_us: Micros,
-    pub period_us: Micros,
-}
-
-fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: usize) -> ExportSummary {
+fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[TraceRow], dof: usize) -> Recovered {
     let last_timing = rec.of(msgs::names::LOOP_TIMING).filter_map(|m| match m.wire {
         Wire::LoopTiming(t) => Some(t),
         _ => None,
@@ -401,10 +303,10 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
     let law = last_status
         .and_then(|s| arm_core::law::LawId::from_u32(s.law_id))
         .map_or("unknown".to_string(), |l| l.name().to_string());
-    let n_err = rows.first().map_or(0, |r| r.q_err.len());
+    let n_err = dof;
     let (t0, t1) = (rows.first().map_or(0.0, |r| r.t), rows.last().map_or(0.0, |r| r.t));
     let tail_start = t1 - 0.2 * (t1 - t0);
-    let per = |n: usize, f: &dyn Fn(&Row, usize) -> f64, tail: bool, rms: bool| -> Vec<f64> {
+    let per = |n: usize, f: &dyn Fn(&TraceRow, usize) -> f64, tail: bool, rms: bool| -> Vec<f64> {
         (0..n)
             .map(|j| {
                 let it = rows.iter().filter(|r| !tail || r.t >= tail_start).map(|r| f(r, j));
@@ -421,8 +323,8 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
             })
             .collect()
     };
-    let err = |r: &Row, j: usize| r.q_err[j];
-    let tau = |r: &Row, j: usize| r.tau[j];
+    let err = |r: &TraceRow, j: usize| r.q[j] - r.q_des[j];
+    let tau = |r: &TraceRow, j: usize| r.tau[j];
     let meta = |k: &str| rec.meta("scenario", k).unwrap_or("").to_string();
     let adaptive = rows.first().zip(rows.last()).is_some_and(|(a, b)| a.theta != b.theta);
     let ended = if last_status.is_some_and(|s| s.flags & status_flags::FINISHED != 0) {
@@ -434,14 +336,14 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
     };
     let logs = rec.messages.iter().map(|m| m.log_time_ns);
     let wall = (logs.clone().max().unwrap_or(0) - logs.min().unwrap_or(0)) as f64 * 1e-9;
-    let safe = rows
-        .last()
-        .is_some_and(|r| r.flags & controller_node::trace_flags::SAFE != 0);
-    ExportSummary {
+    let safe = rows.last().is_some_and(|r| r.flags & records::trace_flags::SAFE != 0);
+    let count = |b: u32| rows.iter().filter(|r| r.flags & b != 0).count() as u64;
+    Recovered {
         scenario: meta("name"),
         scenario_file: meta("path"),
         controller: law,
         plant: info.map_or("unknown".into(), |p| p.model_name().to_string()),
+        instance: rec.meta("config", "instance").unwrap_or("").to_string(),
         mode: if info.is_some_and(|p| p.lockstep != 0) || lt.lockstep != 0 {
             "lockstep"
         } else {
@@ -455,9 +357,11 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
         ticks: lt.ticks,
         missed_ticks: lt.missed_ticks,
         stale_ticks: lt.stale_ticks,
+        rejected_states: 0,
+        trace_records_dropped: 0,
         tracking: Tracking {
             samples: rows.len() as u64,
-            space: if names.task.is_empty() { "joint" } else { "task" },
+            space: Space::Joint,
             rms_rad: per(n_err, &err, false, true),
             tail_max_abs_rad: per(n_err, &err, true, false),
             max_abs_rad: per(n_err, &err, false, false),
@@ -473,15 +377,23 @@ fn summarize(rec: &Recording, source: &Path, names: &Names, rows: &[Row], dof: u
             final_: rows.last().map_or(vec![], |r| r.theta.clone()),
             truth: names.truth.clone(),
         },
-        timing: Timing {
-            lateness_us: (&lt.lateness).into(),
-            compute_us: (&lt.compute).into(),
-            state_age_us: (&lt.state_age).into(),
-            period_us: (&lt.period).into(),
+        timing: RecoveredTiming {
+            lateness_us: micros(&lt.lateness),
+            compute_us: micros(&lt.compute),
+            state_age_us: micros(&lt.state_age),
+        },
+        clock: String::new(),
+        wait: String::new(),
+        safety: SafetyReport {
+            safe_ticks: count(records::trace_flags::SAFE),
+            torque_clipped_ticks: count(records::trace_flags::CLIPPED),
+            final_state: if safe { "safe (from the last status)" } else { "normal (from the last status)" }.into(),
+            ..Default::default()
         },
         ended_by: ended.into(),
         fault: safe.then(|| "the last status is in the safe state".to_string()),
-        exported: format!(
+        partial_row_bytes_removed: 0,
+        recovered: format!(
             "armctl export of {}: trace.csv has one row per ControllerStatus (the status rate, not every tick); tracking is over those rows",
             source.display()
         ),
