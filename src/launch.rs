@@ -43,6 +43,13 @@ pub struct RunArgs {
     /// without a joint state, s [default: the controller's, 30].
     #[arg(long, value_parser = transport::process::positive_seconds)]
     pub peer_timeout: Option<f64>,
+    /// Record every message of the run into an MCAP file (`armctl record`, started before the
+    /// plant and controller, stopped last).
+    #[arg(long)]
+    pub record: bool,
+    /// The recording [default: <run directory>/run.mcap]; implies --record.
+    #[arg(long)]
+    pub record_out: Option<PathBuf>,
 }
 
 /// After the plant died: how long past the controller's own deadline (its duration in real
@@ -118,6 +125,12 @@ pub const MONITOR: &str = "monitor";
 pub const UDP_BRIDGE: &str = "udp-bridge";
 pub const UDP_SIM_DEVICE: &str = "udp-sim-device";
 pub const BRIDGE_SKELETON: &str = "bridge-skeleton";
+/// `armctl record` (a subcommand, started like a node).
+pub const RECORD: &str = "record";
+/// How long the recorder may take to subscribe (armctl waits for its file before starting the
+/// plant), and to end by itself once the controller has finished.
+const RECORDER_START: Duration = Duration::from_secs(10);
+const RECORDER_END: Duration = Duration::from_secs(3);
 
 /// Start node `name` as `armctl <name> ARGS` in a process of its own.
 fn spawn(name: &'static str, args: &[String]) -> Result<Proc, String> {
@@ -232,6 +245,14 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             scenario.rate_hz
         ));
     }
+    let recording = (a.record || a.record_out.is_some()).then(|| {
+        let file = a.record_out.clone().unwrap_or_else(|| out.join("run.mcap"));
+        (file.clone(), file.with_extension("end.json"))
+    });
+    let mut recorder = match &recording {
+        Some((file, end)) => Some(start_recorder(&instance, &a.scenario, file, end)?),
+        None => None,
+    };
     let mut procs = Vec::new();
     let mut plants = 0;
     let started = (|| -> Result<(), String> {
@@ -266,6 +287,7 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         Ok(())
     })();
     if let Err(e) = started {
+        procs.extend(recorder.take());
         for p in &mut procs {
             p.terminate();
         }
@@ -347,6 +369,11 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    // The recorder last: it ends by itself shortly after the controller's FINISHED status;
+    // otherwise (the controller died, Ctrl-C) SIGTERM makes it finish the file.
+    if let Some(r) = recorder.as_mut() {
+        stop_recorder(r, &stop);
+    }
     // The controller's life, not armctl's (which waits for the others to stop).
     let wall_time_s = controller_done_at
         .map_or_else(|| t_start.elapsed(), |at| at - t_start)
@@ -416,6 +443,12 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
             }
         }
     }
+    if let (Some(r), Some((file, end))) = (&recorder, &recording) {
+        match recorder_line(r, file, end) {
+            Ok(line) => println!("{line}"),
+            Err(why) => reasons.push(why),
+        }
+    }
     // A controller that ended on a fault (exit 1) said why in its summary.json: that line, in
     // place of its exit code, whoever stopped it.
     let fault = controller_fault(&out);
@@ -480,4 +513,87 @@ fn wait_all(procs: &mut [Proc]) {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// Start `armctl record` on `instance` and wait until it has subscribed (it creates `file` only
+/// then), so that it misses nothing the plant and controller publish.
+fn start_recorder(
+    instance: &str,
+    scenario: &std::path::Path,
+    file: &std::path::Path,
+    end: &std::path::Path,
+) -> Result<Proc, String> {
+    let _ = std::fs::remove_file(file);
+    let _ = std::fs::remove_file(end);
+    let args = [
+        "--instance".to_string(),
+        instance.to_string(),
+        "--out".into(),
+        file.display().to_string(),
+        "--scenario".into(),
+        scenario.display().to_string(),
+        "--end-report".into(),
+        end.display().to_string(),
+    ];
+    let mut p = spawn(RECORD, &args)?;
+    let t0 = Instant::now();
+    while !file.exists() {
+        p.poll();
+        if !p.running() {
+            return Err(format!(
+                "the recorder {} before it started",
+                ended(p.status.expect("exited"))
+            ));
+        }
+        if t0.elapsed() > RECORDER_START {
+            p.terminate();
+            let _ = p.child.kill();
+            let _ = p.child.wait();
+            return Err(format!(
+                "the recorder did not create {} within {:.0} s",
+                file.display(),
+                RECORDER_START.as_secs_f64()
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(p)
+}
+
+fn stop_recorder(r: &mut Proc, stop: &AtomicBool) {
+    let t0 = Instant::now();
+    loop {
+        r.poll();
+        if !r.running() {
+            return;
+        }
+        if stop.load(Ordering::SeqCst) || t0.elapsed() >= RECORDER_END {
+            r.terminate();
+        }
+        r.escalate(Duration::from_secs(5));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// The summary's line about the recording: its file, message and loss counts (from the end
+/// report the recorder writes), or why there is none.
+fn recorder_line(r: &Proc, file: &std::path::Path, end: &std::path::Path) -> Result<String, String> {
+    let st = r.status.expect("the recorder has exited");
+    if !st.success() {
+        return Err(format!("recorder {}", ended(st)));
+    }
+    let text =
+        std::fs::read_to_string(end).map_err(|e| format!("recorder left no end report {}: {e}", end.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", end.display()))?;
+    let lost = v["lost_total"].as_u64().unwrap_or(u64::MAX);
+    let line = format!(
+        "recording: {} ({} messages, lost {lost})",
+        file.display(),
+        v["received_total"].as_u64().unwrap_or(0)
+    );
+    let _ = std::fs::remove_file(end);
+    if lost > 0 {
+        eprintln!("armctl: the recorder lost {lost} messages: {}", v["counts"]);
+    }
+    Ok(line)
 }

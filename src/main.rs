@@ -6,6 +6,7 @@ mod bench;
 mod compare;
 mod dynamics;
 mod launch;
+mod record;
 mod report;
 mod soak;
 
@@ -55,6 +56,8 @@ enum Cmd {
     /// The dynamics of a URDF robot at one state: M, C, g, RNEA and ABA (as Pinocchio would
     /// print them).
     Dynamics(dynamics::DynamicsArgs),
+    /// Record every message of a running instance into an MCAP file (docs/RECORDING.md).
+    Record(record::RecordArgs),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -90,6 +93,7 @@ fn main() -> ExitCode {
     }
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
+        Cmd::Record(args) => record::run(args),
         Cmd::Compare(args) => compare::run(args),
         Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Soak(args) => soak::run(args),

@@ -11,6 +11,7 @@
 //! Times: `log_time` is when the recorder received the message (CLOCK_MONOTONIC, ns);
 //! `publish_time` is the message's own `stamp_ns`.
 
+pub mod json;
 pub mod reader;
 pub mod wire;
 pub mod writer;

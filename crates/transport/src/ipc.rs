@@ -11,13 +11,30 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
 use msgs::names;
 
 pub type Svc = ipc::Service;
 
-/// Subscriber queue depth. Readers take the newest sample; with safe overflow a slow reader
-/// loses the oldest samples and never blocks a publisher.
-const SUBSCRIBER_BUFFER: usize = 4;
+/// Queue depth of every node's subscriber. Readers take the newest sample; with safe overflow a
+/// slow reader loses the oldest samples and never blocks a publisher.
+pub const SUBSCRIBER_BUFFER: usize = 4;
+/// The services' `subscriber_max_buffer_size` (see [`max_buffer`]): room for a recorder's deep
+/// queue. Every other subscriber still asks for [`SUBSCRIBER_BUFFER`].
+pub const SERVICE_MAX_BUFFER: usize = 256;
+
+/// A service's `subscriber_max_buffer_size`: what a recorder may queue before it loses samples.
+/// The per-tick streams get the most: in lockstep they run 15-50x faster than 1 kHz, and a
+/// recorder on a loaded 2-core machine can wait tens of ms for a CPU (4096 = 4 s at 1 kHz, about
+/// 100 ms of lockstep). The status-rate streams get 1024, the rare ones 256. The cost is shared
+/// memory: 8 subscribers x 4096 x 192 bytes (JointState) = 6 MB.
+pub fn max_buffer(service: &str) -> usize {
+    match service {
+        names::JOINT_STATE | names::TORQUE_COMMAND => 16 * SERVICE_MAX_BUFFER,
+        names::CONTROLLER_STATUS | names::LOOP_TIMING => 4 * SERVICE_MAX_BUFFER,
+        _ => SERVICE_MAX_BUFFER,
+    }
+}
 const MAX_SUBSCRIBERS: usize = 8;
 
 pub use crate::clock::WaitStrategy;
@@ -72,16 +89,26 @@ impl Endpoint {
         service: &str,
     ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>> {
         let name = self.service_name(service)?;
-        self.node
-            .service_builder(&name)
-            .publish_subscribe::<T>()
-            .max_publishers(1)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| anyhow!("cannot open service {}: {e:?}", names::service(&self.instance, service)))
+        let open = |max_buffer: usize| {
+            self.node
+                .service_builder(&name)
+                .publish_subscribe::<T>()
+                .max_publishers(1)
+                .max_subscribers(MAX_SUBSCRIBERS)
+                .subscriber_max_buffer_size(max_buffer)
+                .history_size(0)
+                .enable_safe_overflow(true)
+                .open_or_create()
+        };
+        // A bridge that follows the older contract (max buffer 4) may have created the service:
+        // asking for more then fails, and its smaller limit is taken as it is.
+        match open(max_buffer(service)) {
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::DoesNotSupportRequestedMinBufferSize,
+            )) => open(SUBSCRIBER_BUFFER),
+            r => r,
+        }
+        .map_err(|e| anyhow!("cannot open service {}: {e:?}", names::service(&self.instance, service)))
     }
 
     fn event(&self, service: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>> {
@@ -113,6 +140,7 @@ impl Endpoint {
         let subscriber = self
             .pubsub::<T>(service)?
             .subscriber_builder()
+            .buffer_size(SUBSCRIBER_BUFFER)
             .create()
             .map_err(|e| anyhow!("subscriber for {service}: {e:?}"))?;
         let listener = self
@@ -121,6 +149,23 @@ impl Endpoint {
             .create()
             .map_err(|e| anyhow!("listener for {service}: {e:?}"))?;
         Ok(Sub { subscriber, listener })
+    }
+
+    /// A recorder's subscriber: the deepest queue the service allows (up to [`max_buffer`])
+    /// and no listener (its wake-ups would cost every publisher a
+    /// syscall per sample: a recorder polls instead).
+    pub fn deep_subscriber<T: ZeroCopySend + Debug + Copy + 'static>(&self, service: &str) -> Result<DeepSub<T>> {
+        let factory = self.pubsub::<T>(service)?;
+        let buffer = factory
+            .static_config()
+            .subscriber_max_buffer_size()
+            .min(max_buffer(service));
+        let subscriber = factory
+            .subscriber_builder()
+            .buffer_size(buffer)
+            .create()
+            .map_err(|e| anyhow!("subscriber for {service}: {e:?}"))?;
+        Ok(DeepSub { subscriber, buffer })
     }
 
     /// Remove what crashed processes left behind (their publisher slots, shared memory).
@@ -281,6 +326,33 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Sub<T> {
             }
         }
         self.wait(timeout.saturating_sub(spin_for))
+    }
+}
+
+/// A recorder's subscriber (see [`Endpoint::deep_subscriber`]).
+pub struct DeepSub<T: ZeroCopySend + Debug + Copy + 'static> {
+    subscriber: Subscriber<Svc, T, ()>,
+    buffer: usize,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> DeepSub<T> {
+    /// Its queue depth: [`max_buffer`], or less when the service was created with less.
+    pub fn buffer_size(&self) -> usize {
+        self.buffer
+    }
+    /// Call `f` on every queued sample, oldest first; at most `max` of them (a bound on the time
+    /// spent here while a publisher keeps sending).
+    #[inline]
+    pub fn drain(&self, max: usize, mut f: impl FnMut(&T)) -> Result<usize> {
+        let mut n = 0;
+        while n < max {
+            match self.subscriber.receive().map_err(|e| anyhow!("receive: {e:?}"))? {
+                Some(sample) => f(&sample),
+                None => break,
+            }
+            n += 1;
+        }
+        Ok(n)
     }
 }
 
