@@ -132,3 +132,178 @@ fn a_recorded_lockstep_run_holds_every_state_and_command_and_the_traces_torques_
     let end = rec.meta("recorder_end", "lost_total").expect("recorder_end record");
     assert_eq!(end, "0");
 }
+
+#[test]
+fn a_recording_survives_a_plant_killed_mid_run_with_every_state_up_to_the_kill() {
+    let tag = "rec-kill";
+    let out = out_dir(tag);
+    let run = Command::new(ARMCTL)
+        .args([
+            "run",
+            scenario("lewis_slotine_li.toml").to_str().unwrap(),
+            "--instance",
+            &instance(tag),
+        ])
+        .args([
+            "--out",
+            out.to_str().unwrap(),
+            "--record",
+            "--no-monitor",
+            "--duration",
+            "4",
+        ])
+        .env("ARMCTL_RUNTIME_DIR", runtime_dir(tag))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Kill the plant once the controller has run a while (real time: a few hundred ticks).
+    let trace = out.join("trace.csv");
+    assert!(
+        wait_until(within(30.0), || complete_lines(&trace) > 500),
+        "the run did not get going"
+    );
+    let plant = child_with(run.id(), "plant-sim-node").expect("the plant's pid");
+    let killed_at = transport::clock::now_ns();
+    // SAFETY: kill(2) on the plant armctl started for this test.
+    unsafe { libc::kill(plant as libc::pid_t, libc::SIGKILL) };
+    let o = run.wait_with_output().unwrap();
+    let rec = recording::read(&out.join("run.mcap")).unwrap_or_else(|e| panic!("{e:#}\n{}", text(&o)));
+    assert!(
+        rec.complete,
+        "the recorder did not finish its file: {:?}\n{}",
+        rec.torn,
+        text(&o)
+    );
+    let seqs: Vec<u64> = rec.of(msgs::names::JOINT_STATE).filter_map(|m| m.wire.seq()).collect();
+    assert!(seqs.len() > 500, "only {} states recorded", seqs.len());
+    assert_eq!(
+        seqs,
+        (0..seqs.len() as u64).collect::<Vec<_>>(),
+        "the states up to the kill have a gap"
+    );
+    // The last state was received before the kill; the controller's statuses go on after it
+    // (it goes safe on stale states and ends at its duration), and the recording has them.
+    let last_state = rec.of(msgs::names::JOINT_STATE).last().unwrap().log_time_ns;
+    assert!(
+        last_state <= killed_at + 50_000_000,
+        "a state received well after the plant was killed"
+    );
+    let safe_after = rec.of(msgs::names::CONTROLLER_STATUS).any(|m| match m.wire {
+        Wire::ControllerStatus(s) => m.log_time_ns > killed_at && s.flags & msgs::status_flags::SAFE_STATE != 0,
+        _ => false,
+    });
+    assert!(safe_after, "no safe-state status recorded after the kill\n{}", text(&o));
+    // Every state the controller used is in the recording.
+    let (header, rows) = complete_rows(&trace);
+    let col = header.iter().position(|h| h == "state_seq").unwrap();
+    let last = *seqs.last().unwrap();
+    assert!(
+        rows.iter().all(|r| (r[col] as u64) <= last),
+        "the controller used a state the recording lacks"
+    );
+    assert_eq!(rec.meta("recorder_end", "lost_total"), Some("0"));
+}
+
+/// A venv with the `mcap` and `jsonschema` packages (tests/recording/requirements.txt), made
+/// once; tests racing here take turns on a lock file. Like the Python bridge's tests, this needs
+/// PyPI (or a pip cache) and does not skip.
+fn venv_python() -> PathBuf {
+    use std::os::fd::AsRawFd;
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("recording-venv");
+    let reqs_path = repo.join("tests/recording/requirements.txt");
+    let reqs = std::fs::read_to_string(&reqs_path).unwrap();
+    let (python, marker) = (dir.join("bin/python"), dir.join(".ready"));
+    std::fs::create_dir_all(dir.parent().unwrap()).unwrap();
+    let lock = std::fs::File::create(dir.with_extension("lock")).unwrap();
+    // SAFETY: flock on a descriptor we own; released when `lock` is dropped.
+    assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
+    if std::fs::read_to_string(&marker).is_ok_and(|m| m == reqs) && python.exists() {
+        return python;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = Command::new("python3").args(["-m", "venv"]).arg(&dir).output().unwrap();
+    assert!(
+        o.status.success(),
+        "python3 -m venv {} failed\n{}",
+        dir.display(),
+        text(&o)
+    );
+    let o = Command::new(&python)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--disable-pip-version-check",
+            "--no-input",
+            "--timeout",
+            "60",
+            "-r",
+        ])
+        .arg(&reqs_path)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "cannot install {} (needs PyPI or a pip cache; the test does not skip)\n{}",
+        reqs_path.display(),
+        text(&o)
+    );
+    std::fs::write(&marker, &reqs).unwrap();
+    python
+}
+
+#[test]
+fn the_file_opens_with_the_mcap_crate_and_python_and_every_json_message_fits_its_schema() {
+    let (out, o) = run_recorded(
+        "rec-readers",
+        "lewis_slotine_li.toml",
+        &["--lockstep", "--duration", "1"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let file = out.join("run.mcap");
+    let ours = recording::read(&file).unwrap();
+    assert!(ours.complete);
+
+    // The mcap crate's own reader: the same messages per topic as ours.
+    let buf = std::fs::read(&file).unwrap();
+    let mut per_topic = std::collections::BTreeMap::<String, u64>::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        *per_topic.entry(m.channel.topic.clone()).or_default() += 1;
+    }
+    for (service, _) in recording::wire::SERVICES {
+        let n = ours.of(service).count() as u64;
+        let raw = per_topic.get(&recording::raw_topic(service)).copied().unwrap_or(0);
+        let json = per_topic.get(&recording::json_topic(service)).copied().unwrap_or(0);
+        assert_eq!((raw, json), (n, n), "{service}: mcap crate vs recording::read");
+    }
+    assert!(per_topic["/recorder"] >= 1, "no /recorder counts");
+    for record in ["scenario", "config", "build", "preflight", "names", "recorder_end"] {
+        assert!(ours.metadata.contains_key(record), "no {record} metadata");
+    }
+    assert_eq!(ours.meta("names", "params"), Some(r#"["m1","m2"]"#));
+    assert!(ours.meta("scenario", "text").unwrap().contains("slotine_li"));
+
+    // The Python package: the same counts, and every JSON message valid against its schema.
+    let python = venv_python();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/recording/check_mcap.py");
+    let o = Command::new(&python).arg(&script).arg(&file).output().unwrap();
+    assert!(o.status.success(), "the Python reader found errors\n{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for (topic, n) in &per_topic {
+        assert_eq!(
+            v["topics"][topic].as_u64(),
+            Some(*n),
+            "{topic}: Python vs the mcap crate"
+        );
+    }
+    let json_total: u64 = per_topic
+        .iter()
+        .filter(|(t, _)| !t.starts_with("/raw/"))
+        .map(|(_, n)| n)
+        .sum();
+    assert_eq!(v["validated"].as_u64(), Some(json_total));
+    assert!(json_total > 2000, "only {json_total} JSON messages");
+}

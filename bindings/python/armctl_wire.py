@@ -99,7 +99,20 @@ MAX_INSTANCE_LEN = names.MAX_INSTANCE_LEN
 # QoS every process uses (crates/transport/src/ipc.rs): whoever creates a service fixes it.
 QOS_MAX_PUBLISHERS = 1
 QOS_MAX_SUBSCRIBERS = 8
-QOS_SUBSCRIBER_MAX_BUFFER_SIZE = 4
+# The queue every subscriber asks for (readers take the newest sample) ...
+QOS_SUBSCRIBER_BUFFER_SIZE = 4
+# ... and what a service allows (room for a recorder's deep queue), per service; a service an
+# older bridge created with 4 still works (transport::ipc::max_buffer).
+QOS_SUBSCRIBER_MAX_BUFFER_SIZE = 256
+
+
+def qos_subscriber_max_buffer_size(service: str) -> int:
+    if service in (names.JOINT_STATE, names.TORQUE_COMMAND):
+        return 16 * QOS_SUBSCRIBER_MAX_BUFFER_SIZE
+    if service in (names.CONTROLLER_STATUS, names.LOOP_TIMING):
+        return 4 * QOS_SUBSCRIBER_MAX_BUFFER_SIZE
+    return QOS_SUBSCRIBER_MAX_BUFFER_SIZE
+
 QOS_HISTORY_SIZE = 0
 QOS_SAFE_OVERFLOW = True
 

@@ -373,7 +373,7 @@ class Io:
             .publish_subscribe(t)
             .max_publishers(w.QOS_MAX_PUBLISHERS)
             .max_subscribers(w.QOS_MAX_SUBSCRIBERS)
-            .subscriber_max_buffer_size(w.QOS_SUBSCRIBER_MAX_BUFFER_SIZE)
+            .subscriber_max_buffer_size(w.qos_subscriber_max_buffer_size(name))
             .history_size(w.QOS_HISTORY_SIZE)
             .enable_safe_overflow(w.QOS_SAFE_OVERFLOW)
             .open_or_create()
@@ -396,7 +396,7 @@ class Io:
         return pub, ev
 
     def _subscriber(self, name: str, t: type) -> tuple[Any, Any]:
-        sub = self._pubsub(name, t).subscriber_builder().create()
+        sub = self._pubsub(name, t).subscriber_builder().buffer_size(w.QOS_SUBSCRIBER_BUFFER_SIZE).create()
         ev = self._event(name).listener_builder().create()
         self.ports += [sub, ev]
         return sub, ev

@@ -66,6 +66,10 @@ pub enum BenchCmd {
         /// Wait strategy of both loops (block, spin, hybrid).
         #[arg(long, default_value = "block")]
         wait: WaitStrategy,
+        /// Compare the full loop without and with `armctl record` attached (alternated rounds)
+        /// instead of the bare loop with the full one.
+        #[arg(long)]
+        recorder: bool,
         #[arg(long, default_value = "out/bench/loop.json")]
         out: PathBuf,
     },
@@ -158,8 +162,14 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
             seconds,
             rounds,
             wait,
+            recorder,
             out,
-        } => runs::bench_loop(&scenario, seconds, rounds, wait).and_then(|(text, v)| {
+        } => if recorder {
+            runs::bench_loop_recorder(&scenario, seconds, rounds, wait)
+        } else {
+            runs::bench_loop(&scenario, seconds, rounds, wait)
+        }
+        .and_then(|(text, v)| {
             print!("{text}");
             write_json(&out, &v).map(|_| out)
         }),

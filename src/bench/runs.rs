@@ -10,6 +10,11 @@ use transport::clock::{now_ns, Schedule, WaitStrategy};
 
 /// `armctl run` as a child on a fresh instance; returns its summary.json.
 fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Value, String> {
+    armctl_run_with_stdout(scenario, tag, args).map(|(v, _)| v)
+}
+
+/// [`armctl_run`], and what it printed.
+fn armctl_run_with_stdout(scenario: &Path, tag: &str, args: &[&str]) -> Result<(Value, String), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
     let out = std::env::temp_dir().join(format!("armctl-bench-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
@@ -32,7 +37,7 @@ fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Value, String
     let text = std::fs::read_to_string(out.join("summary.json")).map_err(|e| format!("summary.json: {e}"))?;
     let v = serde_json::from_str(&text).map_err(|e| format!("summary.json: {e}"));
     let _ = std::fs::remove_dir_all(&out);
-    v
+    Ok((v?, String::from_utf8_lossy(&o.stdout).into_owned()))
 }
 
 fn f(v: &Value) -> f64 {
@@ -201,4 +206,82 @@ pub fn lockstep(strategies: &[WaitStrategy], runs: u32, scenario: &Path) -> Resu
         t,
         json!({ "bench": "lockstep", "scenario": scenario.display().to_string(), "rows": rows }),
     ))
+}
+
+/// The full loop without and with `armctl record` attached (`armctl run --record`), alternated
+/// (the order flips every round, so a drift of the machine's load favours neither); lateness
+/// and compute p99 of each, and their ratios (goal <= 1.05).
+pub fn bench_loop_recorder(
+    scenario: &Path,
+    seconds: f64,
+    rounds: u32,
+    wait: WaitStrategy,
+) -> Result<(String, Value), String> {
+    let mut t =
+        String::from("round | recorder | lateness p50 / p99 / max [us] | compute p50 / p99 [us] | missed | lost\n");
+    let mut rows = Vec::new();
+    let (mut late, mut comp) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+    let mut lost_total = 0u64;
+    for r in 0..rounds {
+        let order = if r % 2 == 0 { [false, true] } else { [true, false] };
+        for with in order {
+            let file = std::env::temp_dir().join(format!("armctl-bench-{}-rec-{r}.mcap", std::process::id()));
+            let secs = seconds.to_string();
+            let mut args = vec!["--duration", &secs, "--wait", wait.name()];
+            let file_s = file.display().to_string();
+            if with {
+                args.extend(["--record-out", &file_s]);
+            }
+            let (sm, stdout) = armctl_run_with_stdout(scenario, &format!("loop-rec-{r}-{with}"), &args)?;
+            let _ = std::fs::remove_file(&file);
+            // "recording: FILE (N messages, lost L)"
+            let lost = stdout
+                .lines()
+                .find(|l| l.starts_with("recording: "))
+                .and_then(|l| l.rsplit("lost ").next())
+                .and_then(|x| x.trim_end_matches(')').parse::<u64>().ok());
+            if with && lost.is_none() {
+                return Err("armctl run --record printed no recording line".into());
+            }
+            lost_total += lost.unwrap_or(0);
+            let (l, c) = (&sm["timing"]["lateness_us"], &sm["timing"]["compute_us"]);
+            let k = with as usize;
+            late[k].push(f(&l["p99"]));
+            comp[k].push(f(&c["p99"]));
+            let _ = writeln!(
+                t,
+                "{r:5} | {:8} | {:6.1} / {:7.1} / {:8.1} | {:6.1} / {:7.1} | {:6} | {}",
+                if with { "attached" } else { "none" },
+                f(&l["p50"]),
+                f(&l["p99"]),
+                f(&l["max"]),
+                f(&c["p50"]),
+                f(&c["p99"]),
+                sm["missed_ticks"],
+                lost.map_or("-".to_string(), |n| n.to_string())
+            );
+            rows.push(json!({
+                "round": r, "recorder": with, "lateness_us": us(l), "compute_us": us(c),
+                "missed": sm["missed_ticks"], "lost": lost,
+            }));
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let (l0, l1) = (median(&mut late[0]), median(&mut late[1]));
+    let (c0, c1) = (median(&mut comp[0]), median(&mut comp[1]));
+    let _ = writeln!(
+        t,
+        "median p99 without / with the recorder: lateness {l0:.1} / {l1:.1} us (ratio {:.2}), compute {c0:.1} / {c1:.1} us (ratio {:.2}); recorder lost {lost_total} messages (goal: ratios <= 1.05, 0 lost)",
+        l1 / l0,
+        c1 / c0
+    );
+    let v = json!({
+        "bench": "loop-recorder", "scenario": scenario.display().to_string(), "seconds": seconds, "wait": wait.name(),
+        "rounds": rows, "lateness_p99_us": {"without": l0, "with": l1, "ratio": l1 / l0},
+        "compute_p99_us": {"without": c0, "with": c1, "ratio": c1 / c0}, "lost": lost_total,
+    });
+    Ok((t, v))
 }

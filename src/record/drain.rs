@@ -10,8 +10,10 @@ use std::time::Duration;
 use transport::ipc::{DeepSub, Endpoint};
 
 const N: usize = SERVICES.len();
-/// Poll period when every queue was empty (each holds hundreds of periods).
-const POLL: Duration = Duration::from_micros(900);
+/// Poll period when every queue was empty. The buffers hold seconds of a 1 kHz run (and about
+/// 100 ms of lockstep), so 5 ms loses nothing, and waking 200 times a second instead of 1000
+/// competes less with the control loop for a core.
+const POLL: Duration = Duration::from_millis(5);
 /// After the controller reported FINISHED: how long to keep draining for the plant's last
 /// messages (its final timing, a lockstep END_OF_RUN state).
 const AFTER_FINISHED_NS: u64 = 200_000_000;
@@ -87,9 +89,9 @@ impl Drain<'_> {
         let counted = !matches!(wire, Wire::PlantTiming(_));
         if let Some(seq) = wire.seq().filter(|_| counted) {
             match self.last[k] {
-                // A gap: samples the subscriber's buffer dropped (or, for joint states in real
-                // time, periods a stalled plant skipped). The same seq again is a lockstep
-                // retransmit; a smaller one a restarted publisher (numbering begins again).
+                // A gap: samples the subscriber's buffer dropped (publishers number +1 per
+                // message). The same seq again is a lockstep retransmit; a smaller one a
+                // restarted publisher (numbering begins again).
                 Some(prev) if seq > prev + 1 => {
                     self.c.lost_in_transport[k].fetch_add(seq - prev - 1, Ordering::Relaxed);
                 }

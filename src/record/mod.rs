@@ -2,7 +2,7 @@
 //!
 //! Two threads, so that writing never delays receiving:
 //! - the drain (this thread) only copies samples out of iceoryx2 into a preallocated queue,
-//!   polling every subscriber about once a millisecond (no listeners: a listener would cost every
+//!   polling every subscriber every few milliseconds (no listeners: a listener would cost every
 //!   publisher one more syscall per sample), and counts what is lost: gaps in each service's
 //!   `seq` (its iceoryx2 buffer overflowed) and messages the full queue refused;
 //! - the writer ([`sink`]) encodes raw and JSON messages, ends a chunk at least every

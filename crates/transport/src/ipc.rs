@@ -443,3 +443,61 @@ pub fn peer_state(instance: &str, role: &str) -> Result<PeerState> {
     .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
     Ok(found)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msgs::JointState;
+
+    fn instance(tag: &str) -> String {
+        format!("ipc-{tag}-{}", std::process::id())
+    }
+
+    #[test]
+    fn a_recorder_gets_the_deep_queue_and_every_other_subscriber_keeps_four() {
+        let ep = Endpoint::new(&instance("deep"), "t").unwrap();
+        let publisher = ep.publisher::<JointState>(names::JOINT_STATE).unwrap();
+        let shallow = ep.subscriber::<JointState>(names::JOINT_STATE).unwrap();
+        let deep = ep.deep_subscriber::<JointState>(names::JOINT_STATE).unwrap();
+        assert_eq!(deep.buffer_size(), max_buffer(names::JOINT_STATE));
+        let n = 1000u64;
+        for seq in 0..n {
+            publisher
+                .send(JointState {
+                    seq,
+                    ..Default::default()
+                })
+                .unwrap();
+        }
+        // Safe overflow: the node's subscriber kept its newest 4, the recorder's all of them.
+        let mut got = Vec::new();
+        shallow.drain(|s| got.push(s.seq)).unwrap();
+        assert_eq!(got, (n - SUBSCRIBER_BUFFER as u64..n).collect::<Vec<_>>());
+        let mut all = Vec::new();
+        deep.drain(usize::MAX, |s| all.push(s.seq)).unwrap();
+        assert_eq!(all, (0..n).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_service_an_older_bridge_created_with_four_still_opens_with_its_limit() {
+        let inst = instance("old");
+        let ep = Endpoint::new(&inst, "bridge").unwrap();
+        // The older contract: subscriber_max_buffer_size 4, created first.
+        let name: ServiceName = names::service(&inst, names::JOINT_STATE).as_str().try_into().unwrap();
+        let _old = ep
+            .node()
+            .service_builder(&name)
+            .publish_subscribe::<JointState>()
+            .max_publishers(1)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(4)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .create()
+            .unwrap();
+        let ours = Endpoint::new(&inst, "controller").unwrap();
+        let _sub = ours.subscriber::<JointState>(names::JOINT_STATE).unwrap();
+        let deep = ours.deep_subscriber::<JointState>(names::JOINT_STATE).unwrap();
+        assert_eq!(deep.buffer_size(), 4);
+    }
+}
