@@ -164,9 +164,9 @@ fn a_recording_survives_a_plant_killed_mid_run_with_every_state_up_to_the_kill()
         "the run did not get going"
     );
     let plant = child_with(run.id(), "plant-sim-node").expect("the plant's pid");
-    let killed_at = transport::clock::now_ns();
     // SAFETY: kill(2) on the plant armctl started for this test.
     unsafe { libc::kill(plant as libc::pid_t, libc::SIGKILL) };
+    let killed_at = transport::clock::now_ns();
     let o = run.wait_with_output().unwrap();
     let rec = recording::read(&out.join("run.mcap")).unwrap_or_else(|e| panic!("{e:#}\n{}", text(&o)));
     assert!(
@@ -182,12 +182,14 @@ fn a_recording_survives_a_plant_killed_mid_run_with_every_state_up_to_the_kill()
         (0..seqs.len() as u64).collect::<Vec<_>>(),
         "the states up to the kill have a gap"
     );
-    // The last state was received before the kill; the controller's statuses go on after it
-    // (it goes safe on stale states and ends at its duration), and the recording has them.
-    let last_state = rec.of(msgs::names::JOINT_STATE).last().unwrap().log_time_ns;
+    // The last state was published before the kill (real time: its stamp is CLOCK_MONOTONIC
+    // at publication); the controller's statuses go on after it (it goes safe on stale states
+    // and ends at its duration), and the recording has them.
+    let last_state = rec.of(msgs::names::JOINT_STATE).last().unwrap().wire.stamp_ns();
+    // (1 ms: a plant running on the other core may finish the state it was publishing.)
     assert!(
-        last_state <= killed_at + 50_000_000,
-        "a state received well after the plant was killed"
+        last_state <= killed_at + 1_000_000,
+        "a state stamped after the plant was killed"
     );
     let safe_after = rec.of(msgs::names::CONTROLLER_STATUS).any(|m| match m.wire {
         Wire::ControllerStatus(s) => m.log_time_ns > killed_at && s.flags & msgs::status_flags::SAFE_STATE != 0,
