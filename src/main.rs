@@ -7,6 +7,7 @@ mod compare;
 mod dynamics;
 mod introspect;
 mod launch;
+mod record;
 mod replay;
 mod report;
 mod soak;
@@ -67,6 +68,8 @@ enum Cmd {
     List(introspect::ListArgs),
     /// One snapshot of an instance: registry entry, nodes, status, timing, plant.
     Status(introspect::StatusArgs),
+    /// Record every message of a running instance into an MCAP file (docs/RECORDING.md).
+    Record(record::RecordArgs),
     /// Print the human summary of a finished run directory.
     Report {
         /// A run directory with summary.json.
@@ -105,6 +108,7 @@ fn main() -> ExitCode {
     }
     match cli.cmd {
         Cmd::Run(args) => launch::run(args),
+        Cmd::Record(args) => record::run(args),
         Cmd::Compare(args) => compare::run(args),
         Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Soak(args) => soak::run(args),
