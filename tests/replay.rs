@@ -1,142 +1,35 @@
-//! `armctl replay`, `armctl export` and `armctl compare` on recordings, cross-process with the
-//! real binaries. Until `armctl record` lands, the recording of a lockstep run is made from that
-//! run's own trace.csv (every state the controller answered, q and q' and its torque, written
-//! exactly: Rust prints an f64 so that it parses back bit for bit) with `recording::Writer`.
+//! `armctl replay`, `armctl export` and `armctl compare` on recordings that `armctl run
+//! --record` made, cross-process with the real binaries.
 
 mod common;
 
 use common::{armctl_run, instance, out_dir, scenario, text, ARMCTL};
-use msgs::{command_flags, state_flags, ControllerStatus, JointState, TorqueCommand};
-use recording::{Msg, Wire, Writer};
-use std::collections::BTreeMap;
+use msgs::{JointState, TorqueCommand};
+use recording::Wire;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The recording of the lockstep run in `dir` of `scenario_file`: PlantInfo, then per trace row
-/// the state, the command answering it, and every 20th tick a ControllerStatus.
-fn record_from_run(dir: &Path, scenario_file: &Path, joints: &[&str], mcap: &Path) {
-    let s = scenario::load(scenario_file).unwrap();
-    let period = s.period_ns();
-    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-    let mut lines = trace.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap_or_else(|| panic!("no {n}"));
-    let n = s.dof();
-    let theta: Vec<usize> = (0..header.len()).filter(|i| header[*i].starts_with("theta_")).collect();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    let mut w = Writer::create(mcap).unwrap();
-    let meta = |pairs: &[(&str, String)]| {
-        pairs
-            .iter()
-            .map(|(k, v)| (k.to_string(), v.clone()))
-            .collect::<BTreeMap<_, _>>()
-    };
-    w.metadata(
-        "scenario",
-        meta(&[
-            ("path", scenario_file.canonicalize().unwrap().display().to_string()),
-            ("text", std::fs::read_to_string(scenario_file).unwrap()),
-            ("name", s.name.clone()),
-        ]),
-    )
-    .unwrap();
-    let params: Vec<String> = theta.iter().map(|i| header[*i]["theta_".len()..].to_string()).collect();
-    w.metadata(
-        "names",
-        meta(&[
-            ("joints", serde_json::to_string(joints).unwrap()),
-            ("params", serde_json::to_string(&params).unwrap()),
-        ]),
-    )
-    .unwrap();
-    let info = bridge_kit::plant_info(&s.plant_description(), true);
-    w.write_raw(&Msg {
-        log_time_ns: 1,
-        wire: Wire::PlantInfo(info),
-    })
-    .unwrap();
-    let law_id = arm_core_law_id(&s);
-    for (k, r) in rows.iter().enumerate() {
-        let last = k + 1 == rows.len();
-        let seq = r[col("state_seq")] as u64;
-        let stamp = seq * period;
-        let mut js = JointState {
-            seq,
-            stamp_ns: stamp,
-            dof: n as u32,
-            flags: state_flags::LOCKSTEP | if last { state_flags::END_OF_RUN } else { 0 },
-            ..Default::default()
-        };
-        let mut c = TorqueCommand {
-            seq: r[col("seq")] as u64,
-            stamp_ns: stamp,
-            state_seq: seq,
-            state_stamp_ns: stamp,
-            dof: n as u32,
-            flags: if last { command_flags::FINAL } else { 0 },
-            ..Default::default()
-        };
-        let mut st = ControllerStatus {
-            seq: k as u64 / 20,
-            stamp_ns: stamp,
-            t: r[col("t")],
-            law_id,
-            dof: n as u32,
-            n_estimates: theta.len() as u32,
-            flags: msgs::status_flags::LOCKSTEP,
-            ..Default::default()
-        };
-        for j in 0..n {
-            js.q[j] = r[col(&format!("q{}", j + 1))];
-            js.qd[j] = r[col(&format!("qd{}", j + 1))];
-            c.tau[j] = r[col(&format!("tau{}", j + 1))];
-            st.q_err[j] = js.q[j] - r[col(&format!("q_des{}", j + 1))];
-            st.tau[j] = c.tau[j];
-        }
-        for (p, i) in theta.iter().enumerate() {
-            st.theta_hat[p] = r[*i];
-        }
-        let at = stamp + 10;
-        w.write_raw(&Msg {
-            log_time_ns: at,
-            wire: Wire::JointState(js),
-        })
-        .unwrap();
-        w.write_raw(&Msg {
-            log_time_ns: at + 1,
-            wire: Wire::TorqueCommand(c),
-        })
-        .unwrap();
-        if k % 20 == 0 || last {
-            w.write_raw(&Msg {
-                log_time_ns: at + 2,
-                wire: Wire::ControllerStatus(st),
-            })
-            .unwrap();
-        }
-    }
-    w.finish().unwrap();
-}
-
-fn arm_core_law_id(s: &scenario::Scenario) -> u32 {
-    s.controller.law as u32
-}
-
-/// Joint names of the recordings (the Lewis arm's own are generic).
-const JOINTS: [&str; 2] = ["shoulder", "elbow"];
-
-/// A 1 s lockstep run of Slotine-Li on the Lewis arm and its recording.
+/// A 1 s lockstep run of Slotine-Li on the Lewis arm, recorded by `armctl run --record`, and
+/// its recording.
 fn recorded_run(tag: &str) -> (PathBuf, PathBuf) {
-    let (dir, _, _) = armctl_run(
+    let (dir, _, o) = armctl_run(
         tag,
         "lewis_slotine_li.toml",
-        &["--lockstep", "--duration", "1", "--no-monitor"],
+        &["--lockstep", "--duration", "1", "--no-monitor", "--record"],
     );
     let mcap = dir.join("run.mcap");
-    record_from_run(&dir, &scenario("lewis_slotine_li.toml"), &JOINTS, &mcap);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains(", lost 0)"),
+        "the recorder lost messages: a bit-identical replay needs every state\n{}",
+        text(&o)
+    );
     (dir, mcap)
+}
+
+/// The joint names a recording's `names` record holds.
+fn joint_names(mcap: &Path) -> Vec<String> {
+    let rec = recording::read(mcap).unwrap();
+    serde_json::from_str(rec.meta("names", "joints").expect("a names record")).unwrap()
 }
 
 fn replay(tag: &str, mcap: &Path, extra: &[&str]) -> (std::process::Output, serde_json::Value, PathBuf) {
@@ -264,10 +157,18 @@ fn export_writes_csvs_whose_rows_are_the_recorded_messages() {
         .collect();
     assert_eq!(rows.len(), states.len());
     // Named columns: the joints of the names record.
-    let names = JOINTS;
+    let names = joint_names(&mcap);
+    // A named joint's column is `<prefix>_<name>`; a generic one (`q1`) keeps trace.csv's `<prefix>1`.
+    let column = |prefix: &str, j: usize| {
+        if names[j] == format!("q{}", j + 1) {
+            format!("{prefix}{}", j + 1)
+        } else {
+            format!("{prefix}_{}", names[j])
+        }
+    };
     let qc = h
         .iter()
-        .position(|c| *c == format!("q_{}", names[1]))
+        .position(|c| *c == column("q", 1))
         .unwrap_or_else(|| panic!("{h:?}"));
     for (r, s) in rows.iter().zip(&states) {
         assert_eq!(r[1].parse::<u64>().unwrap(), s.seq);
@@ -282,7 +183,7 @@ fn export_writes_csvs_whose_rows_are_the_recorded_messages() {
         })
         .collect();
     assert_eq!(rows.len(), cmds.len());
-    let tc = h.iter().position(|c| *c == format!("tau_{}", names[0])).unwrap();
+    let tc = h.iter().position(|c| *c == column("tau", 0)).unwrap();
     for (r, c) in rows.iter().zip(&cmds) {
         assert_eq!(r[tc].parse::<f64>().unwrap().to_bits(), c.tau[0].to_bits());
     }
@@ -294,13 +195,13 @@ fn export_writes_csvs_whose_rows_are_the_recorded_messages() {
         "{h:?}"
     );
     let (_, plant_info) = read("plant_info.csv");
-    assert_eq!(plant_info.len(), 1);
-    assert_eq!(plant_info[0][4], "lewis");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s["controller"], "slotine_li");
-    assert_eq!(s["mode"], "lockstep");
-    assert_eq!(s["estimates"]["names"], serde_json::json!(["m1", "m2"]));
+    // Every announcement (at start, then every 20 states), each the Lewis arm's.
+    assert_eq!(plant_info.len(), rec.of("plant_info").count());
+    assert!(plant_info.len() > 1 && plant_info.iter().all(|r| r[4] == "lewis"));
+    let s = records::RunSummary::read(&dir.join("summary.json")).unwrap();
+    assert_eq!(s.controller(), "slotine_li");
+    assert_eq!(s.mode(), "lockstep");
+    assert_eq!(s.estimates().names, ["m1", "m2"]);
 }
 
 #[test]
@@ -323,11 +224,10 @@ fn compare_reads_a_run_directory_and_a_recording() {
     let runs = report["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2, "{report:#}");
     // The run directory is taken as it is (not re-run): its tail error is its summary's.
-    let own: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let own = common::read_summary(&dir);
     assert_eq!(
         runs[0]["tracking"]["tail_max_abs_rad"],
-        own["tracking"]["tail_max_abs_rad"]
+        serde_json::json!(own.tracking.tail_max_abs_rad)
     );
     // The recording's rows are a subset of the run's ticks: its peak torque is at most the run's.
     let peak = |r: &serde_json::Value, j: usize| r["torque"]["peak_nm"][j].as_f64().unwrap();
