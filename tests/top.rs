@@ -50,6 +50,13 @@ fn headless_top_attached_before_a_realtime_run_shows_the_law_and_ticks_then_the_
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // The run starts once top has drawn its first frame (waiting for a controller), so that
+    // frame is before the run whatever the machine's load.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while !std::fs::read_to_string(&frames_file).is_ok_and(|t| t.contains("--- frame 2")) {
+        assert!(std::time::Instant::now() < deadline, "top drew no frame in 30 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
     // The run must succeed with nothing of the instance left in shared memory: top detached
     // when the run finished.
     let run = Command::new(ARMCTL)
