@@ -403,6 +403,9 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     // Exit code 2: the controller refused its input and never ran (e.g. the run directory is
     // in use by another run, whose files must not be touched).
     let bad_input = ctl_status.code() == Some(transport::process::EXIT_CONFIG.into());
+    // A controller that died could not withdraw its instance's description: the launcher that
+    // watched it die does (only an entry of a dead process).
+    transport::registry::forget_dead(&instance);
     let summary_ok = bad_input || report::load_and_render(&out).is_ok();
     if !summary_ok {
         let facts = controller_node::RunFacts {

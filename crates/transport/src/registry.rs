@@ -79,6 +79,15 @@ pub fn withdraw(instance: &str) {
     }
 }
 
+/// Remove the description of `instance` if the process that wrote it has ended (a controller
+/// killed before it could withdraw it); returns whether it did.
+pub fn forget_dead(instance: &str) -> bool {
+    match lookup(instance) {
+        Some(info) if !alive(&info) => std::fs::remove_file(path_of(instance)).is_ok(),
+        _ => false,
+    }
+}
+
 /// The description of `instance`, if a controller wrote one (alive or not: see [`alive`]).
 pub fn lookup(instance: &str) -> Option<InstanceInfo> {
     let text = std::fs::read_to_string(path_of(instance)).ok()?;
@@ -141,6 +150,11 @@ mod tests {
         publish(&info).unwrap();
         withdraw("other");
         assert!(lookup("other").is_some());
+        // pid 1 lives: not forgotten; a pid that cannot exist is.
+        assert!(!forget_dead("other"));
+        info.pid = i32::MAX as u32;
+        publish(&info).unwrap();
+        assert!(forget_dead("other") && lookup("other").is_none());
         withdraw("reg-test");
         assert!(lookup("reg-test").is_none());
         std::fs::remove_dir_all(&dir).ok();
