@@ -79,6 +79,19 @@ fn names(instance: &str, s: Option<&scenario::Scenario>) -> (Names, &'static str
 
 pub fn gather(instance: &str, s: Option<&scenario::Scenario>, file: Option<&Path>) -> Meta {
     let (names, names_from) = names(instance, s);
+    // Without --scenario, the scenario its controller describes in the registry (an absolute
+    // path), so that a recording made by attaching to any instance still replays on its own.
+    let described = match (s, file) {
+        (Some(_), Some(_)) => None,
+        _ => transport::registry::lookup(instance).and_then(|i| {
+            let p = std::path::PathBuf::from(&i.scenario_file);
+            scenario::load(&p).ok().map(|s| (s, p))
+        }),
+    };
+    let (s, file) = match &described {
+        Some((s, p)) => (Some(s), Some(p.as_path())),
+        None => (s, file),
+    };
     let mut records: Records = Vec::new();
     if let (Some(s), Some(file)) = (s, file) {
         let path = std::fs::canonicalize(file).unwrap_or_else(|_| file.to_path_buf());

@@ -35,7 +35,11 @@ pub fn announce(
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0.0, |d| d.as_secs_f64()),
         scenario_name: s.name.clone(),
-        scenario_file: s.file.display().to_string(),
+        // Absolute, so a recorder or replay started elsewhere finds the same file.
+        scenario_file: std::fs::canonicalize(&s.file)
+            .unwrap_or_else(|_| s.file.clone())
+            .display()
+            .to_string(),
         run_dir: args.out.as_ref().map(|d| d.display().to_string()),
         law: law.to_string(),
         arm: s.arm.name().to_string(),
