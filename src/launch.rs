@@ -55,6 +55,16 @@ pub struct RunArgs {
 /// After the plant died: how long past the controller's own deadline (its duration in real
 /// time, its peer timeout in lockstep) armctl waits before stopping it.
 const CONTROLLER_GRACE: Duration = Duration::from_secs(5);
+/// How long live processes outside the run (an attached recorder, `armctl top`) get to leave the
+/// instance before the shared-memory check.
+const OUTSIDERS_GRACE: Duration = Duration::from_secs(2);
+
+/// Whether live nodes of other processes hold the instance (every process of this run has
+/// exited when this is asked).
+fn live_outsiders(l: &transport::ipc::Leftovers) -> bool {
+    l.nodes.iter().any(|n| n.ends_with("(alive)"))
+}
+
 /// The controller's default `--peer-timeout`, s.
 const DEFAULT_PEER_TIMEOUT_S: f64 = 30.0;
 
@@ -467,9 +477,22 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
         }
     }
     reasons.splice(0..0, blamed);
-    // Every process has exited: nothing of this instance may remain in shared memory.
-    match transport::ipc::leftovers(&instance) {
+    // Every process has exited: nothing of this instance may remain in shared memory, except
+    // what live processes outside this run hold (a recorder or `armctl top` someone attached):
+    // they get a moment to leave (a recorder ends 200 ms after the controller's FINISHED), and
+    // if they stay they are named, not counted as a leak.
+    let mut left = transport::ipc::leftovers(&instance);
+    let deadline = Instant::now() + OUTSIDERS_GRACE;
+    while matches!(&left, Ok(l) if !l.is_clean() && live_outsiders(l)) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+        left = transport::ipc::leftovers(&instance);
+    }
+    match left {
         Ok(l) if l.is_clean() => println!("shared memory: clean (no service or node of instance {instance} left)"),
+        Ok(l) if live_outsiders(&l) && l.nodes.iter().all(|n| n.ends_with("(alive)")) => println!(
+            "shared memory: in use by processes outside this run that are still attached: {}",
+            l.nodes.join(", ")
+        ),
         Ok(l) => {
             eprintln!(
                 "armctl: instance {instance} left shared memory behind: services {:?}, nodes {:?}",

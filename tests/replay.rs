@@ -70,6 +70,59 @@ fn a_recorded_lockstep_run_replays_bit_identically() {
 }
 
 #[test]
+fn a_recorder_attached_to_an_instance_without_its_scenario_makes_a_file_that_replays_on_its_own() {
+    // `armctl record` started by hand before a run, told only the instance: it takes the
+    // scenario from the registry entry the run's controller writes, so the file replays alone.
+    let tag = "replay-attached";
+    let (inst, rt, dir) = (instance(tag), out_dir(&format!("{tag}-rt")), out_dir(tag));
+    let mcap = dir.join("attached.mcap");
+    let rec = Command::new(ARMCTL)
+        .args(["record", "--instance", &inst, "--out", mcap.to_str().unwrap()])
+        .env("ARMCTL_RUNTIME_DIR", &rt)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The recorder creates its file once it has subscribed.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while !mcap.exists() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the recorder made no file in 30 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let run = Command::new(ARMCTL)
+        .args([
+            "run",
+            scenario("lewis_slotine_li.toml").to_str().unwrap(),
+            "--instance",
+            &inst,
+        ])
+        .args(["--lockstep", "--duration", "1", "--no-monitor", "--out"])
+        .arg(dir.join("run"))
+        .env("ARMCTL_RUNTIME_DIR", &rt)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", text(&run));
+    // It ends by itself once the controller reported FINISHED.
+    let r = rec.wait_with_output().unwrap();
+    assert!(r.status.success(), "{}", text(&r));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("lost 0 "), "{}", text(&r));
+    let file = recording::read(&mcap).unwrap();
+    assert!(file.complete);
+    assert!(
+        file.meta("scenario", "text")
+            .is_some_and(|t| t == std::fs::read_to_string(scenario("lewis_slotine_li.toml")).unwrap()),
+        "the scenario's text is not in the file"
+    );
+    let (o, v, _) = replay(tag, &mcap, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(v["verdict"], "identical", "{v:#}");
+    assert_eq!(v["compared"], 1001);
+}
+
+#[test]
 fn a_changed_gain_shows_as_a_per_joint_difference_with_its_place() {
     let (_, mcap) = recorded_run("replay-kd");
     let (o, v, _) = replay("replay-kd", &mcap, &["--law-override", "kd=25.0"]);
