@@ -481,12 +481,23 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     // what live processes outside this run hold (a recorder or `armctl top` someone attached):
     // they get a moment to leave (a recorder ends 200 ms after the controller's FINISHED), and
     // if they stay they are named, not counted as a leak.
-    let mut left = transport::ipc::leftovers(&instance);
+    // (The last process to leave removes the services after its node: an outsider caught
+    // leaving shows as services without nodes for a moment.)
     let deadline = Instant::now() + OUTSIDERS_GRACE;
-    while matches!(&left, Ok(l) if !l.is_clean() && live_outsiders(l)) && Instant::now() < deadline {
+    let mut outsiders = false;
+    let left = loop {
+        let left = transport::ipc::leftovers(&instance);
+        match &left {
+            Ok(l) if !l.is_clean() && Instant::now() < deadline => {
+                outsiders |= live_outsiders(l);
+                if !outsiders {
+                    break left;
+                }
+            }
+            _ => break left,
+        }
         std::thread::sleep(Duration::from_millis(50));
-        left = transport::ipc::leftovers(&instance);
-    }
+    };
     match left {
         Ok(l) if l.is_clean() => println!("shared memory: clean (no service or node of instance {instance} left)"),
         Ok(l) if live_outsiders(&l) && l.nodes.iter().all(|n| n.ends_with("(alive)")) => println!(
@@ -608,16 +619,19 @@ fn recorder_line(r: &Proc, file: &std::path::Path, end: &std::path::Path) -> Res
     }
     let text =
         std::fs::read_to_string(end).map_err(|e| format!("recorder left no end report {}: {e}", end.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", end.display()))?;
-    let lost = v["lost_total"].as_u64().unwrap_or(u64::MAX);
+    let v: crate::record::EndReport = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", end.display()))?;
+    let lost = v.lost_total;
     let line = format!(
         "recording: {} ({} messages, lost {lost})",
         file.display(),
-        v["received_total"].as_u64().unwrap_or(0)
+        v.received_total
     );
     let _ = std::fs::remove_file(end);
     if lost > 0 {
-        eprintln!("armctl: the recorder lost {lost} messages: {}", v["counts"]);
+        eprintln!(
+            "armctl: the recorder lost {lost} messages: in transport {:?}, in its queue {:?}",
+            v.counts.lost_in_transport, v.counts.lost_in_queue
+        );
     }
     Ok(line)
 }

@@ -80,12 +80,13 @@ fn inputs(paths: &[PathBuf]) -> Result<Vec<Input>, String> {
 /// A run directory's scenario name (its summary's), else the directory's name.
 fn run_dir_name(dir: &Path) -> Result<String, String> {
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(v["scenario"].as_str().map(String::from).unwrap_or_else(|| {
-        dir.file_name()
-            .map_or("run".into(), |n| n.to_string_lossy().into_owned())
-    }))
+    let s = records::RunSummary::read(&path).map_err(|e| format!("{e:#}"))?;
+    Ok(match s.scenario().as_str() {
+        "" => dir
+            .file_name()
+            .map_or("run".into(), |n| n.to_string_lossy().into_owned()),
+        name => name.to_string(),
+    })
 }
 
 /// A recording's name in the report: its file stem (`run.mcap`: the directory it lies in).
@@ -274,11 +275,6 @@ fn spawn(exe: &Path, r: &Run, k: usize, duration: Option<f64>) -> Result<std::pr
 
 /// The scenario a run directory's summary.json names, if that file still loads.
 fn run_dir_scenario(dir: &std::path::Path) -> Option<scenario::Scenario> {
-    #[derive(serde::Deserialize)]
-    struct Named {
-        scenario_file: String,
-    }
-    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    let n: Named = serde_json::from_str(&text).ok()?;
-    scenario::load(std::path::Path::new(&n.scenario_file)).ok()
+    let s = records::RunSummary::read(&dir.join("summary.json")).ok()?;
+    scenario::load(std::path::Path::new(s.scenario_file())).ok()
 }

@@ -13,6 +13,8 @@ mod drain;
 mod meta;
 mod sink;
 
+pub use sink::EndReport;
+
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -32,13 +32,31 @@ pub struct Sink {
 }
 
 /// The counts at one time, by service name: the `/recorder` messages and `recorder_end`.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, serde::Deserialize)]
 pub struct Counts {
     pub received: BTreeMap<String, u64>,
     pub lost_in_transport: BTreeMap<String, u64>,
     pub lost_in_queue: BTreeMap<String, u64>,
     pub queue_high_water: u64,
     pub buffer_size: BTreeMap<String, u64>,
+}
+
+/// First and last `seq` received on one service (none: nothing received).
+#[derive(Debug, Serialize, serde::Deserialize)]
+pub struct SeqSpan {
+    pub first: Option<u64>,
+    pub last: Option<u64>,
+}
+
+/// What the recorder reports at its end: the `recorder_end` metadata's `json` entry, and the
+/// file `armctl run` reads for its summary line.
+#[derive(Debug, Serialize, serde::Deserialize)]
+pub struct EndReport {
+    pub counts: Counts,
+    pub seq: BTreeMap<String, SeqSpan>,
+    pub ended_by: String,
+    pub received_total: u64,
+    pub lost_total: u64,
 }
 
 impl Counts {
@@ -157,24 +175,27 @@ impl Sink {
             let some = |v: u64| (v != u64::MAX).then_some(v);
             seqs.insert(
                 service.to_string(),
-                serde_json::json!({"first": some(first), "last": some(last)}),
+                SeqSpan {
+                    first: some(first),
+                    last: some(last),
+                },
             );
         }
-        let json_end = serde_json::json!({
-            "counts": end,
-            "seq": seqs,
-            "ended_by": c.ended_by.get().copied().unwrap_or("unknown"),
-            "received_total": end.received_total(),
-            "lost_total": end.lost_total(),
-        });
-        entries.insert("json".to_string(), json_end.to_string());
-        entries.insert("lost_total".to_string(), end.lost_total().to_string());
-        entries.insert("received_total".to_string(), end.received_total().to_string());
+        let json_end = EndReport {
+            received_total: end.received_total(),
+            lost_total: end.lost_total(),
+            counts: end,
+            seq: seqs,
+            ended_by: c.ended_by.get().copied().unwrap_or("unknown").to_string(),
+        };
+        entries.insert("json".to_string(), serde_json::to_string(&json_end)?);
+        entries.insert("lost_total".to_string(), json_end.lost_total.to_string());
+        entries.insert("received_total".to_string(), json_end.received_total.to_string());
         self.writer.metadata("recorder_end", entries)?;
         self.writer.finish()?;
         if let Some(p) = &self.end_report {
             std::fs::write(p, serde_json::to_string_pretty(&json_end)? + "\n")?;
         }
-        Ok(end)
+        Ok(json_end.counts)
     }
 }
