@@ -302,3 +302,72 @@ fn the_file_opens_with_the_mcap_crate_and_python_and_every_json_message_fits_its
     assert_eq!(v["validated"].as_u64(), Some(json_total));
     assert!(json_total > 2000, "only {json_total} JSON messages");
 }
+
+#[test]
+fn a_recorder_killed_mid_run_leaves_a_file_of_whole_messages_up_to_its_last_chunk() {
+    // docs/RECORDING.md: a kill -9 of the recorder loses at most its last 250 ms chunk plus
+    // what was still queued; the file has no footer, and reads back up to its last whole chunk.
+    let tag = "rec-killed";
+    let (inst, rt, out) = (instance(tag), runtime_dir(tag), out_dir(tag));
+    let file = out.join("killed.mcap");
+    let mut rec = Command::new(ARMCTL)
+        .args(["record", "--instance", &inst, "--out", file.to_str().unwrap()])
+        .env("ARMCTL_RUNTIME_DIR", &rt)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    assert!(wait_until(within(30.0), || file.exists()), "the recorder made no file");
+    let run = Command::new(ARMCTL)
+        .args([
+            "run",
+            scenario("lewis_slotine_li.toml").to_str().unwrap(),
+            "--instance",
+            &inst,
+        ])
+        .args([
+            "--out",
+            out.join("run").to_str().unwrap(),
+            "--no-monitor",
+            "--duration",
+            "3",
+        ])
+        .env("ARMCTL_RUNTIME_DIR", &rt)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(
+        wait_until(within(30.0), || complete_lines(&out.join("run/trace.csv")) > 1500),
+        "the run did not get going"
+    );
+    rec.kill().unwrap();
+    let killed_at = transport::clock::now_ns();
+    rec.wait().unwrap();
+    // The run goes on without its recorder (its dead node is the outsider's leftover).
+    let o = run.wait_with_output().unwrap();
+    let r = recording::read(&file).unwrap_or_else(|e| panic!("{e:#}\n{}", text(&o)));
+    assert!(!r.complete, "a killed recorder cannot have written the footer");
+    let states: Vec<u64> = r.of(msgs::names::JOINT_STATE).filter_map(|m| m.wire.seq()).collect();
+    assert!(states.len() > 1000, "only {} states kept", states.len());
+    assert_eq!(
+        states,
+        (0..states.len() as u64).collect::<Vec<_>>(),
+        "the states kept have a gap"
+    );
+    // What the kill cost: the time between the last message kept and the kill.
+    let last = r.messages.iter().map(|m| m.log_time_ns).max().unwrap();
+    let lost_s = killed_at.saturating_sub(last) as f64 * 1e-9;
+    println!(
+        "recorder killed: {} messages kept, the last {lost_s:.3} s before the kill lost",
+        r.messages.len()
+    );
+    assert!(
+        lost_s < 2.0,
+        "{lost_s:.3} s lost to the kill (bound: one 250 ms chunk and the queue)"
+    );
+    // Clean up the dead recorder's node for the next test on this machine.
+    transport::ipc::Endpoint::new(&inst, "cleanup")
+        .unwrap()
+        .cleanup_dead_nodes();
+}
