@@ -10,7 +10,6 @@ mod common;
 use common::*;
 use serde_json::Value;
 use std::fs::File;
-use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -33,62 +32,13 @@ fn run(cmd: &mut Command) -> Output {
     cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"))
 }
 
-/// The venv's python, with iceoryx2 from requirements.txt. Created once; tests racing here
-/// serialise on a lock file, and a half-made venv (no `.ready` marker) is made again.
+/// The venv's python, with iceoryx2 from the bridge's requirements.txt.
 fn venv_python() -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python-bridge-venv");
-    let reqs_path = repo().join("bridges/python/requirements.txt");
-    let reqs = std::fs::read_to_string(&reqs_path).expect("bridges/python/requirements.txt");
-    let python = dir.join("bin/python");
-    let marker = dir.join(".ready");
-
-    std::fs::create_dir_all(dir.parent().unwrap()).unwrap();
-    let lock = File::create(dir.with_extension("lock")).expect("venv lock file");
-    // SAFETY: flock on a descriptor we own; released when `lock` is dropped.
-    assert_eq!(
-        unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) },
-        0,
-        "flock venv lock"
-    );
-    if std::fs::read_to_string(&marker).is_ok_and(|m| m == reqs) && python.exists() {
-        return python;
-    }
-    let _ = std::fs::remove_dir_all(&dir);
-    let o = run(Command::new("python3").args(["-m", "venv"]).arg(&dir));
-    assert!(
-        o.status.success(),
-        "cannot create the Python venv for the bridge with `python3 -m venv {}` (is python3-venv installed?)\n{}",
-        dir.display(),
-        text(&o)
-    );
-    let o = run(Command::new(&python)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--disable-pip-version-check",
-            "--no-input",
-            "--timeout",
-            "60",
-            "-r",
-        ])
-        .arg(&reqs_path));
-    assert!(
-        o.status.success(),
-        "cannot install the bridge's requirements ({}) into {}: `pip install -r` failed. The test needs PyPI \
-         (network) or a pip index/cache that has iceoryx2==0.10.0 for this Python; it does not skip.\n{}",
-        reqs_path.display(),
-        dir.display(),
-        text(&o)
-    );
-    let o = run(Command::new(&python).args(["-c", "import iceoryx2"]));
-    assert!(
-        o.status.success(),
-        "iceoryx2 installed but does not import\n{}",
-        text(&o)
-    );
-    std::fs::write(&marker, &reqs).unwrap();
-    python
+    python_venv(
+        "python-bridge-venv",
+        "bridges/python/requirements.txt",
+        "import iceoryx2",
+    )
 }
 
 /// A child process killed (and reaped) if the test panics before waiting for it.

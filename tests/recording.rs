@@ -204,49 +204,11 @@ fn a_recording_survives_a_plant_killed_mid_run_with_every_state_up_to_the_kill()
 /// once; tests racing here take turns on a lock file. Like the Python bridge's tests, this needs
 /// PyPI (or a pip cache) and does not skip.
 fn venv_python() -> PathBuf {
-    use std::os::fd::AsRawFd;
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("recording-venv");
-    let reqs_path = repo.join("tests/recording/requirements.txt");
-    let reqs = std::fs::read_to_string(&reqs_path).unwrap();
-    let (python, marker) = (dir.join("bin/python"), dir.join(".ready"));
-    std::fs::create_dir_all(dir.parent().unwrap()).unwrap();
-    let lock = std::fs::File::create(dir.with_extension("lock")).unwrap();
-    // SAFETY: flock on a descriptor we own; released when `lock` is dropped.
-    assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
-    if std::fs::read_to_string(&marker).is_ok_and(|m| m == reqs) && python.exists() {
-        return python;
-    }
-    let _ = std::fs::remove_dir_all(&dir);
-    let o = Command::new("python3").args(["-m", "venv"]).arg(&dir).output().unwrap();
-    assert!(
-        o.status.success(),
-        "python3 -m venv {} failed\n{}",
-        dir.display(),
-        text(&o)
-    );
-    let o = Command::new(&python)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--disable-pip-version-check",
-            "--no-input",
-            "--timeout",
-            "60",
-            "-r",
-        ])
-        .arg(&reqs_path)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "cannot install {} (needs PyPI or a pip cache; the test does not skip)\n{}",
-        reqs_path.display(),
-        text(&o)
-    );
-    std::fs::write(&marker, &reqs).unwrap();
-    python
+    python_venv(
+        "recording-venv",
+        "tests/recording/requirements.txt",
+        "import mcap, jsonschema",
+    )
 }
 
 #[test]

@@ -10,12 +10,6 @@ use std::collections::BTreeMap;
 use std::process::{Command, Stdio};
 
 /// Every test of this binary uses the same private registry directory.
-fn private_runtime_dir() {
-    let d = std::env::temp_dir().join(format!("armctl-top-tests-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    std::env::set_var("ARMCTL_RUNTIME_DIR", &d);
-}
-
 /// The frames of a headless run's stdout.
 fn frames(stdout: &str) -> Vec<&str> {
     stdout.split("--- frame ").skip(1).collect()

@@ -17,9 +17,28 @@ pub const PLANT: &str = env!("CARGO_BIN_EXE_plant-sim-node");
 pub const MONITOR: &str = env!("CARGO_BIN_EXE_monitor");
 pub const SKELETON: &str = env!("CARGO_BIN_EXE_bridge-skeleton");
 
-/// A unique instance name per test and process, so parallel tests never see each other.
+/// A unique instance name per test and process, so parallel tests never see each other. The
+/// first call also gives this test process (and every process it starts) a registry directory of
+/// its own: controllers the tests kill leave their instance descriptions there, not in the
+/// developer's runtime directory (`transport::registry`).
 pub fn instance(tag: &str) -> String {
+    private_runtime_dir();
     format!("test-{tag}-{}", std::process::id())
+}
+
+/// `ARMCTL_RUNTIME_DIR` = `<target tmp>/runtime-<pid>`, once per test process, unless the
+/// environment sets one already.
+pub fn private_runtime_dir() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        if std::env::var_os("ARMCTL_RUNTIME_DIR").is_none() {
+            let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("runtime-{}", std::process::id()));
+            std::fs::create_dir_all(&d).unwrap();
+            // Before any of this process's children read it; std serialises its own
+            // environment access, and a test process reads no registry through libc.
+            std::env::set_var("ARMCTL_RUNTIME_DIR", &d);
+        }
+    });
 }
 
 pub fn scenario(name: &str) -> PathBuf {
@@ -284,4 +303,53 @@ pub fn estimates_moved(trace: &Path) -> bool {
         trace.display()
     );
     rows.iter().any(|r| r.theta != rows[0].theta)
+}
+
+/// A Python venv under the test tmp dir named `name`, with the packages of `requirements`
+/// (relative to the repository) installed, and `check` (Python code) run once to prove they
+/// import. Made once; tests racing here serialise on a lock file, and a half-made venv (no
+/// `.ready` marker holding the requirements' text) is made again. Needs PyPI or a pip cache;
+/// it does not skip.
+pub fn python_venv(name: &str, requirements: &str, check: &str) -> PathBuf {
+    use std::os::fd::AsRawFd;
+    let run = |cmd: &mut Command| cmd.output().unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let reqs_path = Path::new(env!("CARGO_MANIFEST_DIR")).join(requirements);
+    let reqs = std::fs::read_to_string(&reqs_path).unwrap_or_else(|e| panic!("{}: {e}", reqs_path.display()));
+    let (python, marker) = (dir.join("bin/python"), dir.join(".ready"));
+    std::fs::create_dir_all(dir.parent().unwrap()).unwrap();
+    let lock = std::fs::File::create(dir.with_extension("lock")).expect("venv lock file");
+    // SAFETY: flock on a descriptor we own; released when `lock` is dropped.
+    assert_eq!(
+        unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) },
+        0,
+        "flock venv lock"
+    );
+    if std::fs::read_to_string(&marker).is_ok_and(|m| m == reqs) && python.exists() {
+        return python;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = run(Command::new("python3").args(["-m", "venv"]).arg(&dir));
+    assert!(
+        o.status.success(),
+        "cannot create a Python venv with `python3 -m venv {}` (is python3-venv installed?)\n{}",
+        dir.display(),
+        text(&o)
+    );
+    let o = run(Command::new(&python)
+        .args(["-m", "pip", "install", "--disable-pip-version-check", "--no-input"])
+        .args(["--timeout", "60", "-r"])
+        .arg(&reqs_path));
+    assert!(
+        o.status.success(),
+        "cannot install {} into {}: `pip install -r` failed. The test needs PyPI (network) or a pip \
+         index/cache with these packages for this Python; it does not skip.\n{}",
+        reqs_path.display(),
+        dir.display(),
+        text(&o)
+    );
+    let o = run(Command::new(&python).args(["-c", check]));
+    assert!(o.status.success(), "installed, but `{check}` fails\n{}", text(&o));
+    std::fs::write(&marker, &reqs).unwrap();
+    python
 }
