@@ -26,7 +26,7 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
             "--instance",
             &inst,
             "--duration",
-            "6",
+            "120",
             "--out",
             out.to_str().unwrap(),
         ])
@@ -66,8 +66,23 @@ fn controller_goes_safe_when_the_plant_dies_and_resumes_when_it_restarts() {
         flags.len() >= 10
     }));
     assert!(flags.iter().all(|f| f & want == want), "status flags {flags:?}");
-    drop((status, probe));
+    // A restarted plant: the controller resumes on its good states. The run is long and
+    // stopped by SIGTERM once resumed, so a slow restart on a loaded machine cannot end it first.
+    let t_restart = now_ns();
     let mut plant2 = spawn(PLANT, &["--config", cfg, "--instance", &inst]);
+    let mut resumed = false;
+    assert!(
+        wait_until(within(60.0), || {
+            status
+                .drain(|st| resumed |= st.stamp_ns > t_restart && st.flags & status_flags::SAFE_STATE == 0)
+                .unwrap();
+            resumed
+        }),
+        "the controller did not resume after the plant restarted"
+    );
+    drop((status, probe));
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(ctl.id() as libc::pid_t, libc::SIGTERM) };
     let o = ctl.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     term(&mut plant2);

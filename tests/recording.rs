@@ -144,7 +144,7 @@ fn a_recording_survives_a_plant_killed_mid_run_with_every_state_up_to_the_kill()
             "--record",
             "--no-monitor",
             "--duration",
-            "4",
+            "8",
         ])
         .env("ARMCTL_RUNTIME_DIR", runtime_dir(tag))
         .stdout(std::process::Stdio::piped())
