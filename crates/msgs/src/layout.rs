@@ -4,7 +4,6 @@
 
 use crate::*;
 use core::mem::{align_of, offset_of, size_of};
-use iceoryx2::prelude::ZeroCopySend;
 
 /// One field: its name (as in Rust, C and Python), byte offset, size and element type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,8 +39,8 @@ macro_rules! layout {
     ($t:ident { $($f:ident : $elem:literal $(* $len:expr)?),* $(,)? }) => {
         TypeLayout {
             name: stringify!($t),
-            // SAFETY: `type_name` only returns the string given in `#[type_name(...)]`.
-            type_name: unsafe { <$t as ZeroCopySend>::type_name() },
+            // The name `#[type_name(...)]` gives iceoryx2 (checked against it in the tests).
+            type_name: concat!("armctl::", stringify!($t)),
             size: size_of::<$t>(),
             align: align_of::<$t>(),
             fields: vec![$(Field {
@@ -198,6 +197,30 @@ mod tests {
             assert_eq!(t.align, 8, "{}", t.name);
             assert_eq!(t.type_name, format!("armctl::{}", t.name));
         }
+    }
+
+    /// The names in the table are the ones iceoryx2 announces for the types.
+    #[cfg(feature = "ipc")]
+    #[test]
+    fn type_names_are_the_ones_iceoryx2_announces() {
+        use iceoryx2::prelude::ZeroCopySend;
+        macro_rules! check {
+            ($($t:ident),*) => {$(
+                let t = all().into_iter().find(|t| t.name == stringify!($t)).unwrap();
+                // SAFETY: `type_name` only returns the string given in `#[type_name(...)]`.
+                assert_eq!(t.type_name, unsafe { <$t as ZeroCopySend>::type_name() });
+            )*};
+        }
+        check!(
+            JointState,
+            TorqueCommand,
+            ControllerStatus,
+            LatencySummary,
+            LoopTiming,
+            PlantInfo,
+            PlantTiming,
+            ControllerEvent
+        );
     }
 
     /// FNV-1a over every type's name, size and alignment and every field's name, offset, size

@@ -14,6 +14,7 @@
 //!   and the C and Python bindings only summarise it.
 //! - Any change of a type's layout or meaning bumps [`WIRE_VERSION`].
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of this contract; bumped on any layout or semantic change (docs/WIRE.md, Versioning).
@@ -95,9 +96,9 @@ pub mod status_flags {
 }
 
 /// Measured joint state, published by the plant (simulator or hardware bridge).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::JointState"))]
 #[repr(C)]
-#[type_name("armctl::JointState")]
 pub struct JointState {
     pub seq: u64,
     /// When q and q' were sampled (see the crate docs for the clock).
@@ -114,9 +115,9 @@ pub struct JointState {
 }
 
 /// Joint torque command, published by the controller in answer to one `JointState`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::TorqueCommand"))]
 #[repr(C)]
-#[type_name("armctl::TorqueCommand")]
 pub struct TorqueCommand {
     pub seq: u64,
     /// When the command was computed (same clock as `JointState::stamp_ns`).
@@ -133,9 +134,9 @@ pub struct TorqueCommand {
 }
 
 /// Controller state at a lower rate: estimates and errors, for monitors and recorders.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::ControllerStatus"))]
 #[repr(C)]
-#[type_name("armctl::ControllerStatus")]
 pub struct ControllerStatus {
     pub seq: u64,
     pub stamp_ns: u64,
@@ -162,9 +163,9 @@ pub struct ControllerStatus {
 }
 
 /// Distribution of one per-tick quantity since the start of the run, in nanoseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::LatencySummary"))]
 #[repr(C)]
-#[type_name("armctl::LatencySummary")]
 pub struct LatencySummary {
     pub count: u64,
     pub p50_ns: u64,
@@ -177,9 +178,9 @@ pub struct LatencySummary {
 }
 
 /// Loop timing of the controller since the start of the run.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::LoopTiming"))]
 #[repr(C)]
-#[type_name("armctl::LoopTiming")]
 pub struct LoopTiming {
     pub seq: u64,
     pub stamp_ns: u64,
@@ -208,9 +209,9 @@ pub struct LoopTiming {
 /// at least every [`ANNOUNCE_MAX_INTERVAL_NS`] and with every lockstep retransmit, so a controller
 /// that starts later can check it is talking to the arm its scenario describes (the handshake),
 /// and knows the plant's limits.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::PlantInfo"))]
 #[repr(C)]
-#[type_name("armctl::PlantInfo")]
 pub struct PlantInfo {
     pub wire_version: u32,
     pub dof: u32,
@@ -413,9 +414,9 @@ pub fn name32(s: &str) -> [u8; 32] {
 }
 
 /// The plant's (or bridge's) view of the loop, published at a low rate.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::PlantTiming"))]
 #[repr(C)]
-#[type_name("armctl::PlantTiming")]
 pub struct PlantTiming {
     pub seq: u64,
     pub stamp_ns: u64,
@@ -484,9 +485,9 @@ pub mod event_kind {
 /// in the queue (same `kind` and `code`, e.g. a state rejected every tick) is not queued but
 /// counted in `dropped`, like an event that found the queue full; safe and resumed are never
 /// collapsed.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::ControllerEvent"))]
 #[repr(C)]
-#[type_name("armctl::ControllerEvent")]
 pub struct ControllerEvent {
     /// Counts events published, from 0 (a gap: a sample lost on the way).
     pub seq: u64,

@@ -13,10 +13,12 @@
 
 pub mod json;
 pub mod reader;
+pub mod source;
 pub mod wire;
 pub mod writer;
 
 pub use reader::{read, Recording};
+pub use source::{Interest, Presence, Source, Upstream};
 pub use wire::{Msg, Wire};
 pub use writer::Writer;
 

@@ -9,7 +9,9 @@
 //!   the trace of a controller that died), and what they hold; [`RunSummary`] is either.
 //! - [`RunDir`]: a run directory, read through these types.
 
+mod control;
 pub mod csv;
+mod instance;
 mod json;
 mod rows;
 mod rt;
@@ -17,7 +19,9 @@ mod run_dir;
 mod safety;
 mod summary;
 
+pub use control::{ControlCommand, ControlOutcome, Origin};
 pub use csv::{Layout, Row};
+pub use instance::InstanceInfo;
 pub use rows::{trace_flags, TimingRow, TraceRow};
 pub use rt::{RtReport, StallReport};
 pub use run_dir::{read_json, RunDir, RunSummary};

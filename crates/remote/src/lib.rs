@@ -1,0 +1,15 @@
+//! The zenoh side of `armctl gateway` and of the remote tools (docs/ZENOH.md).
+//!
+//! - [`keys`]: the key expressions, `armctl/<host>/<instance>/...`.
+//! - [`codec`]: the two payload encodings (the wire bytes; JSON for dashboards) and the
+//!   attachment that carries the wire version and the gateway's counters.
+//! - [`session`]: opening a zenoh session from the command line's `--zenoh` options.
+//!
+//! No iceoryx2 here: a remote host links this crate, `msgs` (without its `ipc` feature) and
+//! `recording`, never the shared-memory transport.
+
+pub mod codec;
+pub mod keys;
+pub mod session;
+
+pub use session::ZenohArgs;
