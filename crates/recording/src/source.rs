@@ -77,6 +77,12 @@ pub trait Source: Send {
     fn presence(&mut self, role: &str) -> Presence;
     /// The instance's registry entry (names, scenario, law) when its controller published one.
     fn info(&mut self) -> Option<InstanceInfo>;
+    /// The text of the instance's scenario file (for a recording's metadata): locally the file
+    /// the registry entry names; remotely what the gateway read on its host.
+    fn scenario_text(&mut self) -> Option<String> {
+        let f = self.info()?.scenario_file;
+        std::fs::read_to_string(f).ok()
+    }
     /// Losses and decimation upstream of this source, counted since it was made.
     fn upstream(&self) -> Upstream {
         Upstream::default()

@@ -22,12 +22,16 @@ pub struct ZenohArgs {
     /// zenoh configuration file (JSON5): mode, TLS, access control, scouting.
     #[arg(long = "zenoh-config", value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// The host whose instance is meant, when more than one host has an instance of that name
+    /// (a key chunk: `armctl/<host>/<instance>`).
+    #[arg(long = "zenoh-host", value_name = "HOST")]
+    pub host: Option<String>,
 }
 
 impl ZenohArgs {
     /// Whether any zenoh option was given (a tool then uses zenoh instead of shared memory).
     pub fn given(&self) -> bool {
-        !self.connect.is_empty() || !self.listen.is_empty() || self.config.is_some()
+        !self.connect.is_empty() || !self.listen.is_empty() || self.config.is_some() || self.host.is_some()
     }
 
     /// The zenoh configuration these options describe.
