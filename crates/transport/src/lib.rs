@@ -9,5 +9,6 @@ pub mod logging;
 pub mod process;
 pub mod registry;
 pub mod rt;
+pub mod source;
 pub mod stall;
 pub mod wire;
