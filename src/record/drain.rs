@@ -1,31 +1,35 @@
-//! The drain: copy every sample out of iceoryx2 into the queue, and count what is lost.
+//! The drain: copy every message the source hands over into the queue, and count what is lost.
 
-use msgs::{names, ControllerEvent, ControllerStatus, JointState, LoopTiming, PlantInfo, PlantTiming, TorqueCommand};
-use recording::wire::SERVICES;
-use recording::{Msg, Wire};
+use recording::source::N;
+use recording::{Msg, Source, Wire};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::OnceLock;
 use std::time::Duration;
-use transport::ipc::{DeepSub, Endpoint};
 
-const N: usize = SERVICES.len();
-/// Poll period when every queue was empty. The buffers hold seconds of a 1 kHz run (and about
-/// 100 ms of lockstep), so 5 ms loses nothing, and waking 200 times a second instead of 1000
-/// competes less with the control loop for a core.
+/// Poll period when the source had nothing. The local buffers hold seconds of a 1 kHz run (and
+/// about 100 ms of lockstep), so 5 ms loses nothing, and waking 200 times a second instead of
+/// 1000 competes less with the control loop for a core.
 const POLL: Duration = Duration::from_millis(5);
 /// After the controller reported FINISHED: how long to keep draining for the plant's last
 /// messages (its final timing, a lockstep END_OF_RUN state).
 const AFTER_FINISHED_NS: u64 = 200_000_000;
+/// A source that broke is attached again at most this often.
+const REATTACH_EVERY_NS: u64 = 250_000_000;
 
-/// Counts per service (index into [`SERVICES`]), shared with the writer.
+/// Counts per service (index into [`recording::wire::SERVICES`]), shared with the writer.
 #[derive(Default)]
 pub struct Counters {
     pub received: [AtomicU64; N],
-    /// Samples missing between two received ones (`seq` gaps): the iceoryx2 buffer overflowed.
+    /// Messages missing between two received ones (`seq` gaps) that the source does not account
+    /// for: locally the iceoryx2 buffer overflowed; remotely lost on the link.
     pub lost_in_transport: [AtomicU64; N],
-    /// Samples the full queue refused.
+    /// Messages the full queue refused.
     pub lost_in_queue: [AtomicU64; N],
+    /// Dropped upstream of the source, as it reports them (a gateway's full queue).
+    pub lost_upstream: [AtomicU64; N],
+    /// Left out on purpose upstream (a gateway's `--state-rate`): gaps that are not losses.
+    pub decimated: [AtomicU64; N],
     /// First and last `seq` received (u64::MAX: none yet).
     pub first_seq: [AtomicU64; N],
     pub last_seq: [AtomicU64; N],
@@ -35,78 +39,39 @@ pub struct Counters {
     pub ended_by: OnceLock<&'static str>,
 }
 
-/// One deep subscriber per service, in [`SERVICES`] order.
-pub struct Subs {
-    js: DeepSub<JointState>,
-    tc: DeepSub<TorqueCommand>,
-    cs: DeepSub<ControllerStatus>,
-    lt: DeepSub<LoopTiming>,
-    pt: DeepSub<PlantTiming>,
-    pi: DeepSub<PlantInfo>,
-    ev: DeepSub<ControllerEvent>,
-    /// Queue depth per service (the service's own limit when smaller than ours).
-    pub buffers: [usize; N],
-}
-
-impl Subs {
-    pub fn new(ep: &Endpoint) -> anyhow::Result<Self> {
-        let s = Self {
-            js: ep.deep_subscriber(names::JOINT_STATE)?,
-            tc: ep.deep_subscriber(names::TORQUE_COMMAND)?,
-            cs: ep.deep_subscriber(names::CONTROLLER_STATUS)?,
-            lt: ep.deep_subscriber(names::LOOP_TIMING)?,
-            pt: ep.deep_subscriber(names::PLANT_TIMING)?,
-            pi: ep.deep_subscriber(names::PLANT_INFO)?,
-            ev: ep.deep_subscriber(names::EVENTS)?,
-            buffers: [0; N],
-        };
-        let buffers = [
-            s.js.buffer_size(),
-            s.tc.buffer_size(),
-            s.cs.buffer_size(),
-            s.lt.buffer_size(),
-            s.pt.buffer_size(),
-            s.pi.buffer_size(),
-            s.ev.buffer_size(),
-        ];
-        Ok(Self { buffers, ..s })
-    }
-}
-
 struct Drain<'a> {
     tx: &'a SyncSender<Msg>,
     c: &'a Counters,
     last: [Option<u64>; N],
+    /// Every `seq` gap, whatever its cause.
+    gaps: [u64; N],
     pushed: u64,
     finished_at: Option<u64>,
 }
 
 impl Drain<'_> {
-    fn take(&mut self, now: u64, wire: Wire) {
-        let k = wire.service_index();
+    fn take(&mut self, m: Msg) {
+        let k = m.wire.service_index();
         self.c.received[k].fetch_add(1, Ordering::Relaxed);
         // PlantTiming's seq is the answered state's in lockstep (0, 20, 40, ...): no counter.
-        let counted = !matches!(wire, Wire::PlantTiming(_));
-        if let Some(seq) = wire.seq().filter(|_| counted) {
+        let counted = !matches!(m.wire, Wire::PlantTiming(_));
+        if let Some(seq) = m.wire.seq().filter(|_| counted) {
             match self.last[k] {
-                // A gap: samples the subscriber's buffer dropped (publishers number +1 per
-                // message). The same seq again is a lockstep retransmit; a smaller one a
-                // restarted publisher (numbering begins again).
-                Some(prev) if seq > prev + 1 => {
-                    self.c.lost_in_transport[k].fetch_add(seq - prev - 1, Ordering::Relaxed);
-                }
+                // A gap: publishers number +1 per message. The same seq again is a lockstep
+                // retransmit; a smaller one a restarted publisher (numbering begins again).
+                Some(prev) if seq > prev + 1 => self.gaps[k] += seq - prev - 1,
                 None => self.c.first_seq[k].store(seq, Ordering::Relaxed),
                 _ => {}
             }
             self.last[k] = Some(seq);
             self.c.last_seq[k].store(seq, Ordering::Relaxed);
         }
-        if let Wire::ControllerStatus(s) = &wire {
+        if let Wire::ControllerStatus(s) = &m.wire {
             if s.flags & msgs::status_flags::FINISHED != 0 && self.finished_at.is_none() {
-                self.finished_at = Some(now);
+                self.finished_at = Some(m.log_time_ns);
             }
         }
-        match self.tx.try_send(Msg { log_time_ns: now, wire }) {
+        match self.tx.try_send(m) {
             Ok(()) => {
                 self.pushed += 1;
                 let depth = self.pushed.saturating_sub(self.c.written.load(Ordering::Relaxed));
@@ -118,37 +83,45 @@ impl Drain<'_> {
         }
     }
 
-    /// Everything queued on every service; returns how many samples.
-    fn round(&mut self, s: &Subs) -> usize {
-        let now = transport::clock::now_ns();
-        let max = |k: usize| s.buffers[k].max(1);
-        let mut n = 0;
-        // A receive error (a publisher that died mid-write) only means no sample this round.
-        n +=
-            s.js.drain(max(0), |m| self.take(now, Wire::JointState(*m)))
-                .unwrap_or(0);
-        n +=
-            s.tc.drain(max(1), |m| self.take(now, Wire::TorqueCommand(*m)))
-                .unwrap_or(0);
-        n +=
-            s.cs.drain(max(2), |m| self.take(now, Wire::ControllerStatus(*m)))
-                .unwrap_or(0);
-        n +=
-            s.lt.drain(max(3), |m| self.take(now, Wire::LoopTiming(*m)))
-                .unwrap_or(0);
-        n +=
-            s.pt.drain(max(4), |m| self.take(now, Wire::PlantTiming(*m)))
-                .unwrap_or(0);
-        n += s.pi.drain(max(5), |m| self.take(now, Wire::PlantInfo(*m))).unwrap_or(0);
-        n += s.ev.drain(max(6), |m| self.take(now, Wire::Event(*m))).unwrap_or(0);
-        n
+    /// Split the gaps: what the source dropped upstream or decimated on purpose is its own;
+    /// the rest was lost on the way to this process.
+    fn account(&mut self, src: &dyn Source) {
+        let up = src.upstream();
+        for k in 0..N {
+            let explained = up.dropped[k] + up.decimated[k];
+            self.c.lost_upstream[k].store(up.dropped[k], Ordering::Relaxed);
+            self.c.decimated[k].store(up.decimated[k], Ordering::Relaxed);
+            self.c.lost_in_transport[k].store(self.gaps[k].saturating_sub(explained), Ordering::Relaxed);
+        }
+    }
+
+    /// Everything the source has; the number of messages (0 after an error, which is logged
+    /// when it differs from the last one and detaches the source to attach it again).
+    fn round(&mut self, src: &mut dyn Source, broken: &mut Option<String>) -> usize {
+        match src.drain(&mut |m| self.take(m)) {
+            Ok(n) => {
+                if n > 0 {
+                    self.account(src);
+                }
+                n
+            }
+            Err(e) => {
+                let why = format!("{e:#}");
+                if broken.as_deref() != Some(why.as_str()) {
+                    tracing::warn!("{}: {why}; attaching again", src.describe());
+                    *broken = Some(why);
+                }
+                src.detach();
+                0
+            }
+        }
     }
 }
 
 /// Drain until a signal, `limit_ns` after the start, or [`AFTER_FINISHED_NS`] after the
-/// controller's FINISHED status; returns what ended it.
+/// controller's FINISHED status; returns what ended it. The source is attached.
 pub fn run(
-    s: &Subs,
+    src: &mut dyn Source,
     tx: &SyncSender<Msg>,
     c: &Counters,
     stop: &transport::process::StopFlag,
@@ -162,12 +135,15 @@ pub fn run(
         tx,
         c,
         last: [None; N],
+        gaps: [0; N],
         pushed: 0,
         finished_at: None,
     };
+    let mut broken = None;
+    let mut last_attach = 0;
     let t0 = transport::clock::now_ns();
     let ended_by = loop {
-        let got = d.round(s);
+        let got = d.round(src, &mut broken);
         let now = transport::clock::now_ns();
         if stop.is_set() {
             break "signal";
@@ -178,11 +154,130 @@ pub fn run(
         if d.finished_at.is_some_and(|f| now - f >= AFTER_FINISHED_NS) && got == 0 {
             break "controller finished";
         }
+        if !src.attached() && now - last_attach >= REATTACH_EVERY_NS {
+            last_attach = now;
+            match src.attach() {
+                Ok(()) => broken = None,
+                Err(e) => tracing::debug!("{}: cannot attach: {e:#}", src.describe()),
+            }
+        }
         if got == 0 {
             std::thread::sleep(POLL);
         }
     };
     // What arrived while deciding to stop.
-    while d.round(s) > 0 {}
+    while d.round(src, &mut broken) > 0 {}
+    d.account(src);
     ended_by
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msgs::{ControllerStatus, JointState};
+    use recording::{Presence, Upstream};
+
+    /// A gateway as the recorder sees it: JointState every other message (decimated), one
+    /// more left out of the numbering as dropped upstream, one lost on the link, then FINISHED.
+    struct Fake {
+        batches: Vec<Vec<Wire>>,
+        upstream: Upstream,
+        attached: bool,
+    }
+
+    impl Source for Fake {
+        fn attach(&mut self) -> anyhow::Result<()> {
+            self.attached = true;
+            Ok(())
+        }
+        fn detach(&mut self) {
+            self.attached = false;
+        }
+        fn attached(&self) -> bool {
+            self.attached
+        }
+        fn drain(&mut self, each: &mut dyn FnMut(Msg)) -> anyhow::Result<usize> {
+            let Some(batch) = (!self.batches.is_empty()).then(|| self.batches.remove(0)) else {
+                return Ok(0);
+            };
+            let n = batch.len();
+            for (i, wire) in batch.into_iter().enumerate() {
+                each(Msg {
+                    log_time_ns: transport::clock::now_ns() + i as u64,
+                    wire,
+                });
+            }
+            Ok(n)
+        }
+        fn presence(&mut self, _: &str) -> Presence {
+            Presence::Alive
+        }
+        fn info(&mut self) -> Option<records::InstanceInfo> {
+            None
+        }
+        fn upstream(&self) -> Upstream {
+            self.upstream
+        }
+        fn describe(&self) -> String {
+            "fake".into()
+        }
+    }
+
+    fn js(seq: u64) -> Wire {
+        Wire::JointState(JointState {
+            seq,
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn gaps_a_source_decimated_are_not_losses_and_its_drops_are_lost_upstream() {
+        // Sent upstream: 0..=20. Decimated: the odd ones (10). Dropped by the gateway: 8.
+        // Lost on the link: 14. Received: 0, 2, 4, 6, 10, 12, 16, 18, 20.
+        let received = [0, 2, 4, 6, 10, 12, 16, 18, 20];
+        let mut up = Upstream::default();
+        up.decimated[0] = 10;
+        up.dropped[0] = 1;
+        let finished = Wire::ControllerStatus(ControllerStatus {
+            flags: msgs::status_flags::FINISHED,
+            ..Default::default()
+        });
+        let mut src = Fake {
+            batches: vec![
+                received[..4].iter().map(|&s| js(s)).collect(),
+                received[4..].iter().map(|&s| js(s)).chain([finished]).collect(),
+            ],
+            upstream: up,
+            attached: true,
+        };
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
+        let c = Counters::default();
+        let ended = run(&mut src, &tx, &c, &transport::process::StopFlag::manual(), None);
+        assert_eq!(ended, "controller finished");
+        let get = |a: &[AtomicU64; N]| a[0].load(Ordering::Relaxed);
+        assert_eq!(get(&c.received), received.len() as u64);
+        assert_eq!(get(&c.decimated), 10);
+        assert_eq!(get(&c.lost_upstream), 1);
+        // 12 numbers missing in all: 10 decimated, 1 dropped upstream, 1 lost on the way here.
+        assert_eq!(get(&c.lost_in_transport), 1);
+        assert_eq!(get(&c.first_seq), 0);
+        assert_eq!(get(&c.last_seq), 20);
+        let queued: Vec<u64> = rx.try_iter().filter_map(|m| m.wire.seq()).collect();
+        assert_eq!(queued.len(), received.len() + 1);
+    }
+
+    #[test]
+    fn a_full_queue_counts_what_it_refused() {
+        let mut src = Fake {
+            batches: vec![(0..10).map(js).collect()],
+            upstream: Upstream::default(),
+            attached: true,
+        };
+        let (tx, _rx) = std::sync::mpsc::sync_channel(4);
+        let c = Counters::default();
+        let ended = run(&mut src, &tx, &c, &transport::process::StopFlag::manual(), Some(1));
+        assert_eq!(ended, "duration");
+        assert_eq!(c.lost_in_queue[0].load(Ordering::Relaxed), 6);
+        assert_eq!(c.lost_in_transport[0].load(Ordering::Relaxed), 0);
+    }
 }

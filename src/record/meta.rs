@@ -2,8 +2,9 @@
 
 use arm_core::model::ArmModel;
 use recording::json::Names;
+use recording::Source;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// How long to wait for the instance's registry entry when no scenario names it (its
@@ -60,10 +61,10 @@ fn from_registry(i: &transport::registry::InstanceInfo) -> Names {
 
 /// The names: the instance's registry entry (its controller's own), else the scenario's, else
 /// generic. Without a scenario, waits up to [`REGISTRY_WAIT`] for the entry.
-fn names(instance: &str, s: Option<&scenario::Scenario>) -> (Names, &'static str) {
+fn names(src: &mut dyn Source, s: Option<&scenario::Scenario>) -> (Names, &'static str) {
     let deadline = Instant::now() + if s.is_some() { Duration::ZERO } else { REGISTRY_WAIT };
     loop {
-        if let Some(i) = transport::registry::lookup(instance) {
+        if let Some(i) = src.info() {
             return (from_registry(&i), "registry");
         }
         if Instant::now() >= deadline {
@@ -77,25 +78,34 @@ fn names(instance: &str, s: Option<&scenario::Scenario>) -> (Names, &'static str
     }
 }
 
-pub fn gather(instance: &str, s: Option<&scenario::Scenario>, file: Option<&Path>) -> Meta {
-    let (names, names_from) = names(instance, s);
+/// The scenario the instance's controller describes (its path on the instance's host, and the
+/// text the source read there), parsed here.
+fn described(src: &mut dyn Source) -> Option<(scenario::Scenario, PathBuf, String)> {
+    let path = PathBuf::from(src.info()?.scenario_file);
+    let text = src.scenario_text()?;
+    let s = scenario::parse(&path, &text).ok()?;
+    Some((s, path, text))
+}
+
+pub fn gather(src: &mut dyn Source, instance: &str, s: Option<&scenario::Scenario>, file: Option<&Path>) -> Meta {
+    let (names, names_from) = names(src, s);
     // Without --scenario, the scenario its controller describes in the registry (an absolute
     // path), so that a recording made by attaching to any instance still replays on its own.
     let described = match (s, file) {
         (Some(_), Some(_)) => None,
-        _ => transport::registry::lookup(instance).and_then(|i| {
-            let p = std::path::PathBuf::from(&i.scenario_file);
-            scenario::load(&p).ok().map(|s| (s, p))
-        }),
+        _ => described(src),
     };
-    let (s, file) = match &described {
-        Some((s, p)) => (Some(s), Some(p.as_path())),
-        None => (s, file),
+    let given = match (s, file) {
+        (Some(s), Some(f)) => Some((s, std::fs::canonicalize(f).unwrap_or_else(|_| f.to_path_buf()), f)),
+        _ => None,
+    };
+    let scenario = match (&described, given) {
+        (Some((s, p, text)), _) => Some((s, p.clone(), text.clone())),
+        (None, Some((s, path, f))) => Some((s, path, std::fs::read_to_string(f).unwrap_or_default())),
+        (None, None) => None,
     };
     let mut records: Records = Vec::new();
-    if let (Some(s), Some(file)) = (s, file) {
-        let path = std::fs::canonicalize(file).unwrap_or_else(|_| file.to_path_buf());
-        let text = std::fs::read_to_string(file).unwrap_or_default();
+    if let Some((s, path, text)) = scenario {
         records.push((
             "scenario".into(),
             map([
@@ -106,10 +116,17 @@ pub fn gather(instance: &str, s: Option<&scenario::Scenario>, file: Option<&Path
         ));
         records.push((
             "config".into(),
-            map([("resolved", format!("{s:#?}")), ("instance", instance.to_string())]),
+            map([
+                ("resolved", format!("{s:#?}")),
+                ("instance", instance.to_string()),
+                ("source", src.describe()),
+            ]),
         ));
     } else {
-        records.push(("config".into(), map([("instance", instance.to_string())])));
+        records.push((
+            "config".into(),
+            map([("instance", instance.to_string()), ("source", src.describe())]),
+        ));
     }
     records.push((
         "build".into(),

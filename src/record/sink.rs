@@ -29,6 +29,8 @@ pub struct Sink {
     pub buffers: [usize; SERVICES.len()],
     pub end_report: Option<PathBuf>,
     pub path: PathBuf,
+    /// The source, as it describes itself.
+    pub source: String,
 }
 
 /// The counts at one time, by service name: the `/recorder` messages and `recorder_end`.
@@ -37,6 +39,12 @@ pub struct Counts {
     pub received: BTreeMap<String, u64>,
     pub lost_in_transport: BTreeMap<String, u64>,
     pub lost_in_queue: BTreeMap<String, u64>,
+    /// Dropped before the source (a gateway's full queue): lost too.
+    #[serde(default)]
+    pub lost_upstream: BTreeMap<String, u64>,
+    /// Left out on purpose upstream (a gateway's `--state-rate`): not lost.
+    #[serde(default)]
+    pub decimated: BTreeMap<String, u64>,
     pub queue_high_water: u64,
     pub buffer_size: BTreeMap<String, u64>,
 }
@@ -64,7 +72,9 @@ impl Counts {
         self.received.values().sum()
     }
     pub fn lost_total(&self) -> u64 {
-        self.lost_in_transport.values().sum::<u64>() + self.lost_in_queue.values().sum::<u64>()
+        self.lost_in_transport.values().sum::<u64>()
+            + self.lost_in_queue.values().sum::<u64>()
+            + self.lost_upstream.values().sum::<u64>()
     }
 }
 
@@ -80,6 +90,8 @@ fn counts(c: &Counters, buffers: &[usize]) -> Counts {
         received: by_service(&c.received),
         lost_in_transport: by_service(&c.lost_in_transport),
         lost_in_queue: by_service(&c.lost_in_queue),
+        lost_upstream: by_service(&c.lost_upstream),
+        decimated: by_service(&c.decimated),
         queue_high_water: c.queue_high_water.load(Ordering::Relaxed),
         buffer_size: SERVICES
             .iter()
@@ -113,7 +125,8 @@ impl Sink {
             &recording::json::recorder_schema(),
         )?;
         tracing::info!(
-            "recording to {} (names from the {}, subscriber buffers {:?})",
+            "recording {} to {} (names from the {}, subscriber buffers {:?})",
+            self.source,
             self.path.display(),
             self.meta.names_from,
             self.buffers
@@ -148,10 +161,11 @@ impl Sink {
                 let lost = snap.lost_total();
                 if lost > lost_reported {
                     tracing::warn!(
-                        "losing messages: {} so far (in transport {:?}, in the queue {:?})",
+                        "losing messages: {} so far (in transport {:?}, in the queue {:?}, upstream {:?})",
                         lost,
                         snap.lost_in_transport,
-                        snap.lost_in_queue
+                        snap.lost_in_queue,
+                        snap.lost_upstream
                     );
                     lost_reported = lost;
                 }

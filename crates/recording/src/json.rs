@@ -487,6 +487,9 @@ pub fn recorder_schema() -> String {
             ("received", counts.clone()),
             ("lost_in_transport", counts.clone()),
             ("lost_in_queue", counts.clone()),
+            // A remote source's: dropped by the gateway (lost), decimated by it (not lost).
+            ("lost_upstream", counts.clone()),
+            ("decimated", counts.clone()),
             ("queue_high_water", uint()),
             ("buffer_size", counts),
         ],

@@ -11,5 +11,6 @@
 pub mod codec;
 pub mod keys;
 pub mod session;
+pub mod source;
 
 pub use session::ZenohArgs;
