@@ -101,7 +101,7 @@ fn headless_top_on_an_instance_that_never_runs_says_so_and_exits_cleanly() {
     assert_eq!(frames(&out).len(), 3, "{out}");
     assert!(
         out.contains(&format!(
-            "live instance {inst}: not running (no controller yet); waiting"
+            "local instance {inst}: not running (no controller yet); waiting"
         )),
         "{out}"
     );

@@ -3,7 +3,7 @@
 //! announcement.
 //!
 //! Three parts kept apart: [`model`] (what the screen shows, fed by wire messages), the sources
-//! ([`live`] subscribers, [`player`] for a file) and [`view`] (drawing). The loop reads the
+//! ([`live`] over a message source, local or remote; [`player`] for a file) and [`view`] (drawing). The loop reads the
 //! source at most every [`READ_EVERY`] and redraws at most every `--redraw-ms` (100 ms default).
 
 pub mod live;
@@ -15,6 +15,7 @@ use model::{Model, Names};
 use ratatui::backend::{Backend, TestBackend};
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 use ratatui::Terminal;
+use recording::Interest;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +46,9 @@ pub struct TopArgs {
     /// Redraw at most this often, ms (at least 100: 10 Hz).
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(100..=10_000))]
     pub redraw_ms: u64,
+    /// Watch an instance on another host through its zenoh gateway (`armctl gateway`).
+    #[command(flatten)]
+    pub zenoh: remote::ZenohArgs,
     /// Playback speed of a recording (x real time on its clock).
     #[arg(long, default_value_t = 1.0, value_parser = speed)]
     pub speed: f64,
@@ -125,7 +129,19 @@ pub fn run(args: TopArgs) -> ExitCode {
         },
         None => {
             let instance = args.instance.clone().unwrap_or_else(|| "default".into());
-            (Source::Live(Box::new(live::Live::new(&instance))), Model::default())
+            let src: Box<dyn recording::Source> = if args.zenoh.given() {
+                match remote::source::RemoteSource::new(&args.zenoh, &instance, Interest::LOW_RATE) {
+                    Ok(s) => Box::new(s),
+                    Err(e) => {
+                        eprintln!("armctl top: {e:#}");
+                        return ExitCode::from(EXIT_RUNTIME);
+                    }
+                }
+            } else {
+                let role = format!("top-{}", std::process::id());
+                Box::new(transport::source::Local::new(&instance, Interest::LOW_RATE).with_role(&role))
+            };
+            (Source::Live(Box::new(live::Live::new(src))), Model::default())
         }
     };
     let stop = match StopFlag::install() {

@@ -41,7 +41,7 @@ impl Pane {
 pub struct View {
     pub pane: Pane,
     pub paused: bool,
-    /// The source and its state: "live instance X: attached", "file run.mcap 3.2 / 10.0 s x1".
+    /// The source and its state: "local instance X: attached", "file run.mcap 3.2 / 10.0 s x1".
     pub source: String,
     /// The keys of this source.
     pub keys: &'static str,
