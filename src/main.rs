@@ -78,6 +78,15 @@ enum Cmd {
     /// Live terminal view of an instance (or play back a recording): tracking error and torque
     /// charts, estimates vs truth, loop timing, safety and events.
     Top(top::TopArgs),
+    /// Print a compact live line of an instance (the `monitor` node; `--zenoh` for one on
+    /// another host): estimates, tracking error, loop timing. `armctl monitor --help` for its
+    /// options.
+    #[command(disable_help_flag = true)]
+    Monitor {
+        /// The monitor's own options, handed to it as they are.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -117,6 +126,8 @@ fn main() -> ExitCode {
         Cmd::Replay(args) => replay::replay(args),
         Cmd::Export(args) => replay::export(args),
         Cmd::Top(args) => top::run(args),
+        // Served by the node dispatch above before clap; here for `armctl --help`.
+        Cmd::Monitor { args } => monitor::main_with(std::iter::once("monitor".into()).chain(args)),
         Cmd::List(args) => introspect::list(args),
         Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {

@@ -1,15 +1,18 @@
 //! monitor: attaches to a run at any time and prints a compact live view of the controller's
-//! estimates, tracking error and loop timing. It only subscribes; the controller's publishers
-//! never wait for it (safe overflow), so attaching or detaching cannot disturb the loop.
+//! estimates, tracking error and loop timing. It reads a [`Source`] with
+//! [`Interest::LOW_RATE`]: this host's shared memory (`transport::source::Local`) or, with
+//! `--zenoh`, the instance's gateway on another host. It only subscribes, never to the 1 kHz
+//! streams, and the controller's publishers never wait for it (safe overflow), so attaching or
+//! detaching cannot disturb the loop.
 
 use anyhow::Result;
 use arm_core::law::LawId;
 use clap::Parser;
-use msgs::{names, status_flags, ControllerStatus, LatencySummary, LoopTiming, PlantTiming};
+use msgs::{status_flags, ControllerStatus, LatencySummary, LoopTiming, PlantTiming};
+use recording::{Interest, Presence, Source, Wire};
 use std::fmt::Write as _;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use transport::ipc::{peer_state, Endpoint, PeerState};
 use transport::process::{init_logging, StopFlag, EXIT_OK, EXIT_RUNTIME};
 
 #[derive(Debug, Parser)]
@@ -33,8 +36,31 @@ pub struct Args {
     #[arg(long, default_value_t = 10.0, value_parser = transport::process::positive_seconds)]
     pub timeout: f64,
     /// Scenario to take the estimates' names from when the instance's registry entry has none.
-    #[arg(long)]
+    // Its own id: `--zenoh-config`'s field is `config` too.
+    #[arg(long = "config", id = "scenario_config", value_name = "FILE")]
     pub config: Option<std::path::PathBuf>,
+    /// Watch an instance on another host through its zenoh gateway (`armctl gateway`).
+    #[command(flatten)]
+    pub zenoh: remote::ZenohArgs,
+}
+
+/// How often the source is read when nothing arrived (the status rate is 10-100 Hz).
+const POLL: Duration = Duration::from_millis(20);
+
+/// The source the options name, attached.
+fn source(args: &Args) -> Result<Box<dyn Source>> {
+    let mut src: Box<dyn Source> = if args.zenoh.given() {
+        Box::new(remote::source::RemoteSource::new(
+            &args.zenoh,
+            &args.instance,
+            Interest::LOW_RATE,
+        )?)
+    } else {
+        let role = format!("monitor-{}", std::process::id());
+        Box::new(transport::source::Local::new(&args.instance, Interest::LOW_RATE).with_role(&role))
+    };
+    src.attach()?;
+    Ok(src)
 }
 
 pub fn main() -> ExitCode {
@@ -73,17 +99,14 @@ enum Waited {
 
 fn run(args: &Args, stop: &StopFlag) -> Result<()> {
     let inst = &args.instance;
-    let ep = Endpoint::new(inst, &format!("monitor-{}", std::process::id()))?;
-    let status = ep.subscriber::<ControllerStatus>(names::CONTROLLER_STATUS)?;
-    let timing = ep.subscriber::<LoopTiming>(names::LOOP_TIMING)?;
-    let plant = ep.subscriber::<PlantTiming>(names::PLANT_TIMING)?;
+    let mut src = source(args)?;
     let interval = Duration::from_millis(args.interval_ms.max(10));
     let timeout = Duration::from_secs_f64(args.timeout);
     let (mut last_status, mut last_timing, mut last_plant) = (None, None, None);
     let mut fresh = false;
     let mut last_print = Instant::now() - interval;
-    let mut names = EstimateNames::new(inst, args.config.as_deref());
-    let up = peers(inst);
+    let mut names = EstimateNames::new(args.config.as_deref());
+    let up = peers(src.as_mut());
     if up.is_empty() {
         println!(
             "[monitor {inst}] attached; instance {inst} is empty (no controller or plant node); waiting up to {} s",
@@ -101,22 +124,30 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
     let mut finished_seen = false;
     let mut next_check = Instant::now() + timeout;
     while !stop.is_set() {
-        if let Some(s) = status.latest()? {
+        // The newest of each: a line shows the present, not the backlog.
+        let (mut s_new, mut t_new, mut p_new) = (None, None, None);
+        let got = src.drain(&mut |m| match m.wire {
+            Wire::ControllerStatus(s) => s_new = Some(s),
+            Wire::LoopTiming(t) => t_new = Some(t),
+            Wire::PlantTiming(p) => p_new = Some(p),
+            _ => {}
+        })?;
+        if let Some(s) = s_new {
             last_status = Some(s);
             fresh = true;
             heard = Instant::now();
             finished_seen = s.flags & status_flags::FINISHED != 0;
         }
-        if let Some(t) = timing.latest()? {
-            last_timing = Some(t);
+        if t_new.is_some() {
+            last_timing = t_new;
         }
-        if let Some(p) = plant.latest()? {
-            last_plant = Some(p);
+        if p_new.is_some() {
+            last_plant = p_new;
         }
         let finished = last_status.is_some_and(|s: ControllerStatus| s.flags & status_flags::FINISHED != 0);
         if fresh && (last_print.elapsed() >= interval || finished) {
             if let Some(s) = &last_status {
-                let n = names.get(s.n_estimates as usize);
+                let n = names.get(src.as_mut(), s.n_estimates as usize);
                 println!(
                     "{}",
                     render_named(inst, s, n, last_timing.as_ref(), last_plant.as_ref())
@@ -133,12 +164,12 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
         // own peer timeout) is waited for.
         if heard.elapsed() >= timeout && Instant::now() >= next_check {
             next_check = Instant::now() + interval;
-            if peer_state(inst, "controller")? != PeerState::Alive {
+            if src.presence("controller") != Presence::Alive {
                 let why = match (&last_status, finished_seen) {
                     (None, _) => Waited::Silent(format!(
                         "no controller on instance {inst} within {} s ({})",
                         args.timeout,
-                        match peers(inst).as_slice() {
+                        match peers(src.as_mut()).as_slice() {
                             [] => "the instance is empty: no controller or plant node".to_string(),
                             p => format!("only {} up", p.join(", ")),
                         }
@@ -161,16 +192,18 @@ fn run(args: &Args, stop: &StopFlag) -> Result<()> {
                 };
             }
         }
-        status.wait(Duration::from_millis(20))?;
+        if got == 0 {
+            std::thread::sleep(POLL);
+        }
     }
     Ok(())
 }
 
 /// The instance's controller and plant nodes that are alive (`controller`, `plant`).
-fn peers(inst: &str) -> Vec<String> {
+fn peers(src: &mut dyn Source) -> Vec<String> {
     ["controller", "plant"]
         .into_iter()
-        .filter(|r| peer_state(inst, r).is_ok_and(|s| s == PeerState::Alive))
+        .filter(|r| src.presence(r) == Presence::Alive)
         .map(String::from)
         .collect()
 }
@@ -178,31 +211,29 @@ fn peers(inst: &str) -> Vec<String> {
 /// The estimates' names: the instance's registry entry (written by its controller), else the
 /// scenario given with `--config`, else `theta1`, `theta2`, ...
 struct EstimateNames {
-    instance: String,
     scenario: Vec<String>,
     names: Vec<String>,
     from_registry: bool,
 }
 
 impl EstimateNames {
-    fn new(instance: &str, config: Option<&std::path::Path>) -> Self {
+    fn new(config: Option<&std::path::Path>) -> Self {
         let scenario = config
             .and_then(|c| scenario::load(c).ok())
             .map(|s| scenario_estimate_names(&s))
             .unwrap_or_default();
         Self {
-            instance: instance.to_string(),
             scenario,
             names: Vec::new(),
             from_registry: false,
         }
     }
 
-    fn get(&mut self, n: usize) -> &[String] {
+    fn get(&mut self, src: &mut dyn Source, n: usize) -> &[String] {
         // The registry entry may come after the first status: read it until it is there (at
         // most once per printed line).
         if !self.from_registry {
-            if let Some(info) = transport::registry::lookup(&self.instance).filter(|i| !i.param_names.is_empty()) {
+            if let Some(info) = src.info().filter(|i| !i.param_names.is_empty()) {
                 self.names = info.param_names;
                 self.from_registry = true;
             }
@@ -328,6 +359,17 @@ pub fn render_named(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_command_line_is_consistent_with_the_zenoh_options() {
+        use clap::CommandFactory;
+        Args::command().debug_assert();
+        let a = Args::try_parse_from(["monitor", "--config", "s.toml", "--zenoh-config", "z.json5"]).unwrap();
+        assert_eq!(a.config.as_deref(), Some(std::path::Path::new("s.toml")));
+        assert_eq!(a.zenoh.config.as_deref(), Some(std::path::Path::new("z.json5")));
+        assert!(a.zenoh.given());
+        assert!(!Args::try_parse_from(["monitor"]).unwrap().zenoh.given());
+    }
 
     #[test]
     fn render_shows_law_error_estimates_and_timing() {
