@@ -11,6 +11,7 @@ mod record;
 mod replay;
 mod report;
 mod soak;
+mod stop;
 mod top;
 
 /// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
@@ -78,6 +79,10 @@ enum Cmd {
     /// Live terminal view of an instance (or play back a recording): tracking error and torque
     /// charts, estimates vs truth, loop timing, safety and events.
     Top(top::TopArgs),
+    /// Put an instance's controller into its safe state (operator stop), locally or through a gateway.
+    Stop(stop::StopArgs),
+    /// Lift an operator stop (local only).
+    Resume(stop::ResumeArgs),
 }
 
 fn main() -> ExitCode {
@@ -117,6 +122,8 @@ fn main() -> ExitCode {
         Cmd::Replay(args) => replay::replay(args),
         Cmd::Export(args) => replay::export(args),
         Cmd::Top(args) => top::run(args),
+        Cmd::Stop(args) => stop::stop(args),
+        Cmd::Resume(args) => stop::resume(args),
         Cmd::List(args) => introspect::list(args),
         Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {

@@ -236,6 +236,9 @@ pub enum SafeReason {
     /// type-2 singularity, or a closed chain that does not assemble). Latched: the trajectory
     /// led the arm there.
     Singularity = 6,
+    /// An operator asked for it (`armctl stop`, the control service). Latched until a local
+    /// resume request or the end of the run.
+    OperatorStop = 7,
 }
 
 impl SafeReason {
@@ -248,9 +251,29 @@ impl SafeReason {
             SafeReason::NonFiniteTorque,
             SafeReason::PlantChanged,
             SafeReason::Singularity,
+            SafeReason::OperatorStop,
         ]
         .into_iter()
         .find(|r| *r as u32 == v)
+    }
+
+    /// Only the end of the run (or, for an operator stop, a resume request) leaves it: the
+    /// law's state is suspect, or someone asked.
+    pub fn latched(self) -> bool {
+        matches!(
+            self,
+            SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity | SafeReason::OperatorStop
+        )
+    }
+
+    /// Which reason wins while already safe: a latched one over all others, a held one
+    /// (announcement) over the ones that resume by themselves.
+    fn rank(self) -> u8 {
+        match self {
+            r if r.latched() => 2,
+            SafeReason::PlantChanged => 1,
+            _ => 0,
+        }
     }
 
     pub fn name(self) -> &'static str {
@@ -261,6 +284,7 @@ impl SafeReason {
             SafeReason::NonFiniteTorque => "non-finite torque",
             SafeReason::PlantChanged => "plant changed its announcement",
             SafeReason::Singularity => "near a singularity",
+            SafeReason::OperatorStop => "operator stop",
         }
     }
 }
@@ -290,7 +314,22 @@ pub struct Supervisor {
     good: u32,
     /// A held fault (see [`Supervisor::hold`]) is active: good samples do not count.
     held: bool,
+    /// An operator stop is in force (see [`Supervisor::stop`]): nothing but
+    /// [`Supervisor::resume`] leaves the safe state.
+    stopped: bool,
     pub entered: u64,
+}
+
+/// What [`Supervisor::resume`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResumeOutcome {
+    /// The operator stop is lifted; the transition it made, if any (`Resumed`, or the held
+    /// fault it had covered coming back as the reason).
+    Lifted(Option<Transition>),
+    /// There was no operator stop to lift.
+    NotStopped,
+    /// The operator stop is lifted but a latched fault keeps the safe state (its reason).
+    StillSafe(SafeReason),
 }
 
 impl Supervisor {
@@ -300,6 +339,7 @@ impl Supervisor {
             safe: None,
             good: 0,
             held: false,
+            stopped: false,
             entered: 0,
         }
     }
@@ -312,13 +352,8 @@ impl Supervisor {
     /// `entered` counts entries from the normal state only.
     pub fn fault(&mut self, reason: SafeReason) -> Option<Transition> {
         self.good = 0;
-        let rank = |r: SafeReason| match r {
-            SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity => 2,
-            SafeReason::PlantChanged => 1,
-            _ => 0,
-        };
         match self.safe {
-            Some(r) if rank(reason) <= rank(r) => None,
+            Some(r) if reason.rank() <= r.rank() => None,
             was => {
                 self.safe = Some(reason);
                 self.entered += u64::from(was.is_none());
@@ -326,6 +361,42 @@ impl Supervisor {
             }
         }
     }
+    /// An operator stop: the safe state now, latched until [`Supervisor::resume`]. It takes over
+    /// the reason of a fault that would resume by itself (stale, rejected, a held announcement
+    /// fault) but not of a latched one (estimates, torque, singularity), which stays the reason.
+    /// Returns the transition, as [`Supervisor::fault`] does.
+    pub fn stop(&mut self) -> Option<Transition> {
+        self.stopped = true;
+        self.fault(SafeReason::OperatorStop)
+    }
+
+    /// Whether an operator stop is in force.
+    pub fn stopped(&self) -> bool {
+        self.stopped
+    }
+
+    /// Lift an operator stop. The law runs again unless a held fault is still active (its reason
+    /// comes back) or a latched fault keeps the safe state.
+    pub fn resume(&mut self) -> ResumeOutcome {
+        if !self.stopped {
+            return ResumeOutcome::NotStopped;
+        }
+        self.stopped = false;
+        self.good = 0;
+        match self.safe {
+            Some(SafeReason::OperatorStop) if self.held => {
+                self.safe = Some(SafeReason::PlantChanged);
+                ResumeOutcome::Lifted(Some(Transition::EnteredSafe(SafeReason::PlantChanged)))
+            }
+            Some(SafeReason::OperatorStop) => {
+                self.safe = None;
+                ResumeOutcome::Lifted(Some(Transition::Resumed))
+            }
+            Some(r) => ResumeOutcome::StillSafe(r),
+            None => ResumeOutcome::Lifted(None),
+        }
+    }
+
     /// A fault that lasts as long as its condition (the plant announces another arm): `active`
     /// enters the safe state with `reason`, and while it is active no good sample counts
     /// towards resuming; once released, the resume rule applies as after any fault.
@@ -346,13 +417,7 @@ impl Supervisor {
     /// Report a good sample; returns `Resumed` when the resume rule is met.
     pub fn good_sample(&mut self) -> Option<Transition> {
         let r = self.safe?;
-        if self.held {
-            return None;
-        }
-        if matches!(
-            r,
-            SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity
-        ) {
+        if self.held || self.stopped || r.latched() {
             return None;
         }
         match self.resume {
@@ -488,6 +553,7 @@ mod tests {
             SafeReason::NonFiniteTorque,
             SafeReason::PlantChanged,
             SafeReason::Singularity,
+            SafeReason::OperatorStop,
         ] {
             assert_eq!(SafeReason::from_wire(r as u32), Some(r));
         }
@@ -564,6 +630,39 @@ mod tests {
         est.fault(SafeReason::Estimates);
         assert_eq!(est.good_sample(), None, "estimate faults latch");
         assert_eq!(est.fault(SafeReason::Stale), None, "and keep their reason");
+    }
+
+    #[test]
+    fn an_operator_stop_latches_until_resumed_and_never_hides_a_latched_fault() {
+        let mut s = Supervisor::new(Resume::AfterGood(1));
+        assert_eq!(s.resume(), ResumeOutcome::NotStopped);
+        assert_eq!(s.stop(), Some(Transition::EnteredSafe(SafeReason::OperatorStop)));
+        for _ in 0..100 {
+            assert_eq!(s.good_sample(), None, "good samples do not lift an operator stop");
+        }
+        assert_eq!(s.fault(SafeReason::Stale), None, "the operator stop stays the reason");
+        assert_eq!(s.stop(), None, "a second stop changes nothing");
+        assert_eq!(s.resume(), ResumeOutcome::Lifted(Some(Transition::Resumed)));
+        assert_eq!((s.safe(), s.stopped(), s.entered), (None, false, 1));
+        // Over a fault that resumes by itself: the stop takes over, and resuming runs the law.
+        s.fault(SafeReason::Stale);
+        assert_eq!(s.stop(), Some(Transition::EnteredSafe(SafeReason::OperatorStop)));
+        assert_eq!(s.resume(), ResumeOutcome::Lifted(Some(Transition::Resumed)));
+        // Over a held announcement fault: resuming gives the safe state back to it.
+        s.hold(SafeReason::PlantChanged, true);
+        s.stop();
+        assert_eq!(
+            s.resume(),
+            ResumeOutcome::Lifted(Some(Transition::EnteredSafe(SafeReason::PlantChanged)))
+        );
+        assert_eq!(s.safe(), Some(SafeReason::PlantChanged));
+        // A latched fault keeps its reason through a stop and a resume.
+        let mut l = Supervisor::new(Resume::AfterGood(1));
+        l.fault(SafeReason::Estimates);
+        assert_eq!(l.stop(), None);
+        assert_eq!(l.safe(), Some(SafeReason::Estimates));
+        assert_eq!(l.resume(), ResumeOutcome::StillSafe(SafeReason::Estimates));
+        assert_eq!(l.safe(), Some(SafeReason::Estimates));
     }
 
     #[test]

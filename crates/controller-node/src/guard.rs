@@ -47,6 +47,41 @@ pub enum What {
     PlantRestored,
     /// The law's own fault (why it entered the safe state with [`SafeReason::Singularity`]).
     LawFault(arm_core::law::LawFault),
+    /// Entered the safe state on an operator's request ([`SafeReason::OperatorStop`]): where
+    /// it came from and the operator's words.
+    OperatorStop(Request),
+    /// Left an operator stop on a (local) resume request.
+    OperatorResume(Request),
+}
+
+/// The origin and reason text of a control request, as the events carry them (fixed size:
+/// events travel through a wait-free ring).
+#[derive(Debug, Clone, Copy)]
+pub struct Request {
+    pub origin: records::Origin,
+    pub reason: [u8; msgs::CONTROL_TEXT_LEN],
+}
+
+impl Request {
+    fn describe(&self, what: &str) -> String {
+        let origin = match self.origin {
+            records::Origin::Local => "local",
+            records::Origin::Remote => "remote",
+        };
+        let reason = msgs::field_text(&self.reason);
+        if reason.is_empty() {
+            format!("{what} ({origin})")
+        } else {
+            format!("{what} ({origin}: {reason})")
+        }
+    }
+}
+
+/// What the guard did with a control request: carried out or not, and in words.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlAnswer {
+    pub accepted: bool,
+    pub message: String,
 }
 
 impl What {
@@ -61,6 +96,8 @@ impl What {
             What::PlantInvalid(_) => (5, 0, (0, 0, 0)),
             What::PlantRestored => (6, 0, (0, 0, 0)),
             What::LawFault(_) => (7, 0, (0, 0, 0)),
+            What::OperatorStop(_) => (0, SafeReason::OperatorStop as u32, (0, 0, 0)),
+            What::OperatorResume(_) => (8, 0, (0, 0, 0)),
         }
     }
 }
@@ -113,6 +150,8 @@ fn describe(w: &What) -> (&'static str, String) {
         What::PlantChanged => ("plant_changed", String::new()),
         What::PlantInvalid(d) => ("plant_invalid", d.to_string()),
         What::PlantRestored => ("plant_restored", String::new()),
+        What::OperatorStop(r) => ("safe", r.describe(SafeReason::OperatorStop.name())),
+        What::OperatorResume(r) => ("resumed", r.describe("operator resume")),
         What::LawFault(f) => (
             "law_fault",
             format!(
@@ -129,6 +168,8 @@ fn log_line(w: &What, detail: &str, repeated: Option<(u64, f64)>) {
     });
     match *w {
         What::Safe(_) => tracing::error!("entering the safe state: {detail}{rep}"),
+        What::OperatorStop(_) => tracing::warn!("entering the safe state: {detail}{rep}"),
+        What::OperatorResume(_) => tracing::warn!("leaving the safe state: {detail}{rep}"),
         What::LawFault(_) => tracing::error!("the law cannot run here: {detail}{rep}"),
         What::Resumed => tracing::warn!("leaving the safe state: fresh valid states again{rep}"),
         What::Rejected { .. } => tracing::error!("rejected joint state {detail}{rep}"),
@@ -450,6 +491,70 @@ impl<const N: usize> Guard<N> {
         self.report.rejected_commands = n;
     }
 
+    /// A control request (off the hot path: at the status rate). Stop enters the latched safe
+    /// state [`SafeReason::OperatorStop`]; resume lifts it (local requests only); query changes
+    /// nothing. The events carry the request's origin and reason.
+    pub fn operator(&mut self, cmd: records::ControlCommand, req: Request, now: u64) -> ControlAnswer {
+        use arm_core::safety::ResumeOutcome;
+        use records::ControlCommand as C;
+        let answer = |accepted: bool, message: String| ControlAnswer { accepted, message };
+        match cmd {
+            C::Query => answer(true, self.state_words()),
+            C::Stop => {
+                let was = self.supervisor.stopped();
+                match self.supervisor.stop() {
+                    Some(Transition::EnteredSafe(r)) => {
+                        self.reasons[(r as usize).min(7)] += 1;
+                        self.safe_since.get_or_insert(now);
+                        self.event(now, What::OperatorStop(req));
+                        answer(true, "stopped: the controller commands its safe action".into())
+                    }
+                    _ if was => answer(true, "already stopped".into()),
+                    _ => answer(
+                        true,
+                        format!(
+                            "stop recorded; already safe ({}, latched)",
+                            self.supervisor.safe().map_or("?", |r| r.name())
+                        ),
+                    ),
+                }
+            }
+            C::Resume if req.origin != records::Origin::Local => {
+                answer(false, "resume is local only: nothing remote can resume a loop".into())
+            }
+            C::Resume => match self.supervisor.resume() {
+                ResumeOutcome::Lifted(Some(Transition::Resumed)) => {
+                    self.safe_since = None;
+                    self.event(now, What::OperatorResume(req));
+                    answer(true, "resumed: the law runs again".into())
+                }
+                ResumeOutcome::Lifted(t) => {
+                    self.transition(t, now);
+                    answer(true, format!("operator stop lifted; {}", self.state_words()))
+                }
+                ResumeOutcome::NotStopped => answer(
+                    self.supervisor.safe().is_none(),
+                    format!("not stopped by an operator; {}", self.state_words()),
+                ),
+                ResumeOutcome::StillSafe(r) => answer(
+                    false,
+                    format!(
+                        "operator stop lifted, but the controller stays safe: {} is latched",
+                        r.name()
+                    ),
+                ),
+            },
+        }
+    }
+
+    /// The state in words, for a control answer.
+    fn state_words(&self) -> String {
+        match self.supervisor.safe() {
+            None => "normal: the law runs".into(),
+            Some(r) => format!("safe ({})", r.name()),
+        }
+    }
+
     /// Whether the law may run this tick.
     #[inline]
     pub fn law_allowed(&self) -> bool {
@@ -545,12 +650,8 @@ impl<const N: usize> Guard<N> {
             r.final_safe_s = self
                 .safe_since
                 .map_or(0.0, |t| now_ns().saturating_sub(t) as f64 * 1e-9);
-            r.final_safe_latched = self.supervisor.held()
-                || self.supervisor.resume == Resume::Never
-                || matches!(
-                    reason,
-                    SafeReason::Estimates | SafeReason::NonFiniteTorque | SafeReason::Singularity
-                );
+            r.final_safe_latched =
+                self.supervisor.held() || self.supervisor.resume == Resume::Never || reason.latched();
         }
         let logger = self.logger.take();
         drop(self);
@@ -561,13 +662,14 @@ impl<const N: usize> Guard<N> {
     }
 }
 
-const ALL_REASONS: [SafeReason; 6] = [
+const ALL_REASONS: [SafeReason; 7] = [
     SafeReason::Stale,
     SafeReason::BadState,
     SafeReason::Estimates,
     SafeReason::NonFiniteTorque,
     SafeReason::PlantChanged,
     SafeReason::Singularity,
+    SafeReason::OperatorStop,
 ];
 
 #[cfg(test)]

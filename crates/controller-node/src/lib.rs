@@ -6,6 +6,7 @@
 //! the trace into a wait-free ring drained by a writer thread.
 
 mod announce;
+mod control;
 mod guard;
 mod outbox;
 mod recorder;

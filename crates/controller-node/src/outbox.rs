@@ -3,7 +3,7 @@
 //! so the logger thread could not publish them). No allocation, no lock: an array and counters.
 
 use crate::guard::What;
-use arm_core::safety::Rejection;
+use arm_core::safety::{Rejection, SafeReason};
 use msgs::{event_kind, ControllerEvent};
 
 /// Events queued between two status publishes.
@@ -98,6 +98,8 @@ fn wire(what: &What) -> (u32, u32, u64, f64, f64) {
         What::PlantInvalid(d) => (event_kind::PLANT_INVALID, d.code(), 0, 0.0, 0.0),
         What::PlantRestored => (event_kind::PLANT_RESTORED, 0, 0, 0.0, 0.0),
         What::LawFault(f) => (event_kind::LAW_FAULT, 0, 0, f.measure, f.threshold),
+        What::OperatorStop(_) => (event_kind::SAFE, SafeReason::OperatorStop as u32, 0, 0.0, 0.0),
+        What::OperatorResume(_) => (event_kind::RESUMED, 0, 0, 0.0, 0.0),
     }
 }
 
@@ -119,7 +121,7 @@ fn rejection_measure(why: &Rejection) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use arm_core::safety::{Field, SafeReason};
+    use arm_core::safety::Field;
 
     fn out_of_limits(seq: u64) -> What {
         What::Rejected {

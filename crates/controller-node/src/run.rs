@@ -1,6 +1,6 @@
 //! The controller loops (real time and lockstep), generic over the arm.
 
-use crate::guard::{Guard, SafetyReport};
+use crate::guard::{Guard, Request, SafetyReport};
 use crate::recorder::{Recorder, TraceRecord};
 use crate::summary::{Estimates, Summary, Timing};
 use crate::timing::LoopStats;
@@ -8,6 +8,7 @@ use crate::Args;
 use anyhow::{bail, Result};
 use arm_core::law::{ControlLaw, LawInput, LawOutput};
 use arm_core::model::{pad, Arm, ArmModel, MAX_DOF};
+use arm_core::safety::SafeReason;
 use arm_core::task::MAX_TASK;
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
@@ -47,6 +48,8 @@ struct Io {
     events: Pub<ControllerEvent>,
     plant_timing: Sub<PlantTiming>,
     plant_info: Sub<PlantInfo>,
+    /// The control service (`armctl stop`), served off the hot path at the status rate.
+    control: transport::control::Server,
 }
 
 impl Runner<'_> {
@@ -96,9 +99,13 @@ impl Runner<'_> {
             events: ep.publisher(names::EVENTS)?,
             plant_timing: ep.subscriber(names::PLANT_TIMING)?,
             plant_info: ep.subscriber(names::PLANT_INFO)?,
+            control: transport::control::Server::new(&ep)?,
         };
         // After the publishers: a second controller of the instance fails above, not here.
         let _announced = crate::announce::announce(s, args, law.id().name(), &names_p, &truth);
+        // Requests during the handshake are answered too: a stop then makes the run start in
+        // its safe state.
+        let mut pending_stop: Option<Request> = None;
         let Some(plant_info) = handshake(
             &io.plant_info,
             s,
@@ -106,6 +113,11 @@ impl Runner<'_> {
             args.lockstep,
             Duration::from_secs_f64(args.peer_timeout),
             self.stop,
+            &mut || {
+                io.control
+                    .serve(|req| crate::control::before_start(req, &mut pending_stop, now_ns()))
+                    .map(|_| ())
+            },
         )?
         else {
             return Ok(None);
@@ -187,7 +199,13 @@ impl Runner<'_> {
             answered: None,
             rejected: false,
             elapsed_s: 0.0,
+            control_due: false,
+            control_served: now_ns(),
+            status_period_ns: (1e9 / s.status_rate_hz) as u64,
         };
+        if let Some(req) = pending_stop {
+            ctl.guard.operator(records::ControlCommand::Stop, req, now_ns());
+        }
         let wall0 = std::time::Instant::now();
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
         // However the loop ends, the run is summarised: an error of the loop (IPC, the plant
@@ -313,6 +331,10 @@ impl End {
         if safety.final_state == "normal" || !(safety.final_safe_latched || safety.final_safe_s >= FAULT_SAFE_S) {
             return None;
         }
+        // An operator's stop is what someone asked for, not a fault of the run.
+        if safety.final_state == format!("safe ({})", SafeReason::OperatorStop.name()) {
+            return None;
+        }
         let reason = safety
             .final_state
             .strip_prefix("safe (")
@@ -369,6 +391,13 @@ struct Controller {
     rejected: bool,
     /// Real time: the controller's own clock from the first tick to the last, s.
     elapsed_s: f64,
+    /// A status went out since the control service was last served.
+    control_due: bool,
+    /// When the control service was last served (CLOCK_MONOTONIC), ns.
+    control_served: u64,
+    /// The status period on the wall clock, ns: the control service's rate while no status goes
+    /// out (waiting for a state).
+    status_period_ns: u64,
 }
 
 /// The `trace.csv` flags of a tick.
@@ -504,8 +533,24 @@ impl Controller {
             let t = now_ns();
             self.publish_status(false)?;
             self.stats.status_publish.record(now_ns().saturating_sub(t));
+            self.control_due = true;
         }
         Ok(cmd)
+    }
+
+    /// Answer the control service's queued requests, where the status is published: after a
+    /// tick that published one, or a status period after the last time while no tick runs
+    /// (waiting for a state). Never inside the tick; a stop takes effect on the next tick.
+    fn serve_control(&mut self) -> Result<()> {
+        let now = now_ns();
+        if !self.control_due && now.saturating_sub(self.control_served) < self.status_period_ns {
+            return Ok(());
+        }
+        self.control_due = false;
+        self.control_served = now;
+        let (control, guard, t) = (&self.io.control, &mut self.guard, self.t_last);
+        control.serve(|req| crate::control::answer(guard, req, t, now))?;
+        Ok(())
     }
 
     /// A trajectory that starts from the measured pose (`move_to`, a first motion) takes it from
@@ -661,6 +706,7 @@ impl Controller {
                         }
                     }
                 }
+                self.serve_control()?;
                 self.io.state.wait_with(self.wait, poll)?;
                 continue;
             };
@@ -705,6 +751,7 @@ impl Controller {
             last_cmd = Some(self.tick(&latest.unwrap_or(js), &js, t, wake, 0, 0, flags)?);
             answered_seq = Some(js.seq);
             self.plant_reports(wake)?;
+            self.serve_control()?;
             if let Some(e) = end {
                 return Ok(e);
             }
@@ -793,6 +840,7 @@ impl Controller {
                         if let Some(e) = expect_after.as_mut() {
                             *e += period;
                         }
+                        self.serve_control()?;
                         continue;
                     }
                     let fresh = self.newest_state(now)?;
@@ -820,6 +868,7 @@ impl Controller {
                 None => {}
             }
             let Some(ans) = answer else {
+                self.serve_control()?;
                 if now - started > peer_ns {
                     return Ok(End::Fault(format!(
                         "the plant announced itself but sent no joint state for {:.1} s (see --peer-timeout)",
@@ -862,6 +911,7 @@ impl Controller {
             let age = now.saturating_sub(ans.stamp_ns);
             self.tick(&used, &ans, t, now, lateness, age, 0)?;
             self.plant_reports(now)?;
+            self.serve_control()?;
             // The run's length is the controller's own clock's, never the plant's stamps'.
             self.elapsed_s = now.saturating_sub(run_start) as f64 * 1e-9;
             if now.saturating_sub(run_start) >= duration_ns {
@@ -888,12 +938,14 @@ fn handshake(
     lockstep: bool,
     timeout: Duration,
     stop: &StopFlag,
+    serve_control: &mut dyn FnMut() -> Result<()>,
 ) -> Result<Option<PlantInfo>> {
     let t0 = std::time::Instant::now();
     let p = loop {
         if let Some(p) = info.latest()? {
             break p;
         }
+        serve_control()?;
         if stop.is_set() {
             return Ok(None);
         }
@@ -1017,6 +1069,7 @@ mod alloc_tests {
                 events: ep.publisher(names::EVENTS).unwrap(),
                 plant_timing: ep.subscriber(names::PLANT_TIMING).unwrap(),
                 plant_info: ep.subscriber(names::PLANT_INFO).unwrap(),
+                control: transport::control::Server::new(&ep).unwrap(),
             };
             let mut ctl = Controller {
                 gravity: model.clone(),
@@ -1053,6 +1106,9 @@ mod alloc_tests {
                 answered: None,
                 rejected: false,
                 elapsed_s: 0.0,
+                control_due: false,
+                control_served: 0,
+                status_period_ns: 20_000_000,
             };
             let mut js = JointState {
                 dof: n as u32,

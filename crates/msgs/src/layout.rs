@@ -149,13 +149,28 @@ pub fn all() -> Vec<TypeLayout> {
             threshold: "f64",
             dropped: "u64",
         }),
+        layout!(ControlRequest {
+            stamp_ns: "u64",
+            command: "u32",
+            origin: "u32",
+            reason: "u8" * CONTROL_TEXT_LEN,
+        }),
+        layout!(ControlResponse {
+            stamp_ns: "u64",
+            t: "f64",
+            command: "u32",
+            accepted: "u32",
+            safe: "u32",
+            safe_reason: "u32",
+            message: "u8" * (2 * CONTROL_TEXT_LEN),
+        }),
     ]
 }
 
 /// The wire types plants and bridges speak (the handshake's version covers them); the rest of
 /// [`all`] is controller -> monitors and recorders only, added without a version bump
 /// (docs/WIRE.md, Versioning).
-pub const ADDITIVE: [&str; 1] = ["ControllerEvent"];
+pub const ADDITIVE: [&str; 3] = ["ControllerEvent", "ControlRequest", "ControlResponse"];
 
 /// Size in bytes of an element type of the table.
 pub fn elem_size(elem: &str) -> Option<usize> {
@@ -219,7 +234,9 @@ mod tests {
             LoopTiming,
             PlantInfo,
             PlantTiming,
-            ControllerEvent
+            ControllerEvent,
+            ControlRequest,
+            ControlResponse
         );
     }
 
@@ -240,8 +257,8 @@ mod tests {
 
     /// A layout change without a version bump fails here: the pair moves together, so whoever
     /// updates the fingerprint sees the version beside it (docs/WIRE.md, Versioning). The types
-    /// a plant speaks are fingerprinted apart from the additive ones (`ControllerEvent`, which
-    /// no plant publishes or reads): adding one of those leaves the plants' contract, and so
+    /// a plant speaks are fingerprinted apart from the additive ones (`ControllerEvent` and the
+    /// control service's `ControlRequest`/`ControlResponse`, which no plant uses): adding one of those leaves the plants' contract, and so
     /// the version, as it was; changing one afterwards fails the second fingerprint.
     #[test]
     fn the_layout_is_the_one_of_this_wire_version() {
@@ -256,7 +273,7 @@ mod tests {
         );
         assert_eq!(
             (WIRE_VERSION, format!("{:#018x}", fingerprint(&additive))),
-            (3, "0xf045e0395ef5b44c".to_string()),
+            (3, "0x55a2bbe62a501fae".to_string()),
             "the layout of an additive type changed: bump WIRE_VERSION and update this fingerprint with it"
         );
         let status = types.iter().find(|t| t.name == "ControllerStatus").unwrap();

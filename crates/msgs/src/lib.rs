@@ -511,6 +511,82 @@ pub struct ControllerEvent {
     pub dropped: u64,
 }
 
+/// `ControlRequest::command` values.
+pub mod control_command {
+    /// Enter the safe state (reason `OperatorStop`, 7) and stay there until a local resume.
+    pub const STOP: u32 = 1;
+    /// Lift an operator stop (refused unless `origin` is `LOCAL`).
+    pub const RESUME: u32 = 2;
+    /// Change nothing; answer with the state.
+    pub const QUERY: u32 = 3;
+}
+
+/// `ControlRequest::origin` values.
+pub mod control_origin {
+    /// A process on this host (`armctl stop --instance NAME`).
+    pub const LOCAL: u32 = 1;
+    /// Forwarded by a gateway from another host (`armctl stop --zenoh ...`).
+    pub const REMOTE: u32 = 2;
+}
+
+/// Length of the text fields of the control types (UTF-8, NUL-padded, cut at a character).
+pub const CONTROL_TEXT_LEN: usize = 64;
+
+/// A supervisor's request to the controller on the `control` request-response service
+/// (client -> controller), answered by one [`ControlResponse`]. The controller reads requests
+/// off its hot path, at the status rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::ControlRequest"))]
+#[repr(C)]
+pub struct ControlRequest {
+    /// The client's CLOCK_MONOTONIC when it sent the request, ns (for the log).
+    pub stamp_ns: u64,
+    /// [`control_command`] value.
+    pub command: u32,
+    /// [`control_origin`] value.
+    pub origin: u32,
+    /// Why, in the operator's words (kept in the event's detail in summary.json).
+    pub reason: [u8; CONTROL_TEXT_LEN],
+}
+
+/// The controller's answer to a [`ControlRequest`]: what it did and its state after it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("armctl::ControlResponse"))]
+#[repr(C)]
+pub struct ControlResponse {
+    /// When it answered: CLOCK_MONOTONIC, ns.
+    pub stamp_ns: u64,
+    /// Its trajectory time then (the last tick's `t`; 0 before the first tick), s.
+    pub t: f64,
+    /// The request's `command`.
+    pub command: u32,
+    /// 1: carried out; 0: refused (`message` says why).
+    pub accepted: u32,
+    /// 1: in the safe state after the request.
+    pub safe: u32,
+    /// Its safe reason when safe (as `ControllerStatus::safe_reason`), else 0.
+    pub safe_reason: u32,
+    /// What happened or why not, in words.
+    pub message: [u8; 2 * CONTROL_TEXT_LEN],
+}
+
+/// Copy `text` into a NUL-padded field, cut at a UTF-8 character boundary if too long.
+pub fn text_field<const M: usize>(text: &str) -> [u8; M] {
+    let mut n = text.len().min(M);
+    while !text.is_char_boundary(n) {
+        n -= 1;
+    }
+    let mut out = [0u8; M];
+    out[..n].copy_from_slice(&text.as_bytes()[..n]);
+    out
+}
+
+/// The text of a NUL-padded field (invalid UTF-8 is replaced).
+pub fn field_text(field: &[u8]) -> String {
+    let n = field.iter().position(|b| *b == 0).unwrap_or(field.len());
+    String::from_utf8_lossy(&field[..n]).into_owned()
+}
+
 macro_rules! zeroed_default {
     ($($t:ty),*) => {$(
         impl Default for $t {
@@ -528,7 +604,9 @@ zeroed_default!(
     LoopTiming,
     PlantTiming,
     PlantInfo,
-    ControllerEvent
+    ControllerEvent,
+    ControlRequest,
+    ControlResponse
 );
 
 /// Copy the first `dof` entries of `src` into a zero-padded wire array.
@@ -642,6 +720,15 @@ mod tests {
             let all = bits.iter().fold(0, |a, b| a | b);
             assert_eq!(all.count_ones() as usize, bits.len(), "{bits:?}");
         }
+    }
+
+    #[test]
+    fn control_text_is_cut_at_a_character_and_read_back() {
+        let f: [u8; 4] = text_field("abé!");
+        assert_eq!(field_text(&f), "abé");
+        let g: [u8; 3] = text_field("abé");
+        assert_eq!(field_text(&g), "ab", "é would not fit whole");
+        assert_eq!(field_text(&text_field::<8>("")), "");
     }
 
     #[test]

@@ -16,6 +16,9 @@ pub const PLANT_INFO: &str = "plant_info";
 pub const PLANT_TIMING: &str = "plant_timing";
 /// Controller -> monitors, recorders: `ControllerEvent`, the guard's events.
 pub const EVENTS: &str = "events";
+/// Supervisor -> controller, request-response: `ControlRequest`, answered by one
+/// `ControlResponse` (`armctl stop`, `armctl resume`, a gateway forwarding a remote stop).
+pub const CONTROL: &str = "control";
 /// Suffix of the event service that signals new samples on a pub/sub service (lockstep wake-up).
 pub const EVENT_SUFFIX: &str = "/event";
 

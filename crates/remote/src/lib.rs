@@ -9,6 +9,7 @@
 //! `recording`, never the shared-memory transport.
 
 pub mod codec;
+pub mod control;
 pub mod keys;
 pub mod session;
 

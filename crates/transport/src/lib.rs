@@ -3,6 +3,7 @@
 //! what actually took effect. The pure control core never sees any of this.
 
 pub mod clock;
+pub mod control;
 pub mod ipc;
 pub mod listing;
 pub mod logging;
