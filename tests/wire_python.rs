@@ -82,6 +82,7 @@ fn rust_names() -> Value {
         "PLANT_INFO": names::PLANT_INFO,
         "PLANT_TIMING": names::PLANT_TIMING,
         "EVENTS": names::EVENTS,
+        "CONTROL": names::CONTROL,
         "EVENT_SUFFIX": names::EVENT_SUFFIX,
     })
 }
@@ -189,7 +190,7 @@ fn python_layout_matches_the_compiler_layout() {
     );
     // Not vacuous: every type and every field was compared.
     let n_fields: usize = rust.iter().map(|t| t.fields.len()).sum();
-    assert_eq!(rust.len(), 8);
+    assert_eq!(rust.len(), 10);
     assert!(n_fields > 50, "{n_fields}");
 }
 

@@ -101,6 +101,8 @@ class names:  # noqa: N801
     PLANT_INFO = "plant_info"
     PLANT_TIMING = "plant_timing"
     EVENTS = "events"
+    # Request-response: ControlRequest -> ControlResponse (docs/WIRE.md, "Control service").
+    CONTROL = "control"
     # Suffix of the event service that signals new samples on a pub/sub service.
     EVENT_SUFFIX = "/event"
     MAX_INSTANCE_LEN = 64
@@ -340,6 +342,52 @@ class ControllerEvent(_Wire):
     ]
 
 
+class control_command:  # noqa: N801
+    """`ControlRequest.command` values."""
+
+    STOP = 1
+    RESUME = 2
+    QUERY = 3
+
+
+class control_origin:  # noqa: N801
+    """`ControlRequest.origin` values."""
+
+    LOCAL = 1
+    REMOTE = 2
+
+
+# Length of ControlRequest.reason; ControlResponse.message is twice as long.
+CONTROL_TEXT_LEN = 64
+
+
+class ControlRequest(_Wire):
+    """A supervisor's request on the `control` request-response service."""
+
+    _TYPE_NAME = "armctl::ControlRequest"
+    _fields_ = [
+        ("stamp_ns", ctypes.c_uint64),
+        ("command", ctypes.c_uint32),
+        ("origin", ctypes.c_uint32),
+        ("reason", ctypes.c_uint8 * CONTROL_TEXT_LEN),
+    ]
+
+
+class ControlResponse(_Wire):
+    """The controller's answer to a ControlRequest: what it did and its state after it."""
+
+    _TYPE_NAME = "armctl::ControlResponse"
+    _fields_ = [
+        ("stamp_ns", ctypes.c_uint64),
+        ("t", ctypes.c_double),
+        ("command", ctypes.c_uint32),
+        ("accepted", ctypes.c_uint32),
+        ("safe", ctypes.c_uint32),
+        ("safe_reason", ctypes.c_uint32),
+        ("message", ctypes.c_uint8 * (2 * CONTROL_TEXT_LEN)),
+    ]
+
+
 # Every wire type, in the order of msgs::layout::all().
 ALL_TYPES: list[type[_Wire]] = [
     JointState,
@@ -350,6 +398,8 @@ ALL_TYPES: list[type[_Wire]] = [
     ControllerStatus,
     LoopTiming,
     ControllerEvent,
+    ControlRequest,
+    ControlResponse,
 ]
 
 _ELEM_NAMES = {

@@ -62,6 +62,7 @@ extern "C" {
 #define ARMCTL_SERVICE_PLANT_INFO "plant_info"               /* plant -> controller: handshake */
 #define ARMCTL_SERVICE_PLANT_TIMING "plant_timing"           /* plant -> controller, monitors */
 #define ARMCTL_SERVICE_EVENTS "events"                       /* controller -> monitors: ControllerEvent */
+#define ARMCTL_SERVICE_CONTROL "control" /* request-response: ControlRequest -> ControlResponse */
 /* Appended to a pub/sub service name: its iceoryx2 event service (wake-ups after a publish). */
 #define ARMCTL_EVENT_SUFFIX "/event"
 /* Instance names: 1..64 of [A-Za-z0-9._-], not starting with '.'. */
@@ -77,6 +78,17 @@ extern "C" {
 #define ARMCTL_CONTROLLER_STATUS_TYPE_NAME "armctl::ControllerStatus"
 #define ARMCTL_LOOP_TIMING_TYPE_NAME "armctl::LoopTiming"
 #define ARMCTL_CONTROLLER_EVENT_TYPE_NAME "armctl::ControllerEvent"
+#define ARMCTL_CONTROL_REQUEST_TYPE_NAME "armctl::ControlRequest"
+#define ARMCTL_CONTROL_RESPONSE_TYPE_NAME "armctl::ControlResponse"
+
+/* The control service (docs/WIRE.md, "Control service"): ControlRequest.command and .origin. */
+#define ARMCTL_CONTROL_COMMAND_STOP 1u   /* enter the safe state (reason 7, operator stop) */
+#define ARMCTL_CONTROL_COMMAND_RESUME 2u /* lift an operator stop (local origin only) */
+#define ARMCTL_CONTROL_COMMAND_QUERY 3u  /* change nothing; answer with the state */
+#define ARMCTL_CONTROL_ORIGIN_LOCAL 1u   /* a process on this host */
+#define ARMCTL_CONTROL_ORIGIN_REMOTE 2u  /* forwarded by a gateway */
+/* Length of ControlRequest.reason; ControlResponse.message is twice as long (UTF-8, NUL-padded). */
+#define ARMCTL_CONTROL_TEXT_LEN 64
 
 /* JointState.flags bits (unlisted bits are reserved and sent as zero). */
 #define ARMCTL_STATE_HAS_MEASURED_TORQUE (1u << 0) /* tau_measured holds a measurement, else 0 */
@@ -224,6 +236,26 @@ typedef struct armctl_ControllerEvent {
     uint64_t dropped;   /* events not queued before this one, total so far */
 } armctl_ControllerEvent;
 
+/* A supervisor's request on "control" (request-response), answered by one ControlResponse.
+ * 80 bytes. */
+typedef struct armctl_ControlRequest {
+    uint64_t stamp_ns;                       /* the client's CLOCK_MONOTONIC when sent */
+    uint32_t command;                        /* ARMCTL_CONTROL_COMMAND_* */
+    uint32_t origin;                         /* ARMCTL_CONTROL_ORIGIN_* */
+    uint8_t reason[ARMCTL_CONTROL_TEXT_LEN]; /* why, UTF-8, NUL-padded */
+} armctl_ControlRequest;
+
+/* The controller's answer: what it did and its state after the request. 160 bytes. */
+typedef struct armctl_ControlResponse {
+    uint64_t stamp_ns;                            /* when it answered, CLOCK_MONOTONIC */
+    double t;                                     /* trajectory time of the last tick, s */
+    uint32_t command;                             /* the request's command */
+    uint32_t accepted;                            /* 1 carried out, 0 refused (see message) */
+    uint32_t safe;                                /* 1 in the safe state after the request */
+    uint32_t safe_reason;                         /* as ControllerStatus.safe_reason, else 0 */
+    uint8_t message[2 * ARMCTL_CONTROL_TEXT_LEN]; /* what happened or why not, UTF-8 */
+} armctl_ControlResponse;
+
 /* The layout as the Rust compiler lays it out: a drifted copy of this header fails to compile. */
 #define ARMCTL_ASSERT_LAYOUT(t, size) \
     ARMCTL_STATIC_ASSERT(sizeof(t) == (size), #t " size"); \
@@ -321,6 +353,21 @@ ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, state_seq, 32);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, value, 40);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, threshold, 48);
 ARMCTL_ASSERT_OFFSET(armctl_ControllerEvent, dropped, 56);
+
+ARMCTL_ASSERT_LAYOUT(armctl_ControlRequest, 80);
+ARMCTL_ASSERT_OFFSET(armctl_ControlRequest, stamp_ns, 0);
+ARMCTL_ASSERT_OFFSET(armctl_ControlRequest, command, 8);
+ARMCTL_ASSERT_OFFSET(armctl_ControlRequest, origin, 12);
+ARMCTL_ASSERT_OFFSET(armctl_ControlRequest, reason, 16);
+
+ARMCTL_ASSERT_LAYOUT(armctl_ControlResponse, 160);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, stamp_ns, 0);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, t, 8);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, command, 16);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, accepted, 20);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, safe, 24);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, safe_reason, 28);
+ARMCTL_ASSERT_OFFSET(armctl_ControlResponse, message, 32);
 
 #ifdef __cplusplus
 } /* extern "C" */

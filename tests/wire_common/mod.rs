@@ -127,6 +127,7 @@ pub fn services() -> Vec<(&'static str, &'static str)> {
         ("PLANT_INFO", names::PLANT_INFO),
         ("PLANT_TIMING", names::PLANT_TIMING),
         ("EVENTS", names::EVENTS),
+        ("CONTROL", names::CONTROL),
     ];
     let mut in_src = consts_in_block(&read("crates/msgs/src/names.rs"), "", "&str");
     in_src.retain(|n| n != "EVENT_SUFFIX");
