@@ -11,6 +11,7 @@ mod record;
 mod replay;
 mod report;
 mod soak;
+mod stop;
 mod top;
 
 /// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
@@ -87,6 +88,10 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<std::ffi::OsString>,
     },
+    /// Put an instance's controller into its safe state (operator stop), locally or through a gateway.
+    Stop(stop::StopArgs),
+    /// Lift an operator stop (local only).
+    Resume(stop::ResumeArgs),
 }
 
 fn main() -> ExitCode {
@@ -128,6 +133,8 @@ fn main() -> ExitCode {
         Cmd::Top(args) => top::run(args),
         // Served by the node dispatch above before clap; here for `armctl --help`.
         Cmd::Monitor { args } => monitor::main_with(std::iter::once("monitor".into()).chain(args)),
+        Cmd::Stop(args) => stop::stop(args),
+        Cmd::Resume(args) => stop::resume(args),
         Cmd::List(args) => introspect::list(args),
         Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {
