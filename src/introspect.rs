@@ -8,7 +8,7 @@ use anyhow::Result;
 use arm_core::law::LawId;
 use arm_core::safety::SafeReason;
 use msgs::{names, status_flags, ControllerStatus, LatencySummary, LoopTiming, PlantInfo, PlantTiming};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::process::ExitCode;
@@ -26,6 +26,9 @@ pub struct ListArgs {
     /// Wait at most this long for each live instance's status, s.
     #[arg(long, default_value_t = 1.0, value_parser = transport::process::positive_seconds)]
     pub timeout: f64,
+    /// Every instance on the zenoh network (its gateways) instead of this machine's.
+    #[command(flatten)]
+    pub zenoh: remote::ZenohArgs,
 }
 
 #[derive(Debug, clap::Args)]
@@ -39,10 +42,13 @@ pub struct StatusArgs {
     /// Wait at most this long for the first ControllerStatus (and the other streams), s.
     #[arg(long, default_value_t = 2.0, value_parser = transport::process::positive_seconds)]
     pub timeout: f64,
+    /// Ask the instance's gateway on the zenoh network instead of this machine.
+    #[command(flatten)]
+    pub zenoh: remote::ZenohArgs,
 }
 
 /// A node of the instance, for display.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct NodeView {
     pub role: String,
     pub alive: bool,
@@ -50,14 +56,14 @@ pub struct NodeView {
 }
 
 /// The registry entry and whether its writer still runs.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Registered {
     #[serde(flatten)]
     pub info: InstanceInfo,
     pub alive: bool,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Estimate {
     pub name: String,
     pub value: f64,
@@ -66,7 +72,7 @@ pub struct Estimate {
 }
 
 /// The latest ControllerStatus, named.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StatusView {
     pub seq: u64,
     pub t: f64,
@@ -85,7 +91,7 @@ pub struct StatusView {
 }
 
 /// Percentiles of one distribution, us.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct Percentiles {
     pub count: u64,
     pub p50: f64,
@@ -105,7 +111,7 @@ impl From<&LatencySummary> for Percentiles {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TimingView {
     pub ticks: u64,
     pub missed: u64,
@@ -117,7 +123,7 @@ pub struct TimingView {
     pub state_age_us: Percentiles,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PlantInfoView {
     pub model: String,
     pub dof: u32,
@@ -129,7 +135,7 @@ pub struct PlantInfoView {
     pub tau_max: Vec<Option<f64>>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PlantTimingView {
     pub states: u64,
     pub commands: u64,
@@ -141,7 +147,7 @@ pub struct PlantTimingView {
 }
 
 /// One instance as `list` and `status` see it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Snapshot {
     pub instance: String,
     /// `running` (a live controller), `idle` (live nodes, no controller), `dead` (only what
@@ -240,13 +246,16 @@ struct Probe {
     timing: Sub<LoopTiming>,
     info: Sub<PlantInfo>,
     plant: Sub<PlantTiming>,
-    got: (
-        Option<ControllerStatus>,
-        Option<LoopTiming>,
-        Option<PlantInfo>,
-        Option<PlantTiming>,
-    ),
+    got: Latest,
 }
+
+/// The newest message of each stream a snapshot shows.
+pub type Latest = (
+    Option<ControllerStatus>,
+    Option<LoopTiming>,
+    Option<PlantInfo>,
+    Option<PlantTiming>,
+);
 
 impl Probe {
     fn open(instance: &str) -> Result<Self> {
@@ -296,7 +305,7 @@ fn wait_for(probes: &mut [(usize, Probe)], deadline: Instant, all: bool) -> Resu
     }
 }
 
-fn fill(snap: &mut Snapshot, got: &Probe) {
+fn fill(snap: &mut Snapshot, got: &Latest) {
     // A controller that started while the probe waited has described itself since.
     if snap.registry.is_none() {
         snap.registry = registry::lookup(&snap.instance).map(|info| Registered {
@@ -305,10 +314,10 @@ fn fill(snap: &mut Snapshot, got: &Probe) {
         });
     }
     let reg = snap.registry.as_ref().map(|r| &r.info);
-    if let Some(s) = &got.got.0 {
+    if let Some(s) = &got.0 {
         snap.status = Some(status_view(s, reg));
     }
-    snap.loop_timing = got.got.1.as_ref().map(|t| TimingView {
+    snap.loop_timing = got.1.as_ref().map(|t| TimingView {
         ticks: t.ticks,
         missed: t.missed_ticks,
         stale: t.stale_ticks,
@@ -318,7 +327,7 @@ fn fill(snap: &mut Snapshot, got: &Probe) {
         compute_us: (&t.compute).into(),
         state_age_us: (&t.state_age).into(),
     });
-    snap.plant_info = got.got.2.as_ref().map(|p| {
+    snap.plant_info = got.2.as_ref().map(|p| {
         let n = (p.dof as usize).min(msgs::MAX_DOF);
         PlantInfoView {
             model: p.model_name().to_string(),
@@ -330,7 +339,7 @@ fn fill(snap: &mut Snapshot, got: &Probe) {
             tau_max: p.tau_max[..n].iter().map(|v| v.is_finite().then_some(*v)).collect(),
         }
     });
-    snap.plant_timing = got.got.3.as_ref().map(|p| PlantTimingView {
+    snap.plant_timing = got.3.as_ref().map(|p| PlantTimingView {
         states: p.states,
         commands: p.commands,
         rejected_commands: p.rejected_commands,
@@ -389,6 +398,9 @@ fn status_view(s: &ControllerStatus, reg: Option<&InstanceInfo>) -> StatusView {
 }
 
 pub fn list(a: ListArgs) -> ExitCode {
+    if a.zenoh.given() {
+        return remote_list(&a);
+    }
     match list_snapshots(Duration::from_secs_f64(a.timeout)) {
         Ok(snaps) => {
             if a.json {
@@ -426,7 +438,7 @@ fn list_snapshots(timeout: Duration) -> Result<Vec<Snapshot>> {
         wait_for(&mut probes, Instant::now() + timeout, false)?;
     }
     for (k, p) in &probes {
-        fill(&mut snaps[*k], p);
+        fill(&mut snaps[*k], &p.got);
     }
     Ok(snaps)
 }
@@ -498,6 +510,9 @@ fn nodes_line(s: &Snapshot) -> String {
 }
 
 pub fn status(a: StatusArgs) -> ExitCode {
+    if a.zenoh.given() {
+        return remote_status(&a);
+    }
     match status_snapshot(&a.instance, Duration::from_secs_f64(a.timeout)) {
         Ok((snap, verdict)) => {
             if a.json {
@@ -542,7 +557,7 @@ fn status_snapshot(instance: &str, timeout: Duration) -> Result<(Snapshot, Optio
     }
     let mut probes = vec![(0, Probe::open(instance)?)];
     wait_for(&mut probes, Instant::now() + timeout, true)?;
-    fill(&mut snap, &probes[0].1);
+    fill(&mut snap, &probes[0].1.got);
     let why = snap.status.is_none().then(|| {
         format!(
             "instance {instance}: no ControllerStatus within {:.1} s ({})",
@@ -555,6 +570,16 @@ fn status_snapshot(instance: &str, timeout: Duration) -> Result<(Snapshot, Optio
         )
     });
     Ok((snap, why))
+}
+
+/// What `armctl status --json` prints for `instance`, with the newest messages someone else
+/// already holds (the gateway) instead of a probe of our own; state `absent` when nothing of it
+/// is on this host.
+pub fn local_snapshot(instance: &str, latest: &Latest) -> Result<Snapshot> {
+    let found = gather()?.into_iter().find(|s| s.instance == instance);
+    let mut snap = found.unwrap_or_else(|| empty(instance));
+    fill(&mut snap, latest);
+    Ok(snap)
 }
 
 fn empty(instance: &str) -> Snapshot {
@@ -710,4 +735,104 @@ fn status_text(s: &Snapshot) -> String {
         );
     }
     out
+}
+
+/// A gateway's snapshot as ours (`null`, no answer in time: an empty one, state `no answer`).
+fn remote_snapshot(r: &remote::RemoteInstance) -> Snapshot {
+    serde_json::from_value(r.snapshot.clone()).unwrap_or_else(|_| Snapshot {
+        state: "no answer".into(),
+        ..empty(&r.instance)
+    })
+}
+
+/// The gateway's snapshot JSON with its host first.
+fn remote_json(r: &remote::RemoteInstance) -> serde_json::Value {
+    let mut v = serde_json::json!({ "host": r.host, "instance": r.instance });
+    if let (Some(m), Some(snap)) = (v.as_object_mut(), r.snapshot.as_object()) {
+        m.extend(snap.iter().map(|(k, x)| (k.clone(), x.clone())));
+    }
+    v
+}
+
+fn remote_list(a: &ListArgs) -> ExitCode {
+    let found = match remote::list::instances(&a.zenoh, Duration::from_secs_f64(a.timeout)) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("armctl list: {e:#}");
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+    };
+    if a.json {
+        let all: Vec<_> = found.iter().map(remote_json).collect();
+        println!("{}", serde_json::to_string_pretty(&all).expect("plain data serialises"));
+        return ExitCode::from(EXIT_OK);
+    }
+    if found.is_empty() {
+        println!(
+            "no armctl gateway on zenoh ({})",
+            if a.zenoh.connect.is_empty() {
+                "scouting".to_string()
+            } else {
+                a.zenoh.connect.join(", ")
+            }
+        );
+        return ExitCode::from(EXIT_OK);
+    }
+    let snaps: Vec<Snapshot> = found.iter().map(remote_snapshot).collect();
+    let table = list_table(&snaps);
+    let width = found.iter().map(|r| r.host.len()).max().unwrap_or(0).max(4);
+    let mut lines = table.lines();
+    let mut out = String::new();
+    if let Some(h) = lines.next() {
+        let _ = writeln!(out, "{:<width$} {h}", "HOST");
+    }
+    for (r, l) in found.iter().zip(lines) {
+        let _ = writeln!(out, "{:<width$} {l}", r.host);
+    }
+    print!("{out}");
+    ExitCode::from(EXIT_OK)
+}
+
+fn remote_status(a: &StatusArgs) -> ExitCode {
+    let found = match remote::list::instances(&a.zenoh, Duration::from_secs_f64(a.timeout)) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("armctl status: {e:#}");
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+    };
+    let mine: Vec<_> = found.iter().filter(|r| r.instance == a.instance).collect();
+    let r = match mine.as_slice() {
+        [one] => *one,
+        [] => {
+            eprintln!("armctl status: no gateway serves instance {} on zenoh", a.instance);
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+        many => {
+            let hosts: Vec<&str> = many.iter().map(|r| r.host.as_str()).collect();
+            eprintln!(
+                "armctl status: instance {} runs on several hosts ({}): choose one with --zenoh-host",
+                a.instance,
+                hosts.join(", ")
+            );
+            return ExitCode::from(EXIT_RUNTIME);
+        }
+    };
+    let snap = remote_snapshot(r);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&remote_json(r)).expect("plain data serialises")
+        );
+    } else {
+        print!("host {}: {}", r.host, status_text(&snap));
+    }
+    if snap.status.is_none() {
+        eprintln!(
+            "armctl status: instance {} on host {}: no ControllerStatus at its gateway ({})",
+            a.instance, r.host, snap.state
+        );
+        return ExitCode::from(EXIT_RUNTIME);
+    }
+    ExitCode::from(EXIT_OK)
 }

@@ -5,6 +5,7 @@
 mod bench;
 mod compare;
 mod dynamics;
+mod gateway;
 mod introspect;
 mod launch;
 mod record;
@@ -78,6 +79,9 @@ enum Cmd {
     /// Live terminal view of an instance (or play back a recording): tracking error and torque
     /// charts, estimates vs truth, loop timing, safety and events.
     Top(top::TopArgs),
+    /// Forward one instance's services to zenoh for remote list, status, top, monitor, record
+    /// and (with --allow-remote-stop) stop (docs/ZENOH.md).
+    Gateway(gateway::GatewayArgs),
 }
 
 fn main() -> ExitCode {
@@ -117,6 +121,7 @@ fn main() -> ExitCode {
         Cmd::Replay(args) => replay::replay(args),
         Cmd::Export(args) => replay::export(args),
         Cmd::Top(args) => top::run(args),
+        Cmd::Gateway(args) => gateway::run(args),
         Cmd::List(args) => introspect::list(args),
         Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {
