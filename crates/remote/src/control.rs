@@ -42,7 +42,10 @@ pub fn request(
     let reply = list::query_json(&session, &key, Some(&body), left)?;
     let _ = session.close().wait();
     match reply {
-        None => Err(anyhow!("{key}: no gateway answered within {:.1} s", timeout.as_secs_f64())),
+        None => Err(anyhow!(
+            "{key}: no gateway answered within {:.1} s",
+            timeout.as_secs_f64()
+        )),
         Some(Ok(v)) => serde_json::from_value(v).map_err(|e| anyhow!("{key}: not a control outcome: {e}")),
         Some(Err(message)) => Ok(ControlOutcome {
             instance: instance.to_string(),

@@ -241,7 +241,11 @@ impl Source for RemoteSource {
             None => {
                 let key = keys::leaf(&self.host, &self.instance, keys::SNAPSHOT);
                 match list::query_json(&self.session, &key, None, LOOKUP) {
-                    Ok(Some(Ok(v))) => presence_of(v.get("gateway").and_then(|g| g.get("presence")).and_then(|p| p.get(role))),
+                    Ok(Some(Ok(v))) => presence_of(
+                        v.get("gateway")
+                            .and_then(|g| g.get("presence"))
+                            .and_then(|p| p.get(role)),
+                    ),
                     _ => Presence::Absent,
                 }
             }
