@@ -12,6 +12,7 @@ mod record;
 mod replay;
 mod report;
 mod soak;
+mod stop;
 mod top;
 
 /// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
@@ -82,6 +83,10 @@ enum Cmd {
     /// Forward one instance's services to zenoh for remote list, status, top, monitor, record
     /// and (with --allow-remote-stop) stop (docs/ZENOH.md).
     Gateway(gateway::GatewayArgs),
+    /// Put an instance's controller into its safe state (operator stop), locally or through a gateway.
+    Stop(stop::StopArgs),
+    /// Lift an operator stop (local only).
+    Resume(stop::ResumeArgs),
 }
 
 fn main() -> ExitCode {
@@ -122,6 +127,8 @@ fn main() -> ExitCode {
         Cmd::Export(args) => replay::export(args),
         Cmd::Top(args) => top::run(args),
         Cmd::Gateway(args) => gateway::run(args),
+        Cmd::Stop(args) => stop::stop(args),
+        Cmd::Resume(args) => stop::resume(args),
         Cmd::List(args) => introspect::list(args),
         Cmd::Status(args) => introspect::status(args),
         Cmd::Laws => {

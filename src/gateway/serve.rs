@@ -47,9 +47,7 @@ fn control(gw: &Gateway, body: &[u8]) -> std::result::Result<serde_json::Value, 
 }
 
 fn forward_control(instance: &str, cmd: ControlCommand, reason: &str) -> Result<records::ControlOutcome> {
-    // Until transport::control (branch control) is merged.
-    let _ = (instance, cmd, Origin::Remote, reason, CONTROL_TIMEOUT);
-    Err(anyhow::anyhow!("this build has no local control service"))
+    transport::control::request(instance, cmd, Origin::Remote, reason, CONTROL_TIMEOUT)
 }
 
 /// Declare both queryables; they live as long as the returned handles.
