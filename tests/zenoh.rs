@@ -22,7 +22,11 @@ impl Children {
         self.0.push((name.to_string(), c));
     }
     fn take(&mut self, name: &str) -> Child {
-        let k = self.0.iter().position(|(n, _)| n == name).expect("a child of that name");
+        let k = self
+            .0
+            .iter()
+            .position(|(n, _)| n == name)
+            .expect("a child of that name");
         self.0.remove(k).1
     }
 }
@@ -37,7 +41,11 @@ impl Drop for Children {
 
 /// A free TCP port on 127.0.0.1 (bound once, then released for the gateway).
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 fn tcp(port: u16) -> String {
@@ -48,7 +56,10 @@ fn tcp(port: u16) -> String {
 fn start_instance(ch: &mut Children, inst: &str) {
     let cfg = scenario(CFG);
     let cfg = cfg.to_str().unwrap();
-    ch.add(&format!("{inst}-plant"), spawn(PLANT, &["--config", cfg, "--instance", inst]));
+    ch.add(
+        &format!("{inst}-plant"),
+        spawn(PLANT, &["--config", cfg, "--instance", inst]),
+    );
     ch.add(
         &format!("{inst}-controller"),
         spawn(CONTROLLER, &["--config", cfg, "--instance", inst, "--duration", "60"]),
@@ -111,17 +122,25 @@ fn two_gateways_one_remote_list_a_remote_source_and_a_gateway_killed_and_restart
     let both = poll(30.0, || {
         let l = remote_list(&tcp(pa));
         let ok = [(&a, "host-a"), (&b, "host-b")].iter().all(|(i, h)| {
-            listed(&l, i).is_some_and(|v| {
-                v["host"] == *h && v["state"] == "running" && v["registry"]["law"] == "slotine_li"
-            })
+            listed(&l, i)
+                .is_some_and(|v| v["host"] == *h && v["state"] == "running" && v["registry"]["law"] == "slotine_li")
         });
         ok.then_some(l)
     });
-    assert!(both.is_some(), "the remote list never showed both instances running: {:#?}", remote_list(&tcp(pa)));
+    assert!(
+        both.is_some(),
+        "the remote list never showed both instances running: {:#?}",
+        remote_list(&tcp(pa))
+    );
     let table = armctl(&["list", "--zenoh", &tcp(pa)]);
     let table = String::from_utf8_lossy(&table.stdout).to_string();
     assert!(table.starts_with("HOST"), "{table}");
-    assert!(table.lines().any(|l| l.starts_with("host-b") && l.contains(&b) && l.contains("slotine_li")), "{table}");
+    assert!(
+        table
+            .lines()
+            .any(|l| l.starts_with("host-b") && l.contains(&b) && l.contains("slotine_li")),
+        "{table}"
+    );
 
     // A remote source of instance B through gateway A's endpoint: every joint state in seq
     // order, nothing dropped upstream, the registry entry from the snapshot.
@@ -147,14 +166,46 @@ fn two_gateways_one_remote_list_a_remote_source_and_a_gateway_killed_and_restart
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(seqs.len() > 1000, "only {} joint states in 3 s", seqs.len());
-    let gaps: u64 = seqs.windows(2).map(|w| {
-        assert!(w[1] > w[0], "joint states out of order: {} then {}", w[0], w[1]);
-        w[1] - w[0] - 1
-    }).sum();
+    let gaps: u64 = seqs
+        .windows(2)
+        .map(|w| {
+            assert!(w[1] > w[0], "joint states out of order: {} then {}", w[0], w[1]);
+            w[1] - w[0] - 1
+        })
+        .sum();
     let up = src.upstream();
     assert_eq!(up.dropped[0], 0, "{up:?}");
-    assert_eq!(gaps, 0, "{gaps} joint states missing in {} (upstream {up:?})", seqs.len());
+    assert_eq!(
+        gaps,
+        0,
+        "{gaps} joint states missing in {} (upstream {up:?})",
+        seqs.len()
+    );
     drop(src);
+
+    // `armctl record --zenoh` of instance A, through gateway B's endpoint: a file that
+    // recording::read opens, its joint states in seq order with no gap.
+    let dir = out_dir("zenoh-record");
+    let file = dir.join("a.mcap");
+    let o = armctl(&[
+        "record",
+        "--zenoh",
+        &tcp(pb),
+        "--instance",
+        &a,
+        "--out",
+        file.to_str().unwrap(),
+        "--duration",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rec = recording::read(&file).unwrap_or_else(|e| panic!("{e:#}"));
+    let js: Vec<u64> = rec.of(msgs::names::JOINT_STATE).filter_map(|m| m.wire.seq()).collect();
+    assert!(js.len() > 1000, "{} joint states in a 2 s remote recording", js.len());
+    assert!(
+        js.windows(2).all(|w| w[1] == w[0] + 1),
+        "joint states not consecutive in the recording"
+    );
 
     // Gateway B killed: its token goes, the list follows; restarted: it is back.
     kill9(&mut ch.take("gw-b"));
@@ -165,10 +216,16 @@ fn two_gateways_one_remote_list_a_remote_source_and_a_gateway_killed_and_restart
     let back = poll(30.0, || {
         listed(&remote_list(&tcp(pa)), &b).and_then(|v| (v["state"] == "running").then_some(()))
     });
-    assert!(back.is_some(), "instance B did not come back after its gateway restarted");
+    assert!(
+        back.is_some(),
+        "instance B did not come back after its gateway restarted"
+    );
     let mut gw = ch.take("gw-b");
     let summary = term(&mut gw);
-    assert!(summary.contains("forwarded") && summary.contains("dropped 0"), "{summary}");
+    assert!(
+        summary.contains("forwarded") && summary.contains("dropped 0"),
+        "{summary}"
+    );
 }
 
 #[test]
@@ -181,11 +238,22 @@ fn a_late_client_gets_the_snapshot_and_remote_stop_needs_the_flag() {
 
     // Without access control or TLS, --allow-remote-stop is refused at start (bad input).
     let o = Command::new(ARMCTL)
-        .args(["gateway", "--instance", &inst, "--zenoh-listen", &e, "--allow-remote-stop"])
+        .args([
+            "gateway",
+            "--instance",
+            &inst,
+            "--zenoh-listen",
+            &e,
+            "--allow-remote-stop",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("access control"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("access control"),
+        "{}",
+        text(&o)
+    );
 
     ch.add("gw", gateway(&inst, "host-s", &["--zenoh-listen", &e]));
     // The client connects seconds after the gateway announced itself: the snapshot is a query,
@@ -193,7 +261,9 @@ fn a_late_client_gets_the_snapshot_and_remote_stop_needs_the_flag() {
     std::thread::sleep(Duration::from_secs(2));
     let snap = poll(20.0, || {
         let o = armctl(&["status", "--zenoh", &e, "--instance", &inst, "--json"]);
-        o.status.success().then(|| serde_json::from_slice::<Value>(&o.stdout).unwrap())
+        o.status
+            .success()
+            .then(|| serde_json::from_slice::<Value>(&o.stdout).unwrap())
     })
     .expect("remote status never answered");
     assert_eq!(snap["host"], "host-s");
@@ -205,7 +275,8 @@ fn a_late_client_gets_the_snapshot_and_remote_stop_needs_the_flag() {
     let o = armctl(&["stop", "--zenoh", &e, "--instance", &inst, "--reason", "test"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("remote stop is not allowed"), "{}", text(&o));
-    let snap: Value = serde_json::from_slice(&armctl(&["status", "--zenoh", &e, "--instance", &inst, "--json"]).stdout).unwrap();
+    let snap: Value =
+        serde_json::from_slice(&armctl(&["status", "--zenoh", &e, "--instance", &inst, "--json"]).stdout).unwrap();
     assert_eq!(snap["status"]["safe"], false, "{snap:#}");
 
     // Honoured with --allow-remote-stop and an access-control configuration.
@@ -216,11 +287,26 @@ fn a_late_client_gets_the_snapshot_and_remote_stop_needs_the_flag() {
     let e2 = tcp(p2);
     ch.add(
         "gw",
-        gateway(&inst, "host-s", &["--zenoh-config", acl, "--zenoh-listen", &e2, "--allow-remote-stop"]),
+        gateway(
+            &inst,
+            "host-s",
+            &["--zenoh-config", acl, "--zenoh-listen", &e2, "--allow-remote-stop"],
+        ),
     );
     let stopped = poll(20.0, || {
-        let o = armctl(&["stop", "--zenoh", &e2, "--instance", &inst, "--reason", "test", "--json"]);
-        o.status.success().then(|| serde_json::from_slice::<Value>(&o.stdout).unwrap())
+        let o = armctl(&[
+            "stop",
+            "--zenoh",
+            &e2,
+            "--instance",
+            &inst,
+            "--reason",
+            "test",
+            "--json",
+        ]);
+        o.status
+            .success()
+            .then(|| serde_json::from_slice::<Value>(&o.stdout).unwrap())
     })
     .expect("remote stop was never accepted");
     assert_eq!(stopped["accepted"], true, "{stopped:#}");
