@@ -196,7 +196,6 @@ pub fn drain(gw: &Gateway, tx: SyncSender<Msg>, stop: &transport::process::StopF
             std::thread::sleep(POLL);
         }
     }
-    // What arrived while deciding to stop goes out too.
     Ok(())
 }
 
