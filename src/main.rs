@@ -5,6 +5,7 @@
 mod bench;
 mod compare;
 mod dynamics;
+mod gateway;
 mod introspect;
 mod launch;
 mod record;
@@ -88,6 +89,9 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<std::ffi::OsString>,
     },
+    /// Forward one instance's services to zenoh for remote list, status, top, monitor, record
+    /// and (with --allow-remote-stop) stop (docs/ZENOH.md).
+    Gateway(gateway::GatewayArgs),
     /// Put an instance's controller into its safe state (operator stop), locally or through a gateway.
     Stop(stop::StopArgs),
     /// Lift an operator stop (local only).
@@ -133,6 +137,7 @@ fn main() -> ExitCode {
         Cmd::Top(args) => top::run(args),
         // Served by the node dispatch above before clap; here for `armctl --help`.
         Cmd::Monitor { args } => monitor::main_with(std::iter::once("monitor".into()).chain(args)),
+        Cmd::Gateway(args) => gateway::run(args),
         Cmd::Stop(args) => stop::stop(args),
         Cmd::Resume(args) => stop::resume(args),
         Cmd::List(args) => introspect::list(args),
