@@ -194,7 +194,8 @@ fn bad_input(cmd: &Cmd) -> Result<(), String> {
             bench::BenchCmd::Ipc { scenario: s, .. }
             | bench::BenchCmd::Loop { scenario: s, .. }
             | bench::BenchCmd::Bridges { scenario: s, .. }
-            | bench::BenchCmd::Lockstep { scenario: s, .. } => valid(s),
+            | bench::BenchCmd::Lockstep { scenario: s, .. }
+            | bench::BenchCmd::Gateway { scenario: s, .. } => valid(s),
         },
         Cmd::Report { dir } if !dir.join("summary.json").is_file() => {
             Err(format!("{}: not a run directory (no summary.json)", dir.display()))

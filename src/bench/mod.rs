@@ -11,10 +11,13 @@
 //! - `lockstep`: simulated seconds per wall second, per wait strategy.
 //! - `bridges`: the controller against each plant chain (plant-sim-node, bridge-skeleton, the
 //!   Python bridge, the UDP chain), alternated: what each bridge adds to the loop.
+//! - `gateway`: the loop without and with `armctl gateway` (alternated), a status's latency
+//!   through the gateway vs raw zenoh, and the JointState rate at which the gateway drops.
 
 pub mod alloc_count;
 mod bridges;
 pub mod compute;
+mod gateway;
 pub mod ipc_raw;
 pub mod plant;
 mod runs;
@@ -91,6 +94,28 @@ pub enum BenchCmd {
         #[arg(long)]
         python: Option<PathBuf>,
         #[arg(long, default_value = "out/bench/bridges.json")]
+        out: PathBuf,
+    },
+    /// `armctl gateway`: loop disturbance (alternated), status latency vs raw zenoh, the
+    /// JointState rate at which drops begin.
+    Gateway {
+        #[arg(default_value = "config/lewis_slotine_li.toml")]
+        scenario: PathBuf,
+        /// Seconds per loop segment and of the latency run.
+        #[arg(long, default_value_t = 5.0, value_parser = transport::process::positive_seconds)]
+        seconds: f64,
+        #[arg(long, default_value_t = 3)]
+        rounds: u32,
+        /// Parts to run: loop, latency, throughput.
+        #[arg(long, default_value = "loop,latency,throughput")]
+        parts: String,
+        /// Throughput steps, msg/s (it stops after two steps in a row with drops).
+        #[arg(long, default_value = gateway::RATES)]
+        rates: String,
+        /// Seconds per throughput step.
+        #[arg(long, default_value_t = 2.0, value_parser = transport::process::positive_seconds)]
+        step_seconds: f64,
+        #[arg(long, default_value = "out/bench/gateway.json")]
         out: PathBuf,
     },
     /// Simulated seconds per wall second in lockstep, per wait strategy.
@@ -186,6 +211,32 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
                 write_json(&out, &v).map(|_| out)
             })
         }),
+        BenchCmd::Gateway {
+            scenario,
+            seconds,
+            rounds,
+            parts,
+            rates,
+            step_seconds,
+            out,
+        } => rates
+            .split(',')
+            .map(|r| r.trim().parse::<u64>().map_err(|e| format!("--rates: {r:?}: {e}")))
+            .collect::<Result<Vec<_>, _>>()
+            .and_then(|rates| {
+                gateway::run(&gateway::Options {
+                    scenario,
+                    seconds,
+                    rounds,
+                    parts: parts.split(',').map(|p| p.trim().to_string()).collect(),
+                    rates,
+                    step_seconds,
+                })
+            })
+            .and_then(|(text, v)| {
+                print!("{text}");
+                write_json(&out, &v).map(|_| out)
+            }),
         BenchCmd::Lockstep {
             scenario,
             runs: n,

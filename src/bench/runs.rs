@@ -6,7 +6,7 @@ use records::{MicrosSummary, Summary};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Stdio};
 use transport::clock::{now_ns, Schedule, WaitStrategy};
 
 /// `armctl run` as a child on a fresh instance; returns its summary.json.
@@ -16,18 +16,41 @@ fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Summary, Stri
 
 /// [`armctl_run`], and what it printed.
 fn armctl_run_with_stdout(scenario: &Path, tag: &str, args: &[&str]) -> Result<(Summary, String), String> {
+    armctl_run_beside(scenario, tag, args, |_| Ok(())).map(|(v, o, ())| (v, o))
+}
+
+/// [`armctl_run_with_stdout`] with `beside(instance)` started once the run's processes are
+/// starting (it waits for what it needs itself); what it returns is kept until the run has ended
+/// (a guard that stops a companion process on drop).
+pub(super) fn armctl_run_beside<G>(
+    scenario: &Path,
+    tag: &str,
+    args: &[&str],
+    beside: impl FnOnce(&str) -> Result<G, String>,
+) -> Result<(Summary, String, G), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate armctl: {e}"))?;
     let out = std::env::temp_dir().join(format!("armctl-bench-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let inst = format!("bench-{}-{tag}", std::process::id());
-    let o = Command::new(&exe)
+    let mut child = Command::new(&exe)
         .arg("run")
         .arg(scenario)
         .args(["--no-monitor", "--instance", &inst, "--out"])
         .arg(&out)
         .args(args)
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .map_err(|e| format!("cannot start armctl run: {e}"))?;
+    let guard = match beside(&inst) {
+        Ok(g) => g,
+        Err(e) => {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(e);
+        }
+    };
+    let o = child.wait_with_output().map_err(|e| format!("armctl run: {e}"))?;
     if !o.status.success() {
         return Err(format!(
             "armctl run {} failed: {}",
@@ -37,7 +60,7 @@ fn armctl_run_with_stdout(scenario: &Path, tag: &str, args: &[&str]) -> Result<(
     }
     let v = records::read_json(&out.join("summary.json")).map_err(|e| e.to_string());
     let _ = std::fs::remove_dir_all(&out);
-    Ok((v?, String::from_utf8_lossy(&o.stdout).into_owned()))
+    Ok((v?, String::from_utf8_lossy(&o.stdout).into_owned(), guard))
 }
 
 /// Raw iceoryx2 ping-pong vs the project's lockstep hand-over (state sent by the plant ->
@@ -192,49 +215,90 @@ pub fn lockstep(strategies: &[WaitStrategy], runs: u32, scenario: &Path) -> Resu
     ))
 }
 
-/// The full loop without and with `armctl record` attached (`armctl run --record`), alternated
-/// (the order flips every round, so a drift of the machine's load favours neither); lateness
-/// and compute p99 of each, and their ratios (goal <= 1.05).
+/// What the "with" half of an alternated comparison ([`alternated`]) runs beside the loop.
+pub(super) trait Companion {
+    /// Its column and JSON key, e.g. `recorder`.
+    fn name(&self) -> &'static str;
+    /// The one count it reports per run and its JSON key, e.g. `lost`.
+    fn count_name(&self) -> &'static str;
+    /// `armctl run scenario args...` with the companion attached: the summary and the count.
+    fn run_with(&mut self, scenario: &Path, tag: &str, args: &[&str]) -> Result<(Summary, u64), String>;
+}
+
+/// `armctl run --record-out`: the recorder as a companion; its count is the messages it lost.
+struct Recorder;
+
+impl Companion for Recorder {
+    fn name(&self) -> &'static str {
+        "recorder"
+    }
+    fn count_name(&self) -> &'static str {
+        "lost"
+    }
+    fn run_with(&mut self, scenario: &Path, tag: &str, args: &[&str]) -> Result<(Summary, u64), String> {
+        let file = std::env::temp_dir().join(format!("armctl-bench-{}-{tag}.mcap", std::process::id()));
+        let file_s = file.display().to_string();
+        let mut args = args.to_vec();
+        args.extend(["--record-out", &file_s]);
+        let (sm, stdout) = armctl_run_with_stdout(scenario, tag, &args)?;
+        let _ = std::fs::remove_file(&file);
+        // "recording: FILE (N messages, lost L)"
+        let lost = stdout
+            .lines()
+            .find(|l| l.starts_with("recording: "))
+            .and_then(|l| l.rsplit("lost ").next())
+            .and_then(|x| x.trim_end_matches(')').parse::<u64>().ok())
+            .ok_or("armctl run --record printed no recording line")?;
+        Ok((sm, lost))
+    }
+}
+
+/// The full loop without and with `armctl record` attached (`armctl run --record`).
 pub fn bench_loop_recorder(
     scenario: &Path,
     seconds: f64,
     rounds: u32,
     wait: WaitStrategy,
 ) -> Result<(String, Value), String> {
+    alternated(scenario, seconds, rounds, wait, &mut Recorder)
+}
+
+/// The full loop without and with a companion, alternated (the order flips every round, so a
+/// drift of the machine's load favours neither); lateness and compute p99 of each, and their
+/// ratios (goal <= 1.05).
+pub(super) fn alternated(
+    scenario: &Path,
+    seconds: f64,
+    rounds: u32,
+    wait: WaitStrategy,
+    companion: &mut dyn Companion,
+) -> Result<(String, Value), String> {
+    let (name, count_name) = (companion.name(), companion.count_name());
     let mut t =
-        String::from("round | recorder | lateness p50 / p99 / max [us] | compute p50 / p99 [us] | missed | lost\n");
+        format!("round | {name:>8} | lateness p50 / p99 / max [us] | compute p50 / p99 [us] | missed | {count_name}\n");
     let mut rows = Vec::new();
     let (mut late, mut comp) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
-    let mut lost_total = 0u64;
+    let mut count_total = 0u64;
     for r in 0..rounds {
         let order = if r % 2 == 0 { [false, true] } else { [true, false] };
         for with in order {
-            let file = std::env::temp_dir().join(format!("armctl-bench-{}-rec-{r}.mcap", std::process::id()));
             let secs = seconds.to_string();
-            let mut args = vec!["--duration", &secs, "--wait", wait.name()];
-            let file_s = file.display().to_string();
-            if with {
-                args.extend(["--record-out", &file_s]);
-            }
-            let (sm, stdout) = armctl_run_with_stdout(scenario, &format!("loop-rec-{r}-{with}"), &args)?;
-            let _ = std::fs::remove_file(&file);
-            // "recording: FILE (N messages, lost L)"
-            let lost = stdout
-                .lines()
-                .find(|l| l.starts_with("recording: "))
-                .and_then(|l| l.rsplit("lost ").next())
-                .and_then(|x| x.trim_end_matches(')').parse::<u64>().ok());
-            if with && lost.is_none() {
-                return Err("armctl run --record printed no recording line".into());
-            }
-            lost_total += lost.unwrap_or(0);
+            let args = ["--duration", &secs, "--wait", wait.name()];
+            let tag = format!("loop-{}-{r}-{}", &name[..3], with as u8);
+            let (sm, count) = if with {
+                let (sm, n) = companion.run_with(scenario, &tag, &args)?;
+                (sm, Some(n))
+            } else {
+                (armctl_run(scenario, &tag, &args)?, None)
+            };
+            count_total += count.unwrap_or(0);
             let (l, c) = (&sm.timing.lateness_us, &sm.timing.compute_us);
             let k = with as usize;
             late[k].push(l.p99);
             comp[k].push(c.p99);
             let _ = writeln!(
                 t,
-                "{r:5} | {:8} | {:6.1} / {:7.1} / {:8.1} | {:6.1} / {:7.1} | {:6} | {}",
+                "{r:5} | {:>8} | {:6.1} / {:7.1} / {:8.1} | {:6.1} / {:7.1} | {:6} | {}",
                 if with { "attached" } else { "none" },
                 l.p50,
                 l.p99,
@@ -242,11 +306,11 @@ pub fn bench_loop_recorder(
                 c.p50,
                 c.p99,
                 sm.missed_ticks,
-                lost.map_or("-".to_string(), |n| n.to_string())
+                count.map_or("-".to_string(), |n| n.to_string())
             );
             rows.push(json!({
-                "round": r, "recorder": with, "lateness_us": us(Some(l)), "compute_us": us(Some(c)),
-                "missed": sm.missed_ticks, "lost": lost,
+                "round": r, name: with, "lateness_us": us(Some(l)), "compute_us": us(Some(c)),
+                "missed": sm.missed_ticks, count_name: count,
             }));
         }
     }
@@ -258,14 +322,14 @@ pub fn bench_loop_recorder(
     let (c0, c1) = (median(&mut comp[0]), median(&mut comp[1]));
     let _ = writeln!(
         t,
-        "median p99 without / with the recorder: lateness {l0:.1} / {l1:.1} us (ratio {:.2}), compute {c0:.1} / {c1:.1} us (ratio {:.2}); recorder lost {lost_total} messages (goal: ratios <= 1.05, 0 lost)",
+        "median p99 without / with the {name}: lateness {l0:.1} / {l1:.1} us (ratio {:.2}), compute {c0:.1} / {c1:.1} us (ratio {:.2}); {name} {count_name} {count_total} messages (goal: ratios <= 1.05, 0 {count_name})",
         l1 / l0,
         c1 / c0
     );
     let v = json!({
-        "bench": "loop-recorder", "scenario": scenario.display().to_string(), "seconds": seconds, "wait": wait.name(),
+        "bench": format!("loop-{name}"), "scenario": scenario.display().to_string(), "seconds": seconds, "wait": wait.name(),
         "rounds": rows, "lateness_p99_us": {"without": l0, "with": l1, "ratio": l1 / l0},
-        "compute_p99_us": {"without": c0, "with": c1, "ratio": c1 / c0}, "lost": lost_total,
+        "compute_p99_us": {"without": c0, "with": c1, "ratio": c1 / c0}, count_name: count_total,
     });
     Ok((t, v))
 }
