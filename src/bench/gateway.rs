@@ -6,8 +6,8 @@
 //! - latency: a ControllerStatus from its `stamp_ns` (CLOCK_MONOTONIC at publish) to receipt
 //!   at a zenoh subscriber connected to the gateway over loopback TCP, beside a raw zenoh
 //!   publisher/subscriber pair sending the same payload size at the same rate over its own
-//!   loopback link, and beside an iceoryx2 listener of the same status (the shared-memory hop
-//!   alone, woken by the controller's notification).
+//!   loopback link, and beside two iceoryx2 readers of the same status: one polled finely (the
+//!   shared-memory hop alone), one polled at the gateway's own drain period.
 //! - throughput: a synthetic plant publishing JointState at increasing rates through a gateway;
 //!   per rate what the gateway forwarded and dropped (its counters, carried in each sample's
 //!   attachment) and what the subscriber received.
@@ -352,16 +352,28 @@ fn raw_pair(rate_hz: f64, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<Sh
     Ok(seen)
 }
 
-/// The iceoryx2 hop alone: a subscriber of the instance's status woken by its notification.
-fn iceoryx_probe(instance: &str, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<Arc<Mutex<Histogram>>, String> {
+/// The gateway's drain poll when shared memory had nothing (src/gateway/forward.rs `POLL`):
+/// stated in the table, and the period of the probe that models the gateway's first hop.
+pub const GATEWAY_POLL_NS: u64 = 2_000_000;
+/// The probe that measures the shared-memory hop itself: fine enough to hide its own poll.
+const FINE_POLL_NS: u64 = 100_000;
+
+/// The iceoryx2 hop: a subscriber of the instance's status polled every `poll_ns` (the
+/// controller publishes status without a notification, so a reader polls, as the gateway does).
+fn iceoryx_probe(
+    instance: &str,
+    role: &str,
+    poll_ns: u64,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+) -> Result<Arc<Mutex<Histogram>>, String> {
     use std::sync::atomic::Ordering;
     let h: Arc<Mutex<Histogram>> = Arc::default();
-    let (h2, instance) = (h.clone(), instance.to_string());
+    let (h2, instance, role) = (h.clone(), instance.to_string(), role.to_string());
     let (ready, started) = std::sync::mpsc::channel();
     // iceoryx2 ports stay on the thread that made them.
     std::thread::spawn(move || {
-        let ports = transport::ipc::Endpoint::new(&instance, "bench-probe").and_then(|ep| {
-            let sub = ep.subscriber::<msgs::ControllerStatus>(msgs::names::CONTROLLER_STATUS)?;
+        let ports = transport::ipc::Endpoint::new(&instance, &role).and_then(|ep| {
+            let sub = ep.deep_subscriber::<msgs::ControllerStatus>(msgs::names::CONTROLLER_STATUS)?;
             Ok((ep, sub))
         });
         let (_ep, sub) = match ports {
@@ -371,11 +383,10 @@ fn iceoryx_probe(instance: &str, stop: Arc<std::sync::atomic::AtomicBool>) -> Re
             }
             Err(e) => return ready.send(Err(format!("{e:#}"))).unwrap_or(()),
         };
+        let mut sched = Schedule::starting_at(now_ns() + poll_ns, poll_ns);
         while !stop.load(Ordering::Relaxed) {
-            if sub.wait(Duration::from_millis(100)).is_err() {
-                break;
-            }
-            let _ = sub.drain(|c| {
+            sched.wait_with(WaitStrategy::Block);
+            let _ = sub.drain(usize::MAX, |c| {
                 let t = now_ns();
                 h2.lock()
                     .unwrap_or_else(|p| p.into_inner())
@@ -394,26 +405,25 @@ fn latency(scenario: &Path, seconds: f64) -> Result<(String, Value), String> {
     let s = scenario::load(scenario).map_err(|e| e.to_string())?;
     let stop = Arc::new(AtomicBool::new(false));
     let secs = seconds.to_string();
-    let mut probe = None;
-    let mut raw = None;
+    let (mut fine, mut coarse, mut raw) = (None, None, None);
     let (_, _, a) = armctl_run_beside(scenario, "lat", &["--duration", &secs], |inst| {
         let key = remote::keys::raw("*", inst, msgs::names::CONTROLLER_STATUS);
         let a = attach(inst, &key)?;
-        probe = Some(iceoryx_probe(inst, stop.clone())?);
+        fine = Some(iceoryx_probe(inst, "bench-probe-fine", FINE_POLL_NS, stop.clone())?);
+        coarse = Some(iceoryx_probe(inst, "bench-probe-poll", GATEWAY_POLL_NS, stop.clone())?);
         raw = Some(raw_pair(s.status_rate_hz, stop.clone())?);
         Ok(a)
     })?;
     stop.store(true, Ordering::Relaxed);
+    let read = |h: &Mutex<Histogram>| pct(&h.lock().unwrap_or_else(|p| p.into_inner()));
     let gw = pct(&a.seen.lock().unwrap_or_else(|p| p.into_inner()).status_latency);
     let raw = pct(&raw
         .expect("set beside the run")
         .lock()
         .unwrap_or_else(|p| p.into_inner())
         .status_latency);
-    let hop = pct(&probe
-        .expect("set beside the run")
-        .lock()
-        .unwrap_or_else(|p| p.into_inner()));
+    let hop = read(&fine.expect("set beside the run"));
+    let polled = read(&coarse.expect("set beside the run"));
     if gw.count == 0 || raw.count == 0 {
         return Err(format!(
             "no status latency measured (gateway {} samples, raw zenoh {})",
@@ -425,28 +435,33 @@ fn latency(scenario: &Path, seconds: f64) -> Result<(String, Value), String> {
         std::mem::size_of::<msgs::ControllerStatus>(),
         s.status_rate_hz
     );
-    t += "path                                  | samples | p50 [us] | p99 [us] | max [us]\n";
+    let poll_name = format!("iceoryx2 hop, polled every {} ms", GATEWAY_POLL_NS as f64 / 1e6);
+    t += "path                                   | samples | p50 [us] | p99 [us] | max [us]\n";
     for (name, m) in [
         ("through the gateway", &gw),
         ("raw zenoh pub/sub (same size, rate)", &raw),
-        ("iceoryx2 hop alone (notified)", &hop),
+        ("iceoryx2 hop, polled every 0.1 ms", &hop),
+        (poll_name.as_str(), &polled),
     ] {
         let _ = writeln!(
             t,
-            "{name:<37} | {:7} | {:8.1} | {:8.1} | {:8.1}",
+            "{name:<38} | {:7} | {:8.1} | {:8.1} | {:8.1}",
             m.count, m.p50, m.p99, m.max
         );
     }
     let _ = writeln!(
         t,
-        "gateway / raw zenoh: p50 {:.2}, p99 {:.2} (goal <= 1.5); gateway - (iceoryx2 hop + raw zenoh) p50 = {:.1} us: the gateway's poll and hand-over",
+        "gateway / raw zenoh: p50 {:.2}, p99 {:.2} (goal <= 1.5). The gateway's drain polls every {} ms when idle; \
+         the rest, its hand-over to the publisher thread and the put: gateway - (polled hop + raw zenoh) = p50 {:.1} us",
         gw.p50 / raw.p50,
         gw.p99 / raw.p99,
-        gw.p50 - hop.p50 - raw.p50
+        GATEWAY_POLL_NS as f64 / 1e6,
+        gw.p50 - polled.p50 - raw.p50
     );
     let v = json!({
         "status_bytes": std::mem::size_of::<msgs::ControllerStatus>(), "rate_hz": s.status_rate_hz,
         "gateway_us": super::us(Some(&gw)), "raw_zenoh_us": super::us(Some(&raw)), "iceoryx2_hop_us": super::us(Some(&hop)),
+        "iceoryx2_polled_us": super::us(Some(&polled)), "gateway_poll_ms": GATEWAY_POLL_NS as f64 / 1e6,
         "ratio_p50": gw.p50 / raw.p50, "ratio_p99": gw.p99 / raw.p99,
     });
     Ok((t, v))
