@@ -3,11 +3,13 @@
 //! what actually took effect. The pure control core never sees any of this.
 
 pub mod clock;
+pub mod control;
 pub mod ipc;
 pub mod listing;
 pub mod logging;
 pub mod process;
 pub mod registry;
 pub mod rt;
+pub mod source;
 pub mod stall;
 pub mod wire;
