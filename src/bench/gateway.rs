@@ -298,7 +298,7 @@ impl Companion for Gateway {
 /// The raw pair: a publisher session listening on its own port, a subscriber session connected
 /// to it, the same payload size and attachment as the gateway's status, at `rate_hz`, until
 /// `stop`. The payload's stamp_ns is CLOCK_MONOTONIC at the put.
-fn raw_pair(rate_hz: f64, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<Shared, String> {
+fn raw_pair(rate_hz: f64, count: u64, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<Shared, String> {
     use std::sync::atomic::Ordering;
     let port = free_port()?;
     let pub_session = listen(port)?;
@@ -330,7 +330,7 @@ fn raw_pair(rate_hz: f64, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<Sh
         let _keep = (sub_session, sub);
         let mut sched = Schedule::starting_at(now_ns() + period, period);
         let mut seq = 0u64;
-        while !stop.load(Ordering::Relaxed) {
+        while !stop.load(Ordering::Relaxed) && seq < count {
             sched.wait_with(WaitStrategy::Block);
             seq += 1;
             let mut c = template;
@@ -411,7 +411,12 @@ fn latency(scenario: &Path, seconds: f64) -> Result<(String, Value), String> {
         let a = attach(inst, &key)?;
         fine = Some(iceoryx_probe(inst, "bench-probe-fine", FINE_POLL_NS, stop.clone())?);
         coarse = Some(iceoryx_probe(inst, "bench-probe-poll", GATEWAY_POLL_NS, stop.clone())?);
-        raw = Some(raw_pair(s.status_rate_hz, stop.clone())?);
+        // As many as the run's controller publishes.
+        raw = Some(raw_pair(
+            s.status_rate_hz,
+            (seconds * s.status_rate_hz) as u64,
+            stop.clone(),
+        )?);
         Ok(a)
     })?;
     stop.store(true, Ordering::Relaxed);
@@ -609,18 +614,21 @@ fn throughput(rates: &[u64], step_seconds: f64) -> Result<(String, Value), Strin
     let mut t = format!(
         "== throughput: JointState through the gateway ({step_seconds} s per rate, loopback TCP); counts include one sentinel per step\n"
     );
-    t += "rate [msg/s] | published | forwarded | dropped (gateway) | lost before the gateway | received\n";
+    t += "rate [msg/s] | published | lost before the gateway | forwarded | dropped (gateway) | lost in zenoh | received\n";
     let mut rows = Vec::new();
     for st in &steps {
         let before = st.published.saturating_sub(st.forwarded + st.dropped + st.decimated);
+        // Forwarded but not received: zenoh's own congestion control dropped them (a put
+        // drops rather than blocks), which the gateway's counters cannot see.
+        let zenoh = st.forwarded.saturating_sub(st.received);
         let _ = writeln!(
             t,
-            "{:12} | {:9} | {:9} | {:17} | {:23} | {:8}",
-            st.rate, st.published, st.forwarded, st.dropped, before, st.received
+            "{:12} | {:9} | {:23} | {:9} | {:17} | {:13} | {:8}",
+            st.rate, st.published, before, st.forwarded, st.dropped, zenoh, st.received
         );
         rows.push(json!({
             "rate": st.rate, "published": st.published, "forwarded": st.forwarded, "dropped": st.dropped,
-            "decimated": st.decimated, "lost_before_gateway": before, "received": st.received,
+            "decimated": st.decimated, "lost_before_gateway": before, "lost_in_zenoh": zenoh, "received": st.received,
         }));
     }
     let first = steps.iter().find(|s| s.received < s.published).map(|s| s.rate);
