@@ -383,9 +383,10 @@ fn iceoryx_probe(
             }
             Err(e) => return ready.send(Err(format!("{e:#}"))).unwrap_or(()),
         };
-        let mut sched = Schedule::starting_at(now_ns() + poll_ns, poll_ns);
+        // A sleep after each look, as the gateway's drain does: a fixed schedule would lock
+        // its phase to the controller's status period and bias the result.
         while !stop.load(Ordering::Relaxed) {
-            sched.wait_with(WaitStrategy::Block);
+            std::thread::sleep(Duration::from_nanos(poll_ns));
             let _ = sub.drain(usize::MAX, |c| {
                 let t = now_ns();
                 h2.lock()
