@@ -37,15 +37,72 @@ pub fn tokens(session: &zenoh::Session, key: &str, timeout: Duration) -> Result<
     Ok(out)
 }
 
+/// Every token of `armctl/*/*`, gathered until none has come for [`SETTLE`] (at most `timeout`).
+/// One liveliness query right after connecting misses gateways reached through another peer:
+/// zenoh learns of them by gossip and links to them a moment later, and only then do their
+/// tokens arrive. A subscriber with history sees both what is there and what comes.
+fn discover(session: &zenoh::Session, timeout: Duration) -> Result<Vec<(String, String)>> {
+    use std::collections::BTreeSet;
+    use std::sync::{Arc, Mutex};
+    let seen: Arc<Mutex<(BTreeSet<(String, String)>, Instant)>> =
+        Arc::new(Mutex::new((BTreeSet::new(), Instant::now())));
+    let s = seen.clone();
+    let sub = session
+        .liveliness()
+        .declare_subscriber(keys::EVERY_INSTANCE)
+        .history(true)
+        .callback(move |sample| {
+            let Some((h, i)) = keys::parse(sample.key_expr().as_str()) else {
+                return;
+            };
+            let mut g = s.lock().expect("no panics under this lock");
+            let k = (h.to_string(), i.to_string());
+            match sample.kind() {
+                zenoh::sample::SampleKind::Put => {
+                    if g.0.insert(k) {
+                        g.1 = Instant::now();
+                    }
+                }
+                zenoh::sample::SampleKind::Delete => {
+                    g.0.remove(&k);
+                }
+            }
+        })
+        .wait()
+        .map_err(|e| anyhow!("zenoh liveliness subscriber {}: {e}", keys::EVERY_INSTANCE))?;
+    let t0 = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(50));
+        let last_new = seen.lock().expect("no panics under this lock").1;
+        let settled = t0.elapsed() >= SETTLE && last_new.elapsed() >= SETTLE;
+        if settled || t0.elapsed() >= timeout {
+            break;
+        }
+    }
+    drop(sub);
+    let g = seen.lock().expect("no panics under this lock");
+    Ok(g.0.iter().cloned().collect())
+}
+
+/// Quiet time after which the set of gateways is taken as complete.
+const SETTLE: Duration = Duration::from_millis(500);
+
 /// The host that serves `instance`: `args.host` if given, else the only host with a token for it.
 pub fn host_of(session: &zenoh::Session, args: &ZenohArgs, instance: &str, timeout: Duration) -> Result<String> {
     if let Some(h) = &args.host {
         return Ok(h.clone());
     }
-    let hosts: Vec<String> = tokens(session, &keys::instance("*", instance), timeout)?
-        .into_iter()
-        .map(|(h, _)| h)
-        .collect();
+    // Asked again until `timeout`: tokens of gateways reached through another peer arrive a
+    // little after the link to that peer is up.
+    let t0 = Instant::now();
+    let hosts: Vec<String> = loop {
+        let step = Duration::from_millis(500).min(timeout);
+        let found = tokens(session, &keys::instance("*", instance), step)?;
+        if !found.is_empty() || t0.elapsed() >= timeout {
+            break found.into_iter().map(|(h, _)| h).collect();
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
     match hosts.as_slice() {
         [one] => Ok(one.clone()),
         [] => Err(anyhow!(
@@ -86,7 +143,7 @@ pub fn query_json(
 pub fn instances(args: &ZenohArgs, timeout: Duration) -> Result<Vec<RemoteInstance>> {
     let session = args.open()?;
     let t0 = Instant::now();
-    let found = tokens(&session, keys::EVERY_INSTANCE, timeout)?;
+    let found = discover(&session, timeout)?;
     let left = timeout.saturating_sub(t0.elapsed()).max(Duration::from_millis(200));
     let pending: Vec<_> = found
         .into_iter()

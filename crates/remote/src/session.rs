@@ -11,6 +11,9 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 use zenoh::Wait;
 
+/// How long [`ZenohArgs::open`] waits for a link to one of the `--zenoh` endpoints.
+pub const CONNECT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ZenohArgs {
     /// zenoh endpoint to connect to (repeatable), e.g. tcp/10.0.0.2:7447.
@@ -59,11 +62,31 @@ impl ZenohArgs {
         Ok(c)
     }
 
-    /// Open the session.
+    /// Open the session. With `--zenoh` endpoints, wait until it is connected to one of them
+    /// (at most [`CONNECT_TIMEOUT`]): a query sent before any link is up finds nothing, and a
+    /// wrong endpoint is better said than taken for an empty network.
     pub fn open(&self) -> Result<zenoh::Session> {
         let c = self.config()?;
-        zenoh::open(c)
+        let session = zenoh::open(c)
             .wait()
-            .map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))
+            .map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))?;
+        if self.connect.is_empty() {
+            return Ok(session);
+        }
+        let t0 = std::time::Instant::now();
+        loop {
+            let info = session.info();
+            if info.peers_zid().wait().next().is_some() || info.routers_zid().wait().next().is_some() {
+                return Ok(session);
+            }
+            if t0.elapsed() > CONNECT_TIMEOUT {
+                anyhow::bail!(
+                    "could not connect to zenoh endpoint {} within {:.0} s",
+                    self.connect.join(", "),
+                    CONNECT_TIMEOUT.as_secs_f64()
+                );
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
     }
 }

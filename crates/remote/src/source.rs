@@ -22,7 +22,7 @@ use zenoh::Wait;
 /// Messages the queue holds between two drains: 8 s of a 1 kHz run's two fast streams.
 pub const QUEUE: usize = 16_384;
 /// How long to wait for the host lookup and the snapshot.
-const LOOKUP: Duration = Duration::from_secs(2);
+const LOOKUP: Duration = Duration::from_secs(5);
 
 /// CLOCK_MONOTONIC now, ns (the log time of a received message).
 fn now_ns() -> u64 {
