@@ -121,12 +121,13 @@ fn report(tag: &str, r: anyhow::Result<ControlOutcome>, json: bool) -> ExitCode 
     } else if o.accepted {
         println!("{tag}: instance {}: {}", o.instance, state_line(&o));
     } else {
-        eprintln!(
-            "{tag}: instance {}: refused: {} (now {})",
-            o.instance,
-            o.message,
-            state_line(&o)
-        );
+        // A gateway that refused never asked the controller: it has no state to tell.
+        let now = if o.t.is_finite() {
+            format!(" (now {})", state_line(&o))
+        } else {
+            String::new()
+        };
+        eprintln!("{tag}: instance {}: refused: {}{now}", o.instance, o.message);
     }
     ExitCode::from(if o.accepted { 0 } else { EXIT_RUNTIME })
 }

@@ -181,6 +181,12 @@ impl iceoryx2_log::Log for Iceoryx2ToTracing {
 
 static ICEORYX2_LOGGER: Iceoryx2ToTracing = Iceoryx2ToTracing;
 
+/// zenoh's crates log their session set-up (its id, every address it can be reached at) at
+/// info: noise on a tool's stderr. Their warnings and errors stay; `RUST_LOG` still decides.
+const QUIET: &str = "zenoh=warn,zenoh_transport=warn,zenoh_link=warn,zenoh_link_commons=warn,\
+zenoh_link_tcp=warn,zenoh_link_tls=warn,zenoh_config=warn,zenoh_runtime=warn,zenoh_util=warn,\
+zenoh_plugin_trait=warn,zenoh_task=warn,zenoh_sync=warn";
+
 /// Log to stderr as `process` (see the module comment); `default` (e.g. "info") unless
 /// `RUST_LOG` chooses (e.g. `RUST_LOG=debug`, `RUST_LOG=warn`).
 pub fn init(process: &'static str, default: &str) {
@@ -191,7 +197,7 @@ pub fn init(process: &'static str, default: &str) {
     );
     let style = Style { tag: process, ansi };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("{default},{QUIET}")));
     let installed = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
