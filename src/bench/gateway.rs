@@ -457,12 +457,13 @@ fn latency(scenario: &Path, seconds: f64) -> Result<(String, Value), String> {
     }
     let _ = writeln!(
         t,
-        "gateway / raw zenoh: p50 {:.2}, p99 {:.2} (goal <= 1.5). The gateway's drain polls every {} ms when idle; \
-         the rest, its hand-over to the publisher thread and the put: gateway - (polled hop + raw zenoh) = p50 {:.1} us",
+        "gateway / raw zenoh: p50 {:.2}, p99 {:.2} (goal <= 1.5). The gateway's drain polls every {} ms when idle and \
+         every 0.1 ms while a status is due; beyond the finely polled hop and raw zenoh, its hand-over to the publisher \
+         thread and the put: gateway - (hop + raw zenoh) = p50 {:.1} us",
         gw.p50 / raw.p50,
         gw.p99 / raw.p99,
         GATEWAY_POLL_NS as f64 / 1e6,
-        gw.p50 - polled.p50 - raw.p50
+        gw.p50 - hop.p50 - raw.p50
     );
     let v = json!({
         "status_bytes": std::mem::size_of::<msgs::ControllerStatus>(), "rate_hz": s.status_rate_hz,

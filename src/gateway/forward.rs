@@ -137,6 +137,7 @@ pub fn drain(gw: &Gateway, tx: SyncSender<Msg>, stop: &transport::process::StopF
         period_ns: (1e9 / r) as u64,
         next: [None; 2],
     });
+    let mut pace = super::pace::Pace::default();
     let mut looked = Instant::now() - LOOK;
     let mut pid = None;
     let mut warned = false;
@@ -175,6 +176,9 @@ pub fn drain(gw: &Gateway, tx: SyncSender<Msg>, stop: &transport::process::StopF
         }
         let n = src.drain(&mut |m: Msg| {
             let k = m.wire.service_index();
+            if let Wire::ControllerStatus(s) = &m.wire {
+                pace.saw_status(s.stamp_ns, m.log_time_ns);
+            }
             if let Some(d) = dec.as_mut().filter(|_| FAST.contains(&k)) {
                 if !d.keep(k, m.wire.stamp_ns()) {
                     c.decimated[k].fetch_add(1, Ordering::Relaxed);
@@ -193,7 +197,9 @@ pub fn drain(gw: &Gateway, tx: SyncSender<Msg>, stop: &transport::process::StopF
             }
         })?;
         if n == 0 {
-            std::thread::sleep(POLL);
+            let now = transport::clock::now_ns();
+            let wake = pace.next_wake(now, POLL.as_nanos() as u64);
+            std::thread::sleep(Duration::from_nanos(wake.saturating_sub(now)));
         }
     }
     Ok(())

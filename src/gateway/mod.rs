@@ -7,6 +7,7 @@
 //! `.../control` queryables answer from zenoh's own threads.
 
 mod forward;
+mod pace;
 mod serve;
 
 use anyhow::Result;
