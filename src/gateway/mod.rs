@@ -100,7 +100,15 @@ pub fn run(a: GatewayArgs) -> ExitCode {
     }
 }
 
+/// The gateway's nice value (every thread of it).
+const GATEWAY_NICE: libc::c_int = 10;
+
 fn serve(gw: Arc<Gateway>, config: zenoh::Config, stop: &transport::process::StopFlag) -> Result<String> {
+    // Below the control loop in the scheduler's eyes, as the recorder's writer: the gateway's
+    // queues absorb its delays, the loop's deadlines cannot. Set before zenoh starts its
+    // threads, which inherit it (Linux: a per-thread nice value; raising it needs no privilege).
+    // SAFETY: setpriority on this thread's own id.
+    unsafe { libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, GATEWAY_NICE) };
     let session = zenoh::open(config)
         .wait()
         .map_err(|e| anyhow::anyhow!("opening the zenoh session: {e}"))?;
