@@ -42,10 +42,9 @@ pub fn tokens(session: &zenoh::Session, key: &str, timeout: Duration) -> Result<
 /// zenoh learns of them by gossip and links to them a moment later, and only then do their
 /// tokens arrive. A subscriber with history sees both what is there and what comes.
 fn discover(session: &zenoh::Session, timeout: Duration) -> Result<Vec<(String, String)>> {
-    use std::collections::BTreeSet;
     use std::sync::{Arc, Mutex};
-    let seen: Arc<Mutex<(BTreeSet<(String, String)>, Instant)>> =
-        Arc::new(Mutex::new((BTreeSet::new(), Instant::now())));
+    // The tokens seen, and when the last new one came.
+    let seen: Arc<Mutex<(Tokens, Instant)>> = Arc::new(Mutex::new((Tokens::new(), Instant::now())));
     let s = seen.clone();
     let sub = session
         .liveliness()
@@ -83,6 +82,9 @@ fn discover(session: &zenoh::Session, timeout: Duration) -> Result<Vec<(String, 
     let g = seen.lock().expect("no panics under this lock");
     Ok(g.0.iter().cloned().collect())
 }
+
+/// `(host, instance)` of the tokens seen.
+type Tokens = std::collections::BTreeSet<(String, String)>;
 
 /// Quiet time after which the set of gateways is taken as complete.
 const SETTLE: Duration = Duration::from_millis(500);
