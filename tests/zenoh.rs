@@ -319,3 +319,74 @@ fn a_late_client_gets_the_snapshot_and_remote_stop_needs_the_flag() {
     });
     assert!(safe.is_some(), "the controller's status never showed the operator stop");
 }
+
+#[test]
+fn a_decimating_gateway_sends_states_at_its_rate_counts_the_rest_and_serves_json_with_names() {
+    let inst = instance("zenoh-dec");
+    let mut ch = Children::default();
+    start_instance(&mut ch, &inst);
+    let port = free_port();
+    ch.add(
+        "gw",
+        gateway(&inst, "host-d", &["--zenoh-listen", &tcp(port), "--state-rate", "100"]),
+    );
+    let args = remote::ZenohArgs {
+        connect: vec![tcp(port)],
+        ..Default::default()
+    };
+    let mut src = poll(30.0, || remote::RemoteSource::new(&args, &inst, Interest::ALL).ok())
+        .expect("a remote source of the decimating gateway");
+    src.attach().unwrap();
+    // The JSON variant of the status, by an outside zenoh subscriber of its key.
+    let session = args.open().unwrap();
+    use zenoh::Wait;
+    let json_sub = session
+        .declare_subscriber(remote::keys::json("host-d", &inst, msgs::names::CONTROLLER_STATUS))
+        .wait()
+        .unwrap();
+    let mut seqs = Vec::new();
+    let mut statuses = 0;
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(3) {
+        src.drain(&mut |m| match m.wire {
+            Wire::JointState(js) => seqs.push(js.seq),
+            Wire::ControllerStatus(_) => statuses += 1,
+            _ => {}
+        })
+        .unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    let up = src.upstream();
+    let gaps: u64 = seqs.windows(2).map(|w| w[1] - w[0] - 1).sum();
+    eprintln!(
+        "--state-rate 100: {} joint states in {secs:.1} s, {statuses} statuses; gaps {gaps}, decimated upstream {}",
+        seqs.len(),
+        up.decimated[0]
+    );
+    // 100 Hz of a 1 kHz stream (loose: the machine stalls, and the first drain comes late).
+    let rate = seqs.len() as f64 / secs;
+    assert!((50.0..150.0).contains(&rate), "{rate:.0} joint states/s");
+    // Every gap is a decimated state, not a loss: the attachments' counts say so (up to the
+    // messages still in flight when the counts were read).
+    assert_eq!(up.dropped[0], 0, "{up:?}");
+    assert!(
+        gaps.abs_diff(up.decimated[0]) <= 50,
+        "gaps {gaps} vs decimated {}",
+        up.decimated[0]
+    );
+    // The low-rate streams are not decimated: the status comes at its 50 Hz.
+    assert!(statuses as f64 / secs > 25.0, "{statuses} statuses in {secs:.1} s");
+    let sample = json_sub
+        .recv_timeout(Duration::from_secs(10))
+        .ok()
+        .flatten()
+        .expect("a JSON status from the gateway");
+    assert_eq!(sample.encoding().to_string(), "application/json");
+    let v: Value = serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
+    assert_eq!(v["law"], "slotine_li", "{v}");
+    for name in ["m1", "m2"] {
+        assert!(v["estimate"][name].is_number(), "no estimate named {name}: {v}");
+        assert!(v["true"][name].is_number(), "no true value named {name}: {v}");
+    }
+}
