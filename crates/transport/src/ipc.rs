@@ -50,6 +50,9 @@ impl Endpoint {
         names::validate_instance(instance).map_err(|e| anyhow!(e))?;
         // iceoryx2 logs to stderr; keep it to warnings and errors.
         set_log_level(LogLevel::Warn);
+        // A service a killed process left half-created would make opening it wait forever
+        // (crate::unstick); a restart after a crash finds it older than a second.
+        crate::unstick::remove_abandoned();
         // The built-in defaults, explicitly: no config-file lookup, identical in every process.
         let config = Config::default();
         let node = NodeBuilder::new()
@@ -386,24 +389,28 @@ pub fn leftovers(instance: &str) -> Result<Leftovers> {
     let prefix = format!("armctl/{instance}/");
     let node_prefix = format!("{instance}/");
     let mut out = Leftovers::default();
-    Svc::list(&config, |details| {
-        let name = details.static_details.name().to_string();
-        if name.starts_with(&prefix) {
-            out.services.push(name);
-        }
-        CallbackProgression::Continue
+    crate::unstick::listing(|| {
+        Svc::list(&config, |details| {
+            let name = details.static_details.name().to_string();
+            if name.starts_with(&prefix) {
+                out.services.push(name);
+            }
+            CallbackProgression::Continue
+        })
     })
     .map_err(|e| anyhow!("cannot list iceoryx2 services: {e:?}"))?;
-    Node::<Svc>::list(&config, |state| {
-        let (kind, name) = match &state {
-            NodeState::Alive(v) => ("alive", v.details().as_ref().map(|d| d.name().to_string())),
-            NodeState::Dead(v) => ("dead", v.details().as_ref().map(|d| d.name().to_string())),
-            _ => ("unknown", None),
-        };
-        if let Some(n) = name.filter(|n| n.starts_with(&node_prefix)) {
-            out.nodes.push(format!("{n} ({kind})"));
-        }
-        CallbackProgression::Continue
+    crate::unstick::listing(|| {
+        Node::<Svc>::list(&config, |state| {
+            let (kind, name) = match &state {
+                NodeState::Alive(v) => ("alive", v.details().as_ref().map(|d| d.name().to_string())),
+                NodeState::Dead(v) => ("dead", v.details().as_ref().map(|d| d.name().to_string())),
+                _ => ("unknown", None),
+            };
+            if let Some(n) = name.filter(|n| n.starts_with(&node_prefix)) {
+                out.nodes.push(format!("{n} ({kind})"));
+            }
+            CallbackProgression::Continue
+        })
     })
     .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
     out.services.sort();
@@ -426,19 +433,21 @@ pub fn peer_state(instance: &str, role: &str) -> Result<PeerState> {
     let config = Config::default();
     let want = format!("{instance}/{role}");
     let mut found = PeerState::Absent;
-    Node::<Svc>::list(&config, |state| {
-        let (s, name) = match &state {
-            NodeState::Alive(v) => (PeerState::Alive, v.details().as_ref().map(|d| d.name().to_string())),
-            NodeState::Dead(v) => (PeerState::Dead, v.details().as_ref().map(|d| d.name().to_string())),
-            _ => return CallbackProgression::Continue,
-        };
-        if name.as_deref() == Some(want.as_str()) {
-            // One alive node of that name wins over dead ones a crash left behind.
-            if found != PeerState::Alive {
-                found = s;
+    crate::unstick::listing(|| {
+        Node::<Svc>::list(&config, |state| {
+            let (s, name) = match &state {
+                NodeState::Alive(v) => (PeerState::Alive, v.details().as_ref().map(|d| d.name().to_string())),
+                NodeState::Dead(v) => (PeerState::Dead, v.details().as_ref().map(|d| d.name().to_string())),
+                _ => return CallbackProgression::Continue,
+            };
+            if name.as_deref() == Some(want.as_str()) {
+                // One alive node of that name wins over dead ones a crash left behind.
+                if found != PeerState::Alive {
+                    found = s;
+                }
             }
-        }
-        CallbackProgression::Continue
+            CallbackProgression::Continue
+        })
     })
     .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
     Ok(found)

@@ -12,4 +12,5 @@ pub mod registry;
 pub mod rt;
 pub mod source;
 pub mod stall;
+pub mod unstick;
 pub mod wire;

@@ -23,25 +23,27 @@ pub struct NodeEntry {
 pub fn nodes() -> Result<Vec<NodeEntry>> {
     let config = Config::default();
     let mut out = Vec::new();
-    Node::<Svc>::list(&config, |state| {
-        let (alive, details) = match &state {
-            NodeState::Alive(v) => (true, v.details().clone()),
-            NodeState::Dead(v) => (false, v.details().clone()),
-            // No permission or half-made: nothing to show about it.
-            _ => return CallbackProgression::Continue,
-        };
-        if let Some(d) = details {
-            let name = d.name().to_string();
-            if let Some((instance, role)) = name.split_once('/') {
-                out.push(NodeEntry {
-                    instance: instance.to_string(),
-                    role: role.to_string(),
-                    alive,
-                    pid: Some(d.process_id().value() as i64),
-                });
+    crate::unstick::listing(|| {
+        Node::<Svc>::list(&config, |state| {
+            let (alive, details) = match &state {
+                NodeState::Alive(v) => (true, v.details().clone()),
+                NodeState::Dead(v) => (false, v.details().clone()),
+                // No permission or half-made: nothing to show about it.
+                _ => return CallbackProgression::Continue,
+            };
+            if let Some(d) = details {
+                let name = d.name().to_string();
+                if let Some((instance, role)) = name.split_once('/') {
+                    out.push(NodeEntry {
+                        instance: instance.to_string(),
+                        role: role.to_string(),
+                        alive,
+                        pid: Some(d.process_id().value() as i64),
+                    });
+                }
             }
-        }
-        CallbackProgression::Continue
+            CallbackProgression::Continue
+        })
     })
     .map_err(|e| anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
     out.sort_by(|a, b| (&a.instance, &a.role).cmp(&(&b.instance, &b.role)));
@@ -52,12 +54,14 @@ pub fn nodes() -> Result<Vec<NodeEntry>> {
 pub fn services() -> Result<Vec<(String, String)>> {
     let config = Config::default();
     let mut out = Vec::new();
-    Svc::list(&config, |details| {
-        let name = details.static_details.name().to_string();
-        if let Some((instance, service)) = name.strip_prefix("armctl/").and_then(|r| r.split_once('/')) {
-            out.push((instance.to_string(), service.to_string()));
-        }
-        CallbackProgression::Continue
+    crate::unstick::listing(|| {
+        Svc::list(&config, |details| {
+            let name = details.static_details.name().to_string();
+            if let Some((instance, service)) = name.strip_prefix("armctl/").and_then(|r| r.split_once('/')) {
+                out.push((instance.to_string(), service.to_string()));
+            }
+            CallbackProgression::Continue
+        })
     })
     .map_err(|e| anyhow!("cannot list iceoryx2 services: {e:?}"))?;
     out.sort();
