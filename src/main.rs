@@ -93,9 +93,9 @@ enum Cmd {
     /// and (with --allow-remote-stop) stop (docs/ZENOH.md).
     Gateway(gateway::GatewayArgs),
     /// Put an instance's controller into its safe state (operator stop), locally or through a gateway.
-    Stop(stop::StopArgs),
+    Stop(stop::ControlArgs),
     /// Lift an operator stop (local only).
-    Resume(stop::ResumeArgs),
+    Resume(stop::ControlArgs),
 }
 
 fn main() -> ExitCode {

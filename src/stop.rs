@@ -9,9 +9,10 @@ use std::process::ExitCode;
 use std::time::Duration;
 use transport::process::EXIT_RUNTIME;
 
+/// The options of `armctl stop` and `armctl resume`.
 #[derive(Debug, Args)]
-pub struct StopArgs {
-    /// The instance whose controller is to enter its safe state.
+pub struct ControlArgs {
+    /// The instance whose controller is asked.
     #[arg(long, value_parser = transport::process::instance_name)]
     pub instance: String,
     /// Why (kept with the event in the run's summary.json), at most 64 bytes.
@@ -23,31 +24,13 @@ pub struct StopArgs {
     /// Print the controller's answer as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Through a gateway on another host (it must run with --allow-remote-stop).
+    /// Through a gateway on another host (stop only: the gateway must run with
+    /// --allow-remote-stop; resuming is local only).
     #[command(flatten)]
     pub zenoh: remote::ZenohArgs,
 }
 
-#[derive(Debug, Args)]
-pub struct ResumeArgs {
-    /// The instance whose controller is to leave an operator stop.
-    #[arg(long, value_parser = transport::process::instance_name)]
-    pub instance: String,
-    /// Why (kept with the event in the run's summary.json), at most 64 bytes.
-    #[arg(long, default_value = "")]
-    pub reason: String,
-    /// How long to wait for the controller's answer, s.
-    #[arg(long, default_value_t = 2.0, value_parser = transport::process::positive_seconds)]
-    pub timeout: f64,
-    /// Print the controller's answer as JSON.
-    #[arg(long)]
-    pub json: bool,
-    /// Refused: resuming is local only.
-    #[command(flatten)]
-    pub zenoh: remote::ZenohArgs,
-}
-
-pub fn stop(a: StopArgs) -> ExitCode {
+pub fn stop(a: ControlArgs) -> ExitCode {
     if let Err(code) = check_reason("stop", &a.reason) {
         return code;
     }
@@ -60,7 +43,7 @@ pub fn stop(a: StopArgs) -> ExitCode {
     report("stop", r, a.json)
 }
 
-pub fn resume(a: ResumeArgs) -> ExitCode {
+pub fn resume(a: ControlArgs) -> ExitCode {
     if a.zenoh.given() {
         return transport::process::bad_input("resume", "resume is local only (no --zenoh options)");
     }

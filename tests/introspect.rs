@@ -34,20 +34,6 @@ fn strs(v: &Value) -> Vec<String> {
         .collect()
 }
 
-/// Poll `f` until it returns something or `secs` pass.
-fn within<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
-    let t0 = Instant::now();
-    loop {
-        if let Some(v) = f() {
-            return Some(v);
-        }
-        if t0.elapsed().as_secs_f64() > secs {
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    }
-}
-
 #[test]
 fn list_and_status_of_a_running_realtime_run_show_its_law_arm_and_names() {
     let tag = "intro-live";
@@ -62,7 +48,7 @@ fn list_and_status_of_a_running_realtime_run_show_its_law_arm_and_names() {
         .unwrap();
 
     // The first status that answers with the controller's own numbers.
-    let status = within(30.0, || {
+    let status = poll(30.0, || {
         let o = armctl(&rt, &["status", "--instance", &inst, "--json"]);
         o.status.success().then(|| json(&o))
     })
@@ -197,7 +183,7 @@ fn a_killed_controller_leaves_its_description_which_list_shows_as_dead() {
         .unwrap();
     let entry = rt.join(format!("{inst}.json"));
     assert!(
-        within(20.0, || entry.exists().then_some(())).is_some(),
+        poll(20.0, || entry.exists().then_some(())).is_some(),
         "the controller never described itself"
     );
     let o = armctl(&rt, &["list", "--json"]);

@@ -92,20 +92,6 @@ fn listed<'a>(l: &'a [Value], inst: &str) -> Option<&'a Value> {
     l.iter().find(|v| v["instance"] == inst)
 }
 
-/// Poll until `f` gives something, at most `secs`.
-fn poll<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
-    let t0 = Instant::now();
-    loop {
-        if let Some(v) = f() {
-            return Some(v);
-        }
-        if t0.elapsed().as_secs_f64() > secs {
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    }
-}
-
 #[test]
 fn two_gateways_one_remote_list_a_remote_source_and_a_gateway_killed_and_restarted() {
     let (a, b) = (instance("zenoh-a"), instance("zenoh-b"));

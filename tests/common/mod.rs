@@ -353,3 +353,18 @@ pub fn python_venv(name: &str, requirements: &str, check: &str) -> PathBuf {
     std::fs::write(&marker, &reqs).unwrap();
     python
 }
+
+/// Poll `f` every 100 ms until it gives something, at most `secs`.
+#[allow(dead_code)]
+pub fn poll<T>(secs: f64, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let t0 = Instant::now();
+    loop {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        if t0.elapsed().as_secs_f64() > secs {
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
