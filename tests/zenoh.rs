@@ -363,11 +363,16 @@ fn a_decimating_gateway_sends_states_at_its_rate_counts_the_rest_and_serves_json
     );
     // The low-rate streams are not decimated: the status comes at its 50 Hz.
     assert!(statuses as f64 / secs > 25.0, "{statuses} statuses in {secs:.1} s");
-    let sample = json_sub
+    // The newest JSON status: the gateway names the fields from the registry entry it reads
+    // every 250 ms, so the statuses of a controller's first moments may carry generic names.
+    let mut sample = json_sub
         .recv_timeout(Duration::from_secs(10))
         .ok()
         .flatten()
         .expect("a JSON status from the gateway");
+    while let Ok(Some(s)) = json_sub.try_recv() {
+        sample = s;
+    }
     assert_eq!(sample.encoding().to_string(), "application/json");
     let v: Value = serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
     assert_eq!(v["law"], "slotine_li", "{v}");
