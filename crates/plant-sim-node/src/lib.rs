@@ -13,7 +13,7 @@
 //! It reads the plant's description only (`--plant FILE`, or the plant's part of a scenario with
 //! `--config FILE`): the arm, the truth, the conditions, the rate; never the controller's gains.
 
-mod run;
+pub mod run;
 
 use clap::Parser;
 use std::path::PathBuf;
