@@ -9,6 +9,7 @@ mod announce;
 mod control;
 mod guard;
 mod outbox;
+mod ports;
 mod recorder;
 pub mod run;
 mod summary;

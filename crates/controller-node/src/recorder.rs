@@ -82,10 +82,24 @@ impl TraceRecord {
 }
 
 pub struct Recorder {
-    producer: rtrb::Producer<TraceRecord>,
+    mode: Mode,
     blocking: bool,
     pub dropped: u64,
-    writer: JoinHandle<Result<Tracking>>,
+}
+
+/// Where the records are turned into rows and statistics: a writer thread behind a wait-free
+/// ring (the nodes: the tick never formats or writes), or the caller's own thread (the
+/// in-process engine, which has no deadline to keep and no other thread to hand off to).
+enum Mode {
+    Thread {
+        producer: rtrb::Producer<TraceRecord>,
+        writer: JoinHandle<Result<Tracking>>,
+    },
+    Inline {
+        writer: Box<Writer>,
+        /// The first write error, returned by `finish`.
+        error: Option<anyhow::Error>,
+    },
 }
 
 impl Recorder {
@@ -102,44 +116,51 @@ impl Recorder {
         blocking: bool,
         planned_s: f64,
     ) -> Result<Self> {
-        let layout = Layout {
-            dof,
-            task,
-            theta: theta_names.to_vec(),
-        };
         let (mut producer, mut consumer) = rtrb::RingBuffer::new(RING_CAPACITY);
         // Touch every slot now: the loop then never page-faults on a fresh slot during the first
         // seconds of a run (the ring is ~16 MB), and the resident size is flat from the start.
         while producer.push(TraceRecord::BLANK).is_ok() {}
         while consumer.pop().is_ok() {}
-        let file = match out {
-            Some(dir) => {
-                let mut sink = Sink::create(dir)?;
-                writeln!(sink.trace.pending, "{}", layout.header::<TraceRow>())?;
-                writeln!(sink.timing.pending, "{}", layout.header::<TimingRow>())?;
-                sink.hand_off()?;
-                Some(sink)
-            }
-            None => None,
-        };
+        let w = Writer::new(out, dof, task, theta_names, planned_s)?;
         let writer = std::thread::Builder::new()
             .name("trace-writer".into())
-            .spawn(move || writer_loop(consumer, file, layout, planned_s))
+            .spawn(move || writer_loop(consumer, w))
             .context("cannot start the trace writer thread")?;
         Ok(Self {
-            producer,
+            mode: Mode::Thread { producer, writer },
             blocking,
             dropped: 0,
-            writer,
+        })
+    }
+
+    /// The same rows and statistics on the calling thread: no ring, no writer thread (the
+    /// in-process engine). Without `out` nothing is formatted, only the statistics kept.
+    pub fn inline(out: Option<&Path>, dof: usize, task: usize, theta_names: &[String], planned_s: f64) -> Result<Self> {
+        Ok(Self {
+            mode: Mode::Inline {
+                writer: Box::new(Writer::new(out, dof, task, theta_names, planned_s)?),
+                error: None,
+            },
+            blocking: true,
+            dropped: 0,
         })
     }
 
     /// Hand a record to the writer: never allocates; blocks only in lockstep.
     #[inline]
     pub fn push(&mut self, rec: TraceRecord) {
+        let producer = match &mut self.mode {
+            Mode::Thread { producer, .. } => producer,
+            Mode::Inline { writer, error } => {
+                if let Err(e) = writer.record(&rec) {
+                    error.get_or_insert(e);
+                }
+                return;
+            }
+        };
         let mut rec = rec;
         loop {
-            match self.producer.push(rec) {
+            match producer.push(rec) {
                 Ok(()) => return,
                 Err(rtrb::PushError::Full(r)) if self.blocking => {
                     rec = r;
@@ -156,12 +177,79 @@ impl Recorder {
     /// Flush everything recorded and return the tracking statistics.
     pub fn finish(self) -> Result<(Tracking, u64)> {
         let dropped = self.dropped;
-        drop(self.producer);
-        let t = self
-            .writer
-            .join()
-            .map_err(|_| anyhow::anyhow!("trace writer thread panicked"))??;
+        let t = match self.mode {
+            Mode::Thread { producer, writer } => {
+                drop(producer);
+                writer
+                    .join()
+                    .map_err(|_| anyhow::anyhow!("trace writer thread panicked"))??
+            }
+            Mode::Inline { writer, error } => {
+                if let Some(e) = error {
+                    return Err(e);
+                }
+                writer.finish()?
+            }
+        };
         Ok((t, dropped))
+    }
+}
+
+/// Records to rows: the statistics always, trace.csv and timing.csv with a run directory.
+struct Writer {
+    acc: TrackingAcc,
+    file: Option<Sink>,
+    layout: Layout,
+    row: TraceRow,
+    timing: TimingRow,
+}
+
+impl Writer {
+    fn new(out: Option<&Path>, dof: usize, task: usize, theta_names: &[String], planned_s: f64) -> Result<Self> {
+        let layout = Layout {
+            dof,
+            task,
+            theta: theta_names.to_vec(),
+        };
+        let file = match out {
+            Some(dir) => {
+                let mut sink = Sink::create(dir)?;
+                writeln!(sink.trace.pending, "{}", layout.header::<TraceRow>())?;
+                writeln!(sink.timing.pending, "{}", layout.header::<TimingRow>())?;
+                sink.hand_off()?;
+                Some(sink)
+            }
+            None => None,
+        };
+        Ok(Self {
+            acc: TrackingAcc::new(dof, task, planned_s),
+            file,
+            layout,
+            row: TraceRow::default(),
+            timing: TimingRow::default(),
+        })
+    }
+
+    #[inline]
+    fn record(&mut self, r: &TraceRecord) -> Result<()> {
+        fill(&mut self.row, &mut self.timing, r, &self.layout);
+        self.acc.add(&self.row);
+        if let Some(f) = self.file.as_mut() {
+            // Formatting into a Vec cannot fail.
+            self.layout.write_row(&mut f.trace.pending, &self.row)?;
+            self.layout.write_row(&mut f.timing.pending, &self.timing)?;
+            if f.due() {
+                f.hand_off()?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<Tracking> {
+        if let Some(f) = self.file {
+            f.close()?;
+        }
+        Ok(self.acc.finish())
     }
 }
 
@@ -299,7 +387,9 @@ impl TrackingAcc {
             tail_planned: z,
             tau_sq: z,
             tau_peak: z,
-            blocks: Vec::new(),
+            // Every block of the planned run up front: a run that keeps to its plan never grows
+            // this on the loop's thread (the in-process engine records there).
+            blocks: Vec::with_capacity(((planned_s / BLOCK_S).max(0.0) as usize).min(1 << 20) + 2),
         }
     }
 
@@ -370,30 +460,14 @@ impl TrackingAcc {
     }
 }
 
-fn writer_loop(
-    mut rx: rtrb::Consumer<TraceRecord>,
-    mut file: Option<Sink>,
-    layout: Layout,
-    planned_s: f64,
-) -> Result<Tracking> {
-    let mut acc = TrackingAcc::new(layout.dof, layout.task, planned_s);
-    let (mut row, mut timing) = (TraceRow::default(), TimingRow::default());
+fn writer_loop(mut rx: rtrb::Consumer<TraceRecord>, mut w: Writer) -> Result<Tracking> {
     loop {
         let mut got = 0;
         while let Ok(r) = rx.pop() {
             got += 1;
-            fill(&mut row, &mut timing, &r, &layout);
-            acc.add(&row);
-            if let Some(f) = file.as_mut() {
-                // Formatting into a Vec cannot fail.
-                layout.write_row(&mut f.trace.pending, &row)?;
-                layout.write_row(&mut f.timing.pending, &timing)?;
-                if f.due() {
-                    f.hand_off()?;
-                }
-            }
+            w.record(&r)?;
         }
-        if let Some(f) = file.as_mut().filter(|f| f.due()) {
+        if let Some(f) = w.file.as_mut().filter(|f| f.due()) {
             f.hand_off()?;
         }
         if got == 0 {
@@ -403,10 +477,7 @@ fn writer_loop(
             std::thread::sleep(POLL);
         }
     }
-    if let Some(f) = file {
-        f.close()?;
-    }
-    Ok(acc.finish())
+    w.finish()
 }
 
 /// Cut a trailing partial row (bytes after the last '\n') off `path`; returns the bytes removed.
@@ -575,6 +646,45 @@ mod tests {
             state_age_ns: 0,
             flags: 0,
         }
+    }
+
+    #[test]
+    fn inline_recording_writes_the_same_files_and_statistics_as_the_writer_thread() {
+        let base = std::env::temp_dir().join(format!("armctl-rec-inline-{}", std::process::id()));
+        let (a, b) = (base.join("thread"), base.join("inline"));
+        for d in [&a, &b] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        let mut threaded = Recorder::start(Some(&a), 1, 0, &["m".into()], true, 10.0).unwrap();
+        let mut inline = Recorder::inline(Some(&b), 1, 0, &["m".into()], 10.0).unwrap();
+        // More than a hand-off's bytes, errors that vary, a run shorter than planned.
+        for k in 0..20_000u64 {
+            let t = k as f64 * 1e-4;
+            let mut r = rec(t, (t * 7.0).sin() / (1.0 + t));
+            r.seq = k;
+            r.theta[0] = t * 0.5;
+            threaded.push(r);
+            inline.push(r);
+        }
+        let (ta, _) = threaded.finish().unwrap();
+        let (tb, _) = inline.finish().unwrap();
+        assert_eq!(ta, tb);
+        assert!(!ta.tail_exact, "a run shorter than planned");
+        for f in ["trace.csv", "timing.csv"] {
+            let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+            assert!(x.len() > HANDOFF_BYTES, "{f}: {} bytes", x.len());
+            assert!(x == y, "{f} differs");
+        }
+        // Without a directory: the same statistics, nothing written.
+        let mut none = Recorder::inline(None, 1, 0, &["m".into()], 10.0).unwrap();
+        for k in 0..20_000u64 {
+            let t = k as f64 * 1e-4;
+            let mut r = rec(t, (t * 7.0).sin() / (1.0 + t));
+            r.seq = k;
+            none.push(r);
+        }
+        assert_eq!(none.finish().unwrap().0, ta);
+        let _ = std::fs::remove_dir_all(&base);
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! The controller loops (real time and lockstep), generic over the arm.
 
 use crate::guard::{Guard, Request, SafetyReport};
+use crate::ports::{InProcess, Ipc, Outlet, Wire};
 use crate::recorder::{Recorder, TraceRecord};
 use crate::summary::{Estimates, Summary, Timing};
 use crate::timing::LoopStats;
@@ -13,14 +14,14 @@ use arm_core::task::MAX_TASK;
 use arm_core::trajectory::Trajectory;
 use core::time::Duration;
 use msgs::{
-    command_flags, names, pack, status_flags, ControllerEvent, ControllerStatus, JointState, LoopTiming, PlantInfo,
-    PlantTiming, TorqueCommand, MAX_PARAMS,
+    command_flags, names, pack, status_flags, ControllerStatus, JointState, PlantInfo, PlantTiming, TorqueCommand,
+    MAX_PARAMS,
 };
 pub use scenario::ClockMode;
 use scenario::Scenario;
 use std::time::Instant;
 use transport::clock::{now_ns, Schedule};
-use transport::ipc::{peer_state, Endpoint, PeerState, Pub, Sub, WaitStrategy};
+use transport::ipc::{peer_state, Endpoint, PeerState, Sub, WaitStrategy};
 use transport::process::StopFlag;
 use transport::rt::{apply_to_current_thread, RtRequest};
 use transport::stall::{MissLog, StallWatch};
@@ -40,21 +41,29 @@ struct Runner<'a> {
     stop: &'a StopFlag,
 }
 
-struct Io {
-    state: Sub<JointState>,
-    command: Pub<TorqueCommand>,
-    status: Pub<ControllerStatus>,
-    timing: Pub<LoopTiming>,
-    events: Pub<ControllerEvent>,
-    plant_timing: Sub<PlantTiming>,
-    plant_info: Sub<PlantInfo>,
+struct Io<W: Wire = Ipc> {
+    state: W::State,
+    command: W::Command,
+    status: W::Status,
+    timing: W::Timing,
+    events: W::Events,
+    plant_timing: W::PlantTiming,
+    plant_info: W::PlantInfo,
     /// The control service (`armctl stop`), served off the hot path at the status rate.
-    control: transport::control::Server,
+    control: W::Control,
 }
 
-impl Runner<'_> {
-    fn run(self) -> Result<Option<Summary>> {
-        let (s, args) = (self.s, self.args);
+/// What the controller is made of before it meets a plant: the law, its model, and what its
+/// estimates are (`final_` is filled at the end).
+struct Parts {
+    law: Box<dyn ControlLaw<N>>,
+    gravity: Arm,
+    dof: usize,
+    est: Estimates,
+}
+
+impl Parts {
+    fn new(s: &Scenario) -> Result<Self> {
         let model = s.controller_model();
         let n = model.dof();
         let model_names: Vec<String> = model.param_names().iter().map(|n| n.to_string()).collect();
@@ -77,7 +86,7 @@ impl Runner<'_> {
         let initial = if adaptive {
             law.estimates().to_vec()
         } else {
-            fixed_theta.clone()
+            fixed_theta
         };
         if law.estimates().len() > MAX_PARAMS {
             bail!(
@@ -85,13 +94,166 @@ impl Runner<'_> {
                 law.estimates().len()
             );
         }
+        Ok(Self {
+            law,
+            gravity,
+            dof: n,
+            est: Estimates {
+                adaptive,
+                names: names_p,
+                initial,
+                final_: Vec::new(),
+                truth,
+            },
+        })
+    }
+
+    /// The recorder of the run: on a writer thread (`inline` false, the node) or on the
+    /// caller's (the in-process engine).
+    fn recorder(&self, s: &Scenario, out: Option<&std::path::Path>, lockstep: bool, inline: bool) -> Result<Recorder> {
+        let task = s.task.as_ref().map_or(0, |t| t.dim());
+        let names: &[String] = if self.est.adaptive { &self.est.names } else { &[] };
+        if inline {
+            Recorder::inline(out, self.dof, task, names, s.duration_s)
+        } else {
+            Recorder::start(out, self.dof, task, names, lockstep, s.duration_s)
+        }
+    }
+
+    /// The controller, with its ports, around this law.
+    #[allow(clippy::too_many_arguments)]
+    fn controller<W: Wire>(
+        self,
+        s: &Scenario,
+        io: Io<W>,
+        recorder: Recorder,
+        plant_info: PlantInfo,
+        lockstep: bool,
+        wait: WaitStrategy,
+    ) -> Result<(Controller<W>, Estimates)> {
+        let status_every = ((s.rate_hz / s.status_rate_hz).round() as u64).max(1);
+        let ctl = Controller {
+            law: self.law,
+            gravity: self.gravity,
+            dof: self.dof,
+            traj: s.build_trajectory::<N>(),
+            io,
+            recorder,
+            stats: LoopStats::default(),
+            seq: 0,
+            status_seq: 0,
+            status_every,
+            period_ns: s.period_ns(),
+            lockstep,
+            wait,
+            t_prev: None,
+            last: None,
+            misses: MissLog::with_capacity(16_384),
+            plant_timing: None,
+            guard: Guard::new(&s.safety, &plant_info, lockstep).map_err(|e| anyhow::anyhow!(e))?,
+            t_last: 0.0,
+            clipped: false,
+            stale: false,
+            plant_info,
+            answered: None,
+            rejected: false,
+            elapsed_s: 0.0,
+            control_due: false,
+            control_served: now_ns(),
+            status_period_ns: (1e9 / s.status_rate_hz) as u64,
+        };
+        Ok((ctl, self.est))
+    }
+}
+
+/// What the summary takes from the run's surroundings rather than from the controller.
+struct Facts<'a> {
+    instance: &'a str,
+    lockstep: bool,
+    wait: WaitStrategy,
+    clock: &'static str,
+    wall_s: f64,
+    stalls: Option<records::StallReport>,
+    preflight: records::RtReport,
+}
+
+/// The run's summary, from the controller at its end (one implementation for the node and the
+/// engine).
+fn summarize<W: Wire>(s: &Scenario, mut ctl: Controller<W>, mut est: Estimates, end: End, f: Facts) -> Result<Summary> {
+    est.final_ = if est.adaptive {
+        ctl.law.estimates().to_vec()
+    } else {
+        est.initial.clone()
+    };
+    // Lockstep: the simulated time covered; real time: the controller's own clock.
+    let duration_s = if f.lockstep { ctl.t_last } else { ctl.elapsed_s };
+    let stats = std::mem::take(&mut ctl.stats);
+    let (tracking, dropped) = ctl.recorder.finish()?;
+    let safety = ctl.guard.finish();
+    let fault = end.fault(&safety);
+    let wall = f.wall_s;
+    Ok(Summary {
+        scenario: s.name.clone(),
+        scenario_file: s.file.display().to_string(),
+        controller: ctl.law.id().name().to_string(),
+        plant: s.arm.name().to_string(),
+        mode: if f.lockstep { "lockstep" } else { "realtime" }.to_string(),
+        instance: f.instance.to_string(),
+        duration_s,
+        wall_time_s: wall,
+        speed_vs_realtime: if wall > 0.0 { duration_s / wall } else { 0.0 },
+        rate_hz: s.rate_hz,
+        ticks: stats.ticks,
+        missed_ticks: stats.missed,
+        stale_ticks: stats.stale,
+        rejected_states: stats.rejected_states,
+        trace_records_dropped: dropped,
+        tracking,
+        estimates: est,
+        timing: Timing {
+            lateness_us: crate::timing::micros(stats.lateness.percentiles()),
+            compute_us: crate::timing::micros(stats.compute.percentiles()),
+            state_age_us: crate::timing::micros(stats.state_age.percentiles()),
+            status_publish_us: crate::timing::micros(stats.status_publish.percentiles()),
+            period_us: crate::timing::micros(stats.period.percentiles()),
+            plant_sensor_to_command_us: ctl
+                .plant_timing
+                .map(|p| crate::timing::micros_wire(p.sensor_to_command)),
+            plant_sensor_to_actuation_us: ctl
+                .plant_timing
+                .map(|p| crate::timing::micros_wire(p.sensor_to_actuation)),
+            plant_lateness_us: ctl.plant_timing.map(|p| crate::timing::micros_wire(p.lateness)),
+        },
+        clock: f.clock.to_string(),
+        wait: f.wait.name().to_string(),
+        stalls: f.stalls,
+        safety,
+        preflight: f.preflight,
+        ended_by: end.name().to_string(),
+        fault,
+    })
+}
+
+/// summary.json of a run directory, written atomically.
+fn write_summary(out: &std::path::Path, summary: &Summary) -> Result<()> {
+    let path = out.join("summary.json");
+    let text = serde_json::to_string_pretty(summary)?;
+    crate::summary::write_atomic(&path, &(text + "\n"))
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+}
+
+impl Runner<'_> {
+    fn run(self) -> Result<Option<Summary>> {
+        let (s, args) = (self.s, self.args);
+        let parts = Parts::new(s)?;
+        let n = parts.dof;
 
         let ep = Endpoint::new(&args.instance, "controller")?;
         let cleaned = ep.cleanup_dead_nodes();
         if cleaned > 0 {
             tracing::warn!("cleaned up {cleaned} dead iceoryx2 node(s) left by crashed processes");
         }
-        let io = Io {
+        let io: Io<Ipc> = Io {
             state: ep.subscriber(names::JOINT_STATE)?,
             command: ep.publisher(names::TORQUE_COMMAND)?,
             status: ep.publisher(names::CONTROLLER_STATUS)?,
@@ -102,7 +264,7 @@ impl Runner<'_> {
             control: transport::control::Server::new(&ep)?,
         };
         // After the publishers: a second controller of the instance fails above, not here.
-        let _announced = crate::announce::announce(s, args, law.id().name(), &names_p, &truth);
+        let _announced = crate::announce::announce(s, args, parts.law.id().name(), &parts.est.names, &parts.est.truth);
         // Requests during the handshake are answered too: a stop then makes the run start in
         // its safe state.
         let mut pending_stop: Option<Request> = None;
@@ -133,14 +295,7 @@ impl Runner<'_> {
             Some(StallWatch::start(2 * s.period_ns())?)
         };
         // The writer thread is spawned before the RT settings so it keeps normal scheduling.
-        let recorder = Recorder::start(
-            args.out.as_deref(),
-            n,
-            s.task.as_ref().map_or(0, |t| t.dim()),
-            if adaptive { &names_p } else { &[] },
-            args.lockstep,
-            s.duration_s,
-        )?;
+        let recorder = parts.recorder(s, args.out.as_deref(), args.lockstep, false)?;
         let preflight = if args.lockstep {
             apply_to_current_thread(&RtRequest::default())
         } else {
@@ -154,55 +309,16 @@ impl Runner<'_> {
         tracing::info!("{}", preflight.line());
         tracing::info!(
             instance = %args.instance,
-            law = law.id().name(),
+            law = parts.law.id().name(),
             arm = s.arm.name(),
             mode = if args.lockstep { "lockstep" } else { "realtime" },
             "controller up: {} Hz for {} s",
             s.rate_hz,
             s.duration_s
         );
-        // Source 003 checks the H term before choosing full or approximate IDC.
-        if matches!(
-            s.controller.law,
-            arm_core::law::LawId::TaskIdcPid | arm_core::law::LawId::TaskApproxIdcHinf
-        ) {
-            match s.h_precondition() {
-                Ok(p) => tracing::info!("{}", p.line()),
-                Err(e) => tracing::warn!("source 003 IDC pre-condition not evaluated: {e}"),
-            }
-        }
+        log_h_precondition(s);
 
-        let status_every = ((s.rate_hz / s.status_rate_hz).round() as u64).max(1);
-        let mut ctl = Controller {
-            law,
-            gravity,
-            dof: n,
-            traj: s.build_trajectory::<N>(),
-            io,
-            recorder,
-            stats: LoopStats::default(),
-            seq: 0,
-            status_seq: 0,
-            status_every,
-            period_ns: s.period_ns(),
-            lockstep: args.lockstep,
-            wait: args.wait,
-            t_prev: None,
-            last: None,
-            misses: MissLog::with_capacity(16_384),
-            plant_timing: None,
-            guard: Guard::new(&s.safety, &plant_info, args.lockstep).map_err(|e| anyhow::anyhow!(e))?,
-            t_last: 0.0,
-            clipped: false,
-            stale: false,
-            plant_info,
-            answered: None,
-            rejected: false,
-            elapsed_s: 0.0,
-            control_due: false,
-            control_served: now_ns(),
-            status_period_ns: (1e9 / s.status_rate_hz) as u64,
-        };
+        let (mut ctl, est) = parts.controller(s, io, recorder, plant_info, args.lockstep, args.wait)?;
         if let Some(req) = pending_stop {
             ctl.guard.operator(records::ControlCommand::Stop, req, now_ns());
         }
@@ -224,76 +340,37 @@ impl Runner<'_> {
         if let Err(e) = ctl.publish_status(true) {
             tracing::debug!("final status not sent: {e:#}");
         }
-
-        let final_ = if adaptive {
-            ctl.law.estimates().to_vec()
-        } else {
-            fixed_theta
-        };
-        // Lockstep: the simulated time covered; real time: the controller's own clock.
-        let duration_s = if args.lockstep { ctl.t_last } else { ctl.elapsed_s };
-        let stats = std::mem::take(&mut ctl.stats);
-        let (tracking, dropped) = ctl.recorder.finish()?;
-        let safety = ctl.guard.finish();
-        let fault = end.fault(&safety);
-        let summary = Summary {
-            scenario: s.name.clone(),
-            scenario_file: s.file.display().to_string(),
-            controller: ctl.law.id().name().to_string(),
-            plant: s.arm.name().to_string(),
-            mode: if args.lockstep { "lockstep" } else { "realtime" }.to_string(),
-            instance: args.instance.clone(),
-            duration_s,
-            wall_time_s: wall,
-            speed_vs_realtime: if wall > 0.0 { duration_s / wall } else { 0.0 },
-            rate_hz: s.rate_hz,
-            ticks: stats.ticks,
-            missed_ticks: stats.missed,
-            stale_ticks: stats.stale,
-            rejected_states: stats.rejected_states,
-            trace_records_dropped: dropped,
-            tracking,
-            estimates: Estimates {
-                adaptive,
-                names: names_p,
-                initial,
-                final_,
-                truth,
-            },
-            timing: Timing {
-                lateness_us: crate::timing::micros(stats.lateness.percentiles()),
-                compute_us: crate::timing::micros(stats.compute.percentiles()),
-                state_age_us: crate::timing::micros(stats.state_age.percentiles()),
-                status_publish_us: crate::timing::micros(stats.status_publish.percentiles()),
-                period_us: crate::timing::micros(stats.period.percentiles()),
-                plant_sensor_to_command_us: ctl
-                    .plant_timing
-                    .map(|p| crate::timing::micros_wire(p.sensor_to_command)),
-                plant_sensor_to_actuation_us: ctl
-                    .plant_timing
-                    .map(|p| crate::timing::micros_wire(p.sensor_to_actuation)),
-                plant_lateness_us: ctl.plant_timing.map(|p| crate::timing::micros_wire(p.lateness)),
-            },
+        let facts = Facts {
+            instance: &args.instance,
+            lockstep: args.lockstep,
+            wait: args.wait,
             clock: if args.lockstep {
                 "lockstep"
             } else {
                 rt_loop.clock.name()
-            }
-            .to_string(),
-            wait: args.wait.name().to_string(),
+            },
+            wall_s: wall,
             stalls,
-            safety,
             preflight,
-            ended_by: end.name().to_string(),
-            fault,
         };
+        let summary = summarize(s, ctl, est, end, facts)?;
         if let Some(out) = &args.out {
-            let path = out.join("summary.json");
-            let text = serde_json::to_string_pretty(&summary)?;
-            crate::summary::write_atomic(&path, &(text + "\n"))
-                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+            write_summary(out, &summary)?;
         }
         Ok(Some(summary))
+    }
+}
+
+/// Source 003 checks the H term before choosing full or approximate IDC.
+fn log_h_precondition(s: &Scenario) {
+    if matches!(
+        s.controller.law,
+        arm_core::law::LawId::TaskIdcPid | arm_core::law::LawId::TaskApproxIdcHinf
+    ) {
+        match s.h_precondition() {
+            Ok(p) => tracing::info!("{}", p.line()),
+            Err(e) => tracing::warn!("source 003 IDC pre-condition not evaluated: {e}"),
+        }
     }
 }
 
@@ -350,7 +427,7 @@ impl End {
     }
 }
 
-struct Controller {
+struct Controller<W: Wire = Ipc> {
     law: Box<dyn ControlLaw<N>>,
     /// The controller's model at its scenario parameters (fixed, or the initial estimates):
     /// g^(q) for a safe action that compensates gravity.
@@ -358,7 +435,7 @@ struct Controller {
     /// The arm's joints, <= N (the rest of every vector is padding).
     dof: usize,
     traj: Trajectory<N>,
-    io: Io,
+    io: Io<W>,
     recorder: Recorder,
     stats: LoopStats,
     seq: u64,
@@ -416,7 +493,7 @@ fn trace_bits(safe: bool, stale: bool, clipped: bool, state_flags: u32, rejected
     .fold(0, |acc, (on, bit)| if *on { acc | bit } else { acc })
 }
 
-impl Controller {
+impl<W: Wire> Controller<W> {
     /// One control step at trajectory time `t`: the law on `used` (the newest valid state),
     /// the command paired with `answer` (the newest state received, which a rejected state
     /// makes differ from `used`: it is answered with the safe action, so the plant applies it).
@@ -537,7 +614,9 @@ impl Controller {
         }
         Ok(cmd)
     }
+}
 
+impl Controller<Ipc> {
     /// Answer the control service's queued requests, where the status is published: after a
     /// tick that published one, or a status period after the last time while no tick runs
     /// (waiting for a state). Never inside the tick; a stop takes effect on the next tick.
@@ -552,7 +631,9 @@ impl Controller {
         control.serve(|req| crate::control::answer(guard, req, t, now))?;
         Ok(())
     }
+}
 
+impl<W: Wire> Controller<W> {
     /// A trajectory that starts from the measured pose (`move_to`, a first motion) takes it from
     /// the first valid state, before the law's first tick on it: the arm is held where it is,
     /// never pulled to where a scenario guessed it would be. Once; no allocation.
@@ -587,7 +668,9 @@ impl Controller {
         self.seq += 1;
         Ok(())
     }
+}
 
+impl Controller<Ipc> {
     /// Fold in the plant's latest timing report and announcement.
     #[inline]
     fn plant_reports(&mut self, now: u64) -> Result<()> {
@@ -601,7 +684,9 @@ impl Controller {
         }
         Ok(())
     }
+}
 
+impl<W: Wire> Controller<W> {
     /// Status, timing and the guard's events queued since the last status (before the first
     /// tick: the events only).
     fn publish_status(&mut self, finished: bool) -> Result<()> {
@@ -660,7 +745,66 @@ impl Controller {
         }
         Ok(())
     }
+}
 
+/// What a lockstep run carries from one state to the next.
+#[derive(Default)]
+struct Lockstep {
+    /// States answered so far.
+    answered: u64,
+    /// The newest valid state.
+    latest: Option<JointState>,
+}
+
+impl<W: Wire> Controller<W> {
+    /// One new lockstep state: validate it, tick on it (the safe action if it was rejected),
+    /// and say whether the run ends with this answer. The one implementation of a lockstep step,
+    /// for the node (over IPC) and the in-process engine. Returns the command, the end, and the
+    /// wake-up time the tick used.
+    #[inline]
+    fn lockstep_state(
+        &mut self,
+        js: &JointState,
+        ticks: u64,
+        cursor: &mut Lockstep,
+    ) -> Result<(TorqueCommand, Option<End>, u64)> {
+        let js = *js;
+        let wake = now_ns();
+        let valid = self.guard.validate(&js, wake);
+        if valid {
+            cursor.latest = Some(js);
+        } else {
+            self.stats.rejected_states += 1;
+        }
+        self.rejected = !valid;
+        // A rejected state's stamp is suspect: the trajectory time moves on by at most the
+        // one period a lockstep plant steps per state.
+        let stamp_s = js.stamp_ns as f64 * 1e-9;
+        let t = if valid {
+            stamp_s
+        } else {
+            stamp_s.clamp(self.t_last, self.t_last + self.period_ns as f64 * 1e-9)
+        };
+        // Each lockstep state is one step: the run is over after ticks + 1 of them (t = 0 to
+        // the duration), counted here, not read from a seq a plant could make jump.
+        cursor.answered += 1;
+        let end = if js.flags & msgs::state_flags::END_OF_RUN != 0 {
+            Some(End::PlantEnded)
+        } else if cursor.answered > ticks {
+            Some(End::Duration)
+        } else {
+            None
+        };
+        if valid {
+            self.start_trajectory(&js, t);
+        }
+        let flags = if end.is_some() { command_flags::FINAL } else { 0 };
+        let cmd = self.tick(&cursor.latest.unwrap_or(js), &js, t, wake, 0, 0, flags)?;
+        Ok((cmd, end, wake))
+    }
+}
+
+impl Controller<Ipc> {
     /// Compute on each state as it arrives; time is the state's simulated stamp. Every state
     /// is answered: a rejected one with the safe action (paired with it, so the plant moves on
     /// instead of re-sending it forever). The run ends at its simulated duration, at the plant's
@@ -669,9 +813,8 @@ impl Controller {
     fn lockstep(&mut self, s: &Scenario, stop: &StopFlag, peer_timeout: Duration, instance: &str) -> Result<End> {
         let ticks = s.ticks();
         let mut answered_seq: Option<u64> = None;
-        let mut answered = 0u64;
+        let mut cursor = Lockstep::default();
         let mut last_cmd: Option<TorqueCommand> = None;
-        let mut latest: Option<JointState> = None;
         let mut idle_since: Option<Instant> = None;
         let mut checked = Instant::now();
         // A plant seen alive that then disappears has left; one never seen (a bridge whose node
@@ -718,37 +861,8 @@ impl Controller {
                 }
                 continue;
             }
-            let wake = now_ns();
-            let valid = self.guard.validate(&js, wake);
-            if valid {
-                latest = Some(js);
-            } else {
-                self.stats.rejected_states += 1;
-            }
-            self.rejected = !valid;
-            // A rejected state's stamp is suspect: the trajectory time moves on by at most the
-            // one period a lockstep plant steps per state.
-            let stamp_s = js.stamp_ns as f64 * 1e-9;
-            let t = if valid {
-                stamp_s
-            } else {
-                stamp_s.clamp(self.t_last, self.t_last + self.period_ns as f64 * 1e-9)
-            };
-            // Each lockstep state is one step: the run is over after ticks + 1 of them (t = 0 to
-            // the duration), counted here, not read from a seq a plant could make jump.
-            answered += 1;
-            let end = if js.flags & msgs::state_flags::END_OF_RUN != 0 {
-                Some(End::PlantEnded)
-            } else if answered > ticks {
-                Some(End::Duration)
-            } else {
-                None
-            };
-            if valid {
-                self.start_trajectory(&js, t);
-            }
-            let flags = if end.is_some() { command_flags::FINAL } else { 0 };
-            last_cmd = Some(self.tick(&latest.unwrap_or(js), &js, t, wake, 0, 0, flags)?);
+            let (cmd, end, wake) = self.lockstep_state(&js, ticks, &mut cursor)?;
+            last_cmd = Some(cmd);
             answered_seq = Some(js.seq);
             self.plant_reports(wake)?;
             self.serve_control()?;
@@ -957,6 +1071,20 @@ fn handshake(
         }
         info.wait(Duration::from_millis(20))?;
     };
+    accept_plant(&p, s, dof, lockstep)?;
+    tracing::info!(
+        "plant: {} with {} joints at {} Hz, wire version {}",
+        p.model_name(),
+        p.dof,
+        p.rate_hz,
+        p.wire_version
+    );
+    Ok(Some(p))
+}
+
+/// Refuse to run against the wrong arm: the plant's announcement must be valid and match the
+/// scenario (the node's handshake, and the in-process engine's plant).
+fn accept_plant(p: &PlantInfo, s: &Scenario, dof: usize, lockstep: bool) -> Result<()> {
     if p.wire_version == msgs::WIRE_VERSION {
         if let Err(d) = p.validate() {
             bail!("refusing to control this plant: its announcement (PlantInfo) is invalid: {d}");
@@ -989,14 +1117,92 @@ fn handshake(
     if !wrong.is_empty() {
         bail!("refusing to control this plant: it announces {}", wrong.join(", "));
     }
-    tracing::info!(
-        "plant: {} with {} joints at {} Hz, wire version {}",
-        p.model_name(),
-        p.dof,
-        p.rate_hz,
-        p.wire_version
-    );
-    Ok(Some(p))
+    Ok(())
+}
+
+/// The controller of an in-process lockstep run (crates/engine): the node's own setup,
+/// lockstep step, tick, guard, recorder and summary, with no IPC ([`InProcess`] ports). The
+/// caller hands it each state and applies the command it returns.
+pub struct InProcessController {
+    ctl: Controller<InProcess>,
+    est: Estimates,
+    cursor: Lockstep,
+    ticks: u64,
+    end: Option<End>,
+    wall0: Instant,
+}
+
+impl InProcessController {
+    /// `plant`: the plant's announcement, checked as the node's handshake checks it. With `out`,
+    /// trace.csv and timing.csv are written there (formatted on this thread).
+    pub fn new(s: &Scenario, plant: PlantInfo, out: Option<&std::path::Path>) -> Result<Self> {
+        let parts = Parts::new(s)?;
+        accept_plant(&plant, s, parts.dof, true)?;
+        let recorder = parts.recorder(s, out, true, true)?;
+        let io = Io {
+            state: (),
+            command: crate::ports::Discard,
+            status: crate::ports::Discard,
+            timing: crate::ports::Discard,
+            events: crate::ports::Discard,
+            plant_timing: (),
+            plant_info: (),
+            control: (),
+        };
+        let (ctl, est) = parts.controller(s, io, recorder, plant, true, WaitStrategy::Block)?;
+        Ok(Self {
+            ctl,
+            est,
+            cursor: Lockstep::default(),
+            ticks: s.ticks(),
+            end: None,
+            wall0: Instant::now(),
+        })
+    }
+
+    /// Answer one new lockstep state; `true` when the run ends with this answer (its command is
+    /// flagged FINAL).
+    #[inline]
+    pub fn answer(&mut self, js: &JointState) -> Result<(TorqueCommand, bool)> {
+        let (cmd, end, _) = self.ctl.lockstep_state(js, self.ticks, &mut self.cursor)?;
+        let ended = end.is_some();
+        if end.is_some() {
+            self.end = end;
+        }
+        Ok((cmd, ended))
+    }
+
+    /// The plant's count of rejected commands (the node reads it from PlantTiming).
+    pub fn plant_rejected_commands(&mut self, n: u64) {
+        self.ctl.guard.plant_rejected_commands(n);
+    }
+
+    /// End the run and summarise it, as the node does. `error`: why the run could not go on
+    /// (the plant diverged, say): the run's fault.
+    pub fn finish(mut self, s: &Scenario, error: Option<String>) -> Result<Summary> {
+        let wall = self.wall0.elapsed().as_secs_f64();
+        self.ctl.publish_status(true)?;
+        let end = match (error, self.end) {
+            (Some(e), _) => End::Fault(e),
+            (None, Some(e)) => e,
+            (None, None) => End::Fault("the run stopped before its end".into()),
+        };
+        let facts = Facts {
+            instance: "in-process",
+            lockstep: true,
+            wait: WaitStrategy::Block,
+            clock: "lockstep",
+            wall_s: wall,
+            stalls: None,
+            preflight: records::RtReport::default(),
+        };
+        summarize(s, self.ctl, self.est, end, facts)
+    }
+}
+
+/// summary.json of a run directory, as the node writes it.
+pub fn write_summary_json(out: &std::path::Path, summary: &Summary) -> Result<()> {
+    write_summary(out, summary)
 }
 
 /// How the real-time loop is paced and waits.
@@ -1061,7 +1267,7 @@ mod alloc_tests {
             let ep = Endpoint::new(&inst, "controller").unwrap();
             let plant_ep = Endpoint::new(&inst, "plant").unwrap();
             let state_pub = plant_ep.publisher::<JointState>(names::JOINT_STATE).unwrap();
-            let io = Io {
+            let io: Io = Io {
                 state: ep.subscriber(names::JOINT_STATE).unwrap(),
                 command: ep.publisher(names::TORQUE_COMMAND).unwrap(),
                 status: ep.publisher(names::CONTROLLER_STATUS).unwrap(),
@@ -1167,6 +1373,60 @@ mod alloc_tests {
             let sends = ticks + 2 * (ticks / ctl.status_every) + (ctl.guard.outbox.sent() - events0);
             drop(ctl.recorder.finish());
             (ticks, recv, tick, sends, pure)
+        }
+    }
+
+    #[test]
+    fn the_in_process_lockstep_step_allocates_nothing_for_every_law() {
+        // The engine's controller: lockstep state -> validation -> tick -> command, no IPC, the
+        // recorder inline without a directory (statistics only).
+        let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        for path in scenario::files::shipped(&config).unwrap() {
+            let f = path.display();
+            let s = scenario::load(&path).unwrap();
+            let d = s.plant_description();
+            let info = PlantInfo::unlimited(
+                d.arm.name(),
+                d.dof(),
+                d.rate_hz,
+                (d.plant.command_timeout_s * 1e9) as u64,
+                true,
+            )
+            .with_torque_limits(&d.plant.torque_limit);
+            let mut ctl = InProcessController::new(&s, info, None).unwrap();
+            let n = s.controller_model().dof();
+            let state = |k: u64| {
+                let mut js = JointState {
+                    seq: k,
+                    stamp_ns: k * s.period_ns(),
+                    dof: n as u32,
+                    flags: msgs::state_flags::LOCKSTEP,
+                    ..Default::default()
+                };
+                for j in 0..n {
+                    js.q[j] = 0.1 * (k as f64 * 1e-3 + j as f64).sin();
+                }
+                js
+            };
+            // Warm-up: the recorder's rows grow to the run's widths, the trajectory starts.
+            // Within the run's planned length (what the recorder sizes itself for).
+            let (warm, end) = ((s.ticks() / 2).min(50), s.ticks().min(1050));
+            for k in 0..warm {
+                ctl.answer(&state(k)).unwrap();
+            }
+            let (_, allocs) = counted(|| {
+                for k in warm..end {
+                    ctl.answer(&state(k)).unwrap();
+                }
+            });
+            assert_eq!(
+                allocs,
+                0,
+                "{f}: {allocs} allocations in {} in-process lockstep steps",
+                end - warm
+            );
+            let sm = ctl.finish(&s, None).unwrap();
+            assert_eq!(sm.ticks, end, "{f}");
         }
     }
 

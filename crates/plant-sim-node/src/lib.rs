@@ -13,6 +13,7 @@
 //! It reads the plant's description only (`--plant FILE`, or the plant's part of a scenario with
 //! `--config FILE`): the arm, the truth, the conditions, the rate; never the controller's gains.
 
+pub mod core;
 pub mod run;
 
 use clap::Parser;

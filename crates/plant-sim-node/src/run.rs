@@ -1,13 +1,13 @@
 //! The plant loops, generic over the arm.
 
+use crate::core::{ArmPlant, Lockstep, PlantCore};
 use crate::Args;
 use anyhow::{bail, Result};
-use arm_core::model::{pad, Arm, ArmModel, VecN, MAX_DOF, MAX_PARAMS};
-use arm_core::sim::Plant;
+use arm_core::model::{pad, ArmModel, VecN};
 use arm_core::stats::Histogram;
 use bridge_kit::{plant_info, CommandCheck, PlantPorts, PlantSide, Transition, Watchdog, REPORT_EVERY};
 use core::time::Duration;
-use msgs::{command_flags, pack, state_flags, JointState, PlantTiming};
+use msgs::{state_flags, PlantTiming};
 use scenario::PlantDescription;
 use std::fmt;
 use std::time::Instant;
@@ -52,9 +52,8 @@ impl Runner<'_> {
     /// Every arm runs as one model type, padded to MAX_DOF joints (`arm_core::model::dynamic`).
     fn run(self) -> Result<PlantSummary> {
         let s = self.s;
-        let truth = s.plant_model();
-        let dof = truth.dof();
-        let plant = s.build_plant::<MAX_DOF, MAX_PARAMS, Arm>(truth);
+        let core = ArmPlant::from_description(s);
+        let dof = core.dof;
         // The plant side of the contract (ports, checks, watchdog, handshake, report) is
         // bridge-kit's, shared with the hardware bridges.
         let side = PlantSide::new(
@@ -63,8 +62,6 @@ impl Runner<'_> {
             CommandCheck::from_plant(s),
             Watchdog::from_plant(s),
         );
-        // Lockstep without a duration: until the controller's FINAL command.
-        let duration = self.args.duration.or(s.duration_s);
         tracing::info!(
             instance = %self.args.instance,
             arm = s.arm.name(),
@@ -77,24 +74,22 @@ impl Runner<'_> {
             describe_theta(&s.arm.param_names(), &s.plant.theta)
         );
         let mut sim = Sim {
-            plant,
-            dof,
+            core,
             side,
-            summary: PlantSummary::default(),
-            period_s: s.period_s(),
             stop: self.stop.clone(),
             wait: self.args.wait,
         };
         sim.side.announce()?;
         if self.args.lockstep {
-            let ticks = duration.map(|d| (d * s.rate_hz).round() as u64);
+            // Lockstep without a duration: until the controller's FINAL command.
+            let ticks = crate::core::lockstep_ticks(s, self.args.duration);
             sim.lockstep(ticks, s.period_ns(), Duration::from_secs_f64(self.args.peer_timeout))?;
         } else {
             let end = self.args.duration.map(|d| (d * 1e9) as u64);
             sim.realtime(s.period_ns(), end)?;
         }
         sim.side.finish();
-        let (side, mut summary) = (&sim.side, sim.summary);
+        let (side, mut summary) = (&sim.side, sim.core.summary);
         summary.states_published = side.stats.states;
         summary.commands = side.stats.commands;
         summary.rejected_commands = side.check.rejected();
@@ -121,13 +116,9 @@ const RESEND_EVERY: Duration = Duration::from_millis(100);
 const POLL_EVERY: Duration = Duration::from_millis(20);
 
 struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
-    plant: Plant<N, P, M>,
-    /// The arm's joints, <= N (the rest is padding).
-    dof: usize,
+    /// The arm, and what only the simulator counts; the rest comes from `side` at the end.
+    core: PlantCore<N, P, M>,
     side: PlantSide,
-    /// What only the simulator counts; the rest comes from `side` at the end.
-    summary: PlantSummary,
-    period_s: f64,
     stop: StopFlag,
     wait: WaitStrategy,
 }
@@ -135,37 +126,12 @@ struct Sim<const N: usize, const P: usize, M: ArmModel<N, P>> {
 impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     /// The torque the plant applies now (the command, or the watchdog's), as a vector.
     fn output(&self) -> VecN<N> {
-        pad::<N>(&self.side.watchdog.output(&self.plant.qd.as_slice()[..self.dof])[..self.dof])
-    }
-
-    /// The state as the sensors report it (with the scenario's measurement noise, if any).
-    fn state(&mut self, seq: u64, stamp_ns: u64, flags: u32, applied: &VecN<N>) -> JointState {
-        let (q, qd) = self.plant.measured();
-        JointState {
-            seq,
-            stamp_ns,
-            dof: self.dof as u32,
-            flags: flags | state_flags::HAS_MEASURED_TORQUE,
-            q: pack(q.as_slice()),
-            qd: pack(qd.as_slice()),
-            tau_measured: pack(applied.as_slice()),
-        }
-    }
-
-    fn step(&mut self, tau: &VecN<N>) -> Result<(VecN<N>, bool)> {
-        let r = self
-            .plant
-            .step(tau, self.period_s)
-            .map_err(|e| anyhow::anyhow!("integration failed at q = {:?}: {e}", self.plant.q.as_slice()))?;
-        if !self.plant.q.iter().chain(self.plant.qd.iter()).all(|x| x.is_finite()) {
-            bail!(
-                "plant state diverged (non-finite q or q') after applying tau = {:?}",
-                r.applied.as_slice()
-            );
-        }
-        self.summary.steps += 1;
-        self.summary.saturated_steps += u64::from(r.saturated);
-        Ok((r.applied, r.saturated))
+        pad::<N>(
+            &self
+                .side
+                .watchdog
+                .output(&self.core.plant.qd.as_slice()[..self.core.dof])[..self.core.dof],
+        )
     }
 
     /// State n -> wait for the command answering n -> integrate -> state n+1. The same state is
@@ -173,24 +139,14 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     /// identical, so the run stays deterministic. The run ends after the answer to state
     /// `ticks` (flagged END_OF_RUN) or, without `ticks`, after the controller's FINAL answer.
     fn lockstep(&mut self, ticks: Option<u64>, period_ns: u64, peer_timeout: Duration) -> Result<()> {
-        let mut applied = VecN::<N>::zeros();
-        let mut saturated = false;
+        let mut ls = Lockstep::<N>::new(ticks, period_ns);
         // In lockstep the hand-over round trip (state sent -> its command received) is the
         // project's IPC round trip: wake-up of the controller, law, publish, wake-up of the plant.
         let mut round_trip = Histogram::new();
         for n in 0.. {
-            let last = ticks == Some(n);
-            let mut flags = state_flags::LOCKSTEP;
-            if saturated {
-                flags |= state_flags::TORQUE_SATURATED;
-            }
-            if last {
-                flags |= state_flags::END_OF_RUN;
-            }
-            let state = self.state(n, n * period_ns, flags, &applied);
             // Lockstep numbers states itself (a retransmit repeats a seq), so it drives the
             // ports and checks of `side` directly rather than through `PlantSide::publish`.
-            self.side.check.published(n, n * period_ns);
+            let state = self.core.lockstep_state(&ls, n, &mut self.side.check);
             let sent = now_ns();
             self.side.ports.state.send_and_notify(state)?;
             self.side.stats.states += 1;
@@ -210,12 +166,10 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                         let _ = check.validate(c);
                     }
                 })?;
-                let answer = answer
-                    .filter(|c| self.side.check.validate(c).is_ok())
-                    .map(|c| (pad::<N>(&c.tau[..self.dof]), c.flags & command_flags::FINAL != 0));
+                let answer = answer.and_then(|c| self.core.accept(&mut self.side.check, &c));
                 if let Some(t) = answer {
                     self.side.stats.commands += 1;
-                    if self.summary.retransmits == 0 || n > 0 {
+                    if self.core.summary.retransmits == 0 || n > 0 {
                         round_trip.record(now_ns().saturating_sub(sent));
                     }
                     break t;
@@ -235,14 +189,14 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                     // Nothing for a while: send the same state (and the announcement) again.
                     self.side.announce()?;
                     self.side.ports.state.send_and_notify(state)?;
-                    self.summary.retransmits += 1;
+                    self.core.summary.retransmits += 1;
                     next_resend = now + RESEND_EVERY;
                 }
                 let wake = next_resend.min(give_up).saturating_duration_since(now);
                 self.side.ports.command.wait_with(self.wait, wake.min(POLL_EVERY))?;
             };
             let (tau, ended) = tau;
-            let last = last || (ticks.is_none() && ended);
+            let last = ls.last(n, ended);
             if n.is_multiple_of(REPORT_EVERY) || last {
                 // The one cadence of docs/WIRE.md: PlantInfo, then PlantTiming, every 20 states.
                 self.side.ports.info.send(self.side.info)?;
@@ -263,7 +217,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             if last {
                 break;
             }
-            (applied, saturated) = self.step(&tau)?;
+            self.core.lockstep_step(&mut ls, &tau)?;
         }
         let p = round_trip.percentiles();
         tracing::info!(
@@ -289,12 +243,13 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
     /// Integrate from wall time `from` to `to` (ns) under `tau`, with RK4 steps no longer than
     /// the configured substep.
     fn advance(&mut self, from: u64, to: u64, tau: &VecN<N>, max_step_ns: u64) -> Result<(VecN<N>, bool)> {
-        let q = self.plant.q;
+        let q = self.core.plant.q;
         let r = self
+            .core
             .plant
             .advance_ns(to.saturating_sub(from), tau, max_step_ns)
             .map_err(|e| anyhow::anyhow!("plant: {e} at q = {:?} under tau = {:?}", q.as_slice(), tau.as_slice()))?;
-        self.summary.saturated_steps += u64::from(r.saturated);
+        self.core.summary.saturated_steps += u64::from(r.saturated);
         Ok((r.applied, r.saturated))
     }
 
@@ -307,7 +262,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             "{}",
             transport::rt::apply_to_current_thread(&transport::rt::RtRequest::default()).line()
         );
-        let max_step = period_ns / u64::from(self.plant.substeps.max(1));
+        let max_step = period_ns / u64::from(self.core.plant.substeps.max(1));
         let start = now_ns();
         let mut sched = Schedule::starting_at(start + period_ns, period_ns);
         let mut sim_ns = start + period_ns; // the wall time the plant state corresponds to
@@ -347,7 +302,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             }
             if self.side.update_watchdog(wake.now_ns) == Some(Transition::Ended) {
                 // The controller ended its run (FINAL): the brakes stop the arm where it is.
-                self.plant.qd = VecN::<N>::zeros();
+                self.core.plant.qd = VecN::<N>::zeros();
             }
             if self.side.watchdog.braked() {
                 sim_ns = target; // brakes: the arm holds q0
@@ -355,14 +310,14 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
                 let cmd = self.output();
                 let (a, s) = self.advance(sim_ns, target, &cmd, max_step)?;
                 (applied, saturated) = (a, saturated || s);
-                self.summary.steps += 1;
+                self.core.summary.steps += 1;
                 sim_ns = target;
             }
             let mut flags = self.side.watchdog.state_flags();
             if saturated {
                 flags |= state_flags::TORQUE_SATURATED;
             }
-            let state = self.state(0, sim_ns, flags, &applied);
+            let state = self.core.state(0, sim_ns, flags, &applied);
             self.side.publish(state)?;
         }
         tracing::info!("plant timing: {}", self.side.stats.line());
