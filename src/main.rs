@@ -41,7 +41,7 @@ enum Cmd {
     Run(launch::RunArgs),
     /// Run a set of scenarios in lockstep and write a comparison report (tables and figures).
     Compare(compare::CompareArgs),
-    /// Benchmarks against same-run baselines: compute, ipc, loop, lockstep.
+    /// Benchmarks against same-run baselines: compute, ipc, loop, lockstep, engine.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
     /// A long real-time run that checks every tick was recorded exactly once and reports memory
@@ -219,6 +219,7 @@ fn bad_input(cmd: &Cmd) -> Result<(), String> {
             | bench::BenchCmd::Bridges { scenario: s, .. }
             | bench::BenchCmd::Lockstep { scenario: s, .. }
             | bench::BenchCmd::Gateway { scenario: s, .. } => valid(s),
+            bench::BenchCmd::Engine { files, .. } => bench::engine::files(files)?.iter().try_for_each(|f| valid(f)),
         },
         Cmd::Report { dir } if !dir.join("summary.json").is_file() => {
             Err(format!("{}: not a run directory (no summary.json)", dir.display()))

@@ -9,6 +9,8 @@
 //! - `loop`: a bare reference loop (same clock, settings and wait, no work) alternated with the
 //!   full controller loop against the plant; lateness and period of both and their ratio.
 //! - `lockstep`: simulated seconds per wall second, per wait strategy.
+//! - `engine`: the in-process lockstep engine's simulated seconds per wall second, against the
+//!   cross-process lockstep of the same scenarios (per wait strategy) in the same run.
 //! - `bridges`: the controller against each plant chain (plant-sim-node, bridge-skeleton, the
 //!   Python bridge, the UDP chain), alternated: what each bridge adds to the loop.
 //! - `gateway`: the loop without and with `armctl gateway` (alternated), a status's latency
@@ -17,6 +19,7 @@
 pub mod alloc_count;
 mod bridges;
 pub mod compute;
+pub mod engine;
 mod gateway;
 pub mod ipc_raw;
 pub mod plant;
@@ -127,6 +130,21 @@ pub enum BenchCmd {
         #[arg(long, default_value = "block,hybrid,spin")]
         strategies: String,
         #[arg(long, default_value = "out/bench/lockstep.json")]
+        out: PathBuf,
+    },
+    /// The in-process lockstep engine vs the cross-process lockstep, same scenarios, same run.
+    Engine {
+        /// Scenario files or directories [default: the 2-DOF arms, five-bar, 3-RRR, Panda].
+        files: Vec<PathBuf>,
+        #[arg(long, default_value_t = 3)]
+        runs: u32,
+        /// Wait strategies of the cross-process baseline.
+        #[arg(long, default_value = "block,spin")]
+        strategies: String,
+        /// Override every scenario's duration, s.
+        #[arg(long, value_parser = transport::process::positive_seconds)]
+        duration: Option<f64>,
+        #[arg(long, default_value = "out/bench/engine.json")]
         out: PathBuf,
     },
 }
@@ -244,6 +262,19 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
             out,
         } => strategies(&list)
             .and_then(|st| runs::lockstep(&st, n, &scenario))
+            .and_then(|(text, v)| {
+                print!("{text}");
+                write_json(&out, &v).map(|_| out)
+            }),
+        BenchCmd::Engine {
+            files,
+            runs: n,
+            strategies: list,
+            duration,
+            out,
+        } => engine::files(&files)
+            .and_then(|f| strategies(&list).map(|st| (f, st)))
+            .and_then(|(f, st)| engine::run(&f, n, &st, duration))
             .and_then(|(text, v)| {
                 print!("{text}");
                 write_json(&out, &v).map(|_| out)

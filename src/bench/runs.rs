@@ -10,7 +10,7 @@ use std::process::{Command, Stdio};
 use transport::clock::{now_ns, Schedule, WaitStrategy};
 
 /// `armctl run` as a child on a fresh instance; returns its summary.json.
-fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Summary, String> {
+pub(super) fn armctl_run(scenario: &Path, tag: &str, args: &[&str]) -> Result<Summary, String> {
     armctl_run_with_stdout(scenario, tag, args).map(|(v, _)| v)
 }
 

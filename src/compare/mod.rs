@@ -1,4 +1,5 @@
-//! `armctl compare`: run a set of scenarios in lockstep (several at once where cores allow)
+//! `armctl compare`: run a set of scenarios in lockstep (in process, several at once where
+//! cores allow)
 //! and write a report directory: `report.md`, `report.json`, SVG figures of tracking errors,
 //! torques and parameter estimates, and every run's own directory under `runs/`. Finished run
 //! directories are compared as they are, and recordings (`.mcap`) through their export (a run
@@ -11,6 +12,8 @@ pub mod svg;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 #[derive(Debug, clap::Args)]
 pub struct CompareArgs {
@@ -33,6 +36,10 @@ pub struct CompareArgs {
     /// Write every figure as PNG too (`<figure>.png` beside the SVG).
     #[arg(long)]
     pub png: bool,
+    /// Run each scenario as `armctl run --lockstep` (plant-sim-node and controller-node over
+    /// iceoryx2, with a run.log) instead of in process: the same traces, several times slower.
+    #[arg(long)]
+    pub cross_process: bool,
 }
 
 pub struct Run {
@@ -189,7 +196,11 @@ pub fn run(a: CompareArgs) -> ExitCode {
         }
     }
     let scheduled: Vec<&Run> = to_run.iter().map(|k| &runs[*k]).collect();
-    failed.extend(execute(&scheduled, jobs, a.duration));
+    failed.extend(if a.cross_process {
+        execute_cross_process(&scheduled, jobs, a.duration)
+    } else {
+        execute(&scheduled, jobs, a.duration)
+    });
     for f in &failed {
         eprintln!("armctl compare: {f}");
     }
@@ -210,9 +221,51 @@ pub fn run(a: CompareArgs) -> ExitCode {
     }
 }
 
+/// Run every scenario in lockstep in this process (crates/engine: the nodes' own code, with a
+/// trace byte-identical to `armctl run --lockstep`), on at most `jobs` threads. Returns the
+/// failures: a run that could not run, or that a fault ended or left safe (what makes
+/// `armctl run` exit 1).
+fn execute(runs: &[&Run], jobs: usize, duration: Option<f64>) -> Vec<String> {
+    let next = AtomicUsize::new(0);
+    let failed = Mutex::new(Vec::new());
+    std::thread::scope(|sc| {
+        for _ in 0..jobs.min(runs.len()) {
+            sc.spawn(|| loop {
+                let Some(r) = runs.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                    break;
+                };
+                match run_one(r, duration) {
+                    Ok(()) => println!("  done  {}", r.name),
+                    Err(e) => failed.lock().unwrap_or_else(|p| p.into_inner()).push(e),
+                }
+            });
+        }
+    });
+    failed.into_inner().unwrap_or_else(|p| p.into_inner())
+}
+
+fn run_one(r: &Run, duration: Option<f64>) -> Result<(), String> {
+    let Some(s) = &r.scenario else {
+        return Err(format!("{}: no scenario to run", r.name));
+    };
+    let o = engine::Options {
+        out: Some(r.dir.clone()),
+        duration,
+    };
+    let summary = engine::run(s, &o).map_err(|e| format!("{} failed: {e:#}", r.name))?;
+    match summary.fault {
+        Some(f) => Err(format!(
+            "{} failed: {f}; see {}",
+            r.name,
+            r.dir.join("summary.json").display()
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Run every scenario with `armctl run --lockstep` in its own process group of nodes, at most
 /// `jobs` at once. Returns the failures.
-fn execute(runs: &[&Run], jobs: usize, duration: Option<f64>) -> Vec<String> {
+fn execute_cross_process(runs: &[&Run], jobs: usize, duration: Option<f64>) -> Vec<String> {
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => return vec![format!("cannot locate armctl: {e}")],
