@@ -15,9 +15,10 @@ mod soak;
 mod stop;
 mod top;
 
-/// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
+/// The real-time loops' pools (a loop thread that registers never calls the system allocator for
+/// small blocks), and allocation counts on a thread that asks (`armctl bench compute`).
 #[global_allocator]
-static GLOBAL: bench::alloc_count::Counting = bench::alloc_count::Counting;
+static GLOBAL: transport::rt_alloc::RtAlloc = transport::rt_alloc::RtAlloc;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

@@ -210,6 +210,9 @@ impl Runner<'_> {
         let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
         // However the loop ends, the run is summarised: an error of the loop (IPC, the plant
         // lost) is the reason it ended, not a reason to write nothing.
+        // The loop thread's own allocation pool (iceoryx2 takes a block per loaned sample),
+        // taken after start-up so that start-up's long-lived blocks do not fill it.
+        let pool = transport::rt_alloc::register_loop();
         let end = if args.lockstep {
             ctl.lockstep(s, self.stop, peer_timeout, &args.instance)
         } else {
@@ -219,6 +222,8 @@ impl Runner<'_> {
         if let Err(e) = ctl.send_final() {
             tracing::debug!("final command not sent: {e:#}");
         }
+        transport::rt_alloc::report_loop(&pool);
+        drop(pool);
         let stalls = stall_watch.map(|w| ctl.misses.classify(&w.finish(), s.period_ns()));
         let wall = wall0.elapsed().as_secs_f64();
         if let Err(e) = ctl.publish_status(true) {
@@ -1007,54 +1012,22 @@ pub struct RtLoop {
 
 #[cfg(test)]
 mod alloc_tests {
-    //! The tick allocates nothing after start-up, apart from the one block iceoryx2 0.10 takes
-    //! per loaned sample (a reference-counted chunk state, see README). Counted on this thread
-    //! only, so other tests running in parallel do not disturb the count.
+    //! The tick allocates nothing from the system allocator after start-up, publish included:
+    //! the one block iceoryx2 0.10 takes per loaned sample (a reference-counted chunk state)
+    //! comes from the loop thread's pool (`transport::rt_alloc`, installed here as in the
+    //! binaries). Counted on this thread only, so tests running in parallel do not disturb it.
 
     use super::*;
-    use std::alloc::{GlobalAlloc, Layout, System};
-    use std::cell::Cell;
+    use transport::rt_alloc::{counted, Counts, RtAlloc};
 
-    struct Counting;
-    thread_local! {
-        static COUNTING: Cell<bool> = const { Cell::new(false) };
-        static ALLOCS: Cell<u64> = const { Cell::new(0) };
-    }
-    // SAFETY: forwards to the system allocator; the thread-locals are const-initialised and
-    // never allocate.
-    unsafe impl GlobalAlloc for Counting {
-        unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-            if COUNTING.with(|c| c.get()) {
-                ALLOCS.with(|a| a.set(a.get() + 1));
-            }
-            unsafe { System.alloc(l) }
-        }
-        unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-            unsafe { System.dealloc(p, l) }
-        }
-        unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-            if COUNTING.with(|c| c.get()) {
-                ALLOCS.with(|a| a.set(a.get() + 1));
-            }
-            unsafe { System.realloc(p, l, n) }
-        }
-    }
     #[global_allocator]
-    static GLOBAL: Counting = Counting;
-
-    fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
-        ALLOCS.with(|a| a.set(0));
-        COUNTING.with(|c| c.set(true));
-        let r = f();
-        COUNTING.with(|c| c.set(false));
-        (r, ALLOCS.with(|a| a.get()))
-    }
+    static GLOBAL: RtAlloc = RtAlloc;
 
     struct Probe<'a> {
         s: &'a Scenario,
     }
     impl Probe<'_> {
-        fn run(self) -> (u64, u64, u64, u64, u64) {
+        fn run(self) -> (u64, Counts, Counts, u64, Counts, u64) {
             let model = self.s.controller_model();
             let n = model.dof();
             let inst = format!("alloc-{}-{}", self.s.name, std::process::id());
@@ -1121,17 +1094,23 @@ mod alloc_tests {
                 let got = ctl.io.state.latest().unwrap().unwrap();
                 ctl.tick(&got, &got, k as f64 * 1e-3, now_ns(), 1000, 2000, 0).unwrap();
             }
+            // The loop thread's pool, taken after start-up as the node's run takes it.
+            let pool = transport::rt_alloc::register().unwrap();
+            assert!(pool.active(), "RtAlloc must be the global allocator of this test");
             let ticks = 1000u64;
-            let (mut recv, mut tick) = (0, 0);
+            let misses0 = pool.misses();
+            let (mut recv, mut tick) = (Counts::default(), Counts::default());
             let events0 = ctl.guard.outbox.sent();
             for k in 50..50 + ticks {
                 js.seq = k;
                 js.q[0] = (k as f64 * 1e-3).sin();
                 state_pub.send(js).unwrap();
                 let (got, a) = counted(|| ctl.io.state.latest().unwrap().unwrap());
-                recv += a;
+                recv.system += a.system;
+                recv.pool += a.pool;
                 let (_, a) = counted(|| ctl.tick(&got, &got, k as f64 * 1e-3, now_ns(), 1000, 2000, 0).unwrap());
-                tick += a;
+                tick.system += a.system;
+                tick.pool += a.pool;
             }
             // The same tick without any publish: law, trajectory, statistics and trace only.
             let (_, pure) = counted(|| {
@@ -1165,13 +1144,15 @@ mod alloc_tests {
             });
             // Status, timing, and the guard's events (e.g. a safe state the probe's states cause).
             let sends = ticks + 2 * (ticks / ctl.status_every) + (ctl.guard.outbox.sent() - events0);
+            let misses = pool.misses() - misses0;
+            drop(pool);
             drop(ctl.recorder.finish());
-            (ticks, recv, tick, sends, pure)
+            (ticks, recv, tick, sends, pure, misses)
         }
     }
 
     #[test]
-    fn tick_allocates_only_the_iceoryx2_loan_for_every_law() {
+    fn tick_never_calls_the_system_allocator_publish_included_for_every_law() {
         // Every shipped scenario: all laws, every arm.
         let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
         let files = scenario::files::shipped(&config).unwrap();
@@ -1180,19 +1161,53 @@ mod alloc_tests {
             let f = path.display();
             let s = scenario::load(path).unwrap();
             laws.insert(s.controller.law.name());
-            let (ticks, recv, tick, sends, pure) = Probe { s: &s }.run();
-            eprintln!("{f}: {ticks} ticks: {tick} allocations in tick (publishes {sends} samples), {recv} in receive, {pure} in law + statistics + trace");
-            assert_eq!(
-                pure, 0,
-                "{f}: law + statistics + trace allocated {pure} times in {ticks} ticks"
+            let (ticks, recv, tick, sends, pure, misses) = Probe { s: &s }.run();
+            eprintln!(
+                "{f}: {ticks} ticks: system allocations: {} in tick (publishes {sends} samples; the pool served {}), {} in receive, {} in law + statistics + trace",
+                tick.system, tick.pool, recv.system, pure.total()
             );
-            assert_eq!(recv, 0, "{f}: receive allocated {recv} times in {ticks} ticks");
-            assert!(tick <= sends, "{f}: {tick} allocations in {ticks} ticks with {sends} samples published (at most one per loan expected)");
+            assert_eq!(
+                pure.total(),
+                0,
+                "{f}: law + statistics + trace allocated {pure:?} in {ticks} ticks"
+            );
+            assert_eq!(recv.total(), 0, "{f}: receive allocated {recv:?} in {ticks} ticks");
+            assert_eq!(
+                tick.system, 0,
+                "{f}: the tick called the system allocator {} times in {ticks} ticks ({sends} samples published)",
+                tick.system
+            );
+            // What the pool serves is iceoryx2's per-loan block, at most one per sample.
+            assert!(
+                tick.pool <= sends,
+                "{f}: {tick:?} in {ticks} ticks with {sends} samples published"
+            );
+            assert_eq!(misses, 0, "{f}: {misses} allocations missed the loop's pool");
         }
         let all: std::collections::BTreeSet<_> = arm_core::law::LawId::ALL.iter().map(|l| l.name()).collect();
         assert_eq!(
             laws, all,
             "every law must have a shipped scenario (and so be checked here)"
         );
+    }
+
+    #[test]
+    fn without_the_pool_the_publish_reaches_the_system_allocator() {
+        // The counter's check: the same publish on an unregistered thread is seen (iceoryx2
+        // 0.10 allocates per loan), so the test above can fail.
+        let inst = format!("alloc-unreg-{}", std::process::id());
+        let ep = Endpoint::new(&inst, "controller").unwrap();
+        let command = ep.publisher::<TorqueCommand>(names::TORQUE_COMMAND).unwrap();
+        for _ in 0..10 {
+            command.send(TorqueCommand::default()).unwrap();
+        }
+        let (_, n) = counted(|| {
+            for _ in 0..100 {
+                command.send(TorqueCommand::default()).unwrap();
+            }
+        });
+        eprintln!("100 publishes on an unregistered thread: {n:?}");
+        assert_eq!(n.pool, 0);
+        assert!(n.system >= 1, "{n:?}");
     }
 }

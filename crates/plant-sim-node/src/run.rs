@@ -86,6 +86,9 @@ impl Runner<'_> {
             wait: self.args.wait,
         };
         sim.side.announce()?;
+        // The loop thread's own allocation pool (iceoryx2 takes a block per loaned sample),
+        // taken after start-up so that start-up's long-lived blocks do not fill it.
+        let pool = transport::rt_alloc::register_loop();
         if self.args.lockstep {
             let ticks = duration.map(|d| (d * s.rate_hz).round() as u64);
             sim.lockstep(ticks, s.period_ns(), Duration::from_secs_f64(self.args.peer_timeout))?;
@@ -93,6 +96,8 @@ impl Runner<'_> {
             let end = self.args.duration.map(|d| (d * 1e9) as u64);
             sim.realtime(s.period_ns(), end)?;
         }
+        transport::rt_alloc::report_loop(&pool);
+        drop(pool);
         sim.side.finish();
         let (side, mut summary) = (&sim.side, sim.summary);
         summary.states_published = side.stats.states;
@@ -367,5 +372,70 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
         }
         tracing::info!("plant timing: {}", self.side.stats.line());
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod alloc_tests {
+    //! The plant's period (state out, command in, RK4 step) calls the system allocator zero
+    //! times once its loop thread has its pool: iceoryx2's per-loan block comes from the pool.
+
+    use super::*;
+    use transport::rt_alloc::{counted, RtAlloc};
+
+    #[global_allocator]
+    static GLOBAL: RtAlloc = RtAlloc;
+
+    #[test]
+    fn step_and_publish_never_call_the_system_allocator() {
+        let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/lewis_slotine_li.toml");
+        let s = scenario::load_plant_given(None, Some(&config)).unwrap();
+        let truth = s.plant_model();
+        let dof = truth.dof();
+        let instance = format!("alloc-plant-{}", std::process::id());
+        let mut sim = Sim {
+            plant: s.build_plant::<MAX_DOF, MAX_PARAMS, Arm>(truth),
+            dof,
+            side: PlantSide::new(
+                PlantPorts::open(&instance, "plant").unwrap(),
+                plant_info(&s, true),
+                CommandCheck::from_plant(&s),
+                Watchdog::from_plant(&s),
+            ),
+            summary: PlantSummary::default(),
+            period_s: s.period_s(),
+            stop: StopFlag::manual(),
+            wait: WaitStrategy::Block,
+        };
+        // A reader, so each publish reaches a subscriber as in a run.
+        let ep = transport::ipc::Endpoint::new(&instance, "controller").unwrap();
+        let reader = ep.subscriber::<JointState>(msgs::names::JOINT_STATE).unwrap();
+        let mut tau = VecN::<MAX_DOF>::zeros();
+        tau[0] = 1.0;
+        let mut period = |sim: &mut Sim<MAX_DOF, MAX_PARAMS, Arm>, n: u64| {
+            let (applied, _) = sim.step(&tau).unwrap();
+            let state = sim.state(n, n * 1_000_000, state_flags::LOCKSTEP, &applied);
+            sim.side.ports.state.send_and_notify(state).unwrap();
+            reader.latest().unwrap().unwrap();
+        };
+        // As the node does: the pool is taken just before the loop, after start-up.
+        let pool = transport::rt_alloc::register().unwrap();
+        assert!(pool.active());
+        for n in 0..50 {
+            period(&mut sim, n);
+        }
+        let ticks = 1000;
+        let misses0 = pool.misses();
+        let (_, n) = counted(|| {
+            for k in 50..50 + ticks {
+                period(&mut sim, k);
+            }
+        });
+        // Read before the report below (the test harness's output capture allocates).
+        let misses = pool.misses() - misses0;
+        eprintln!("{ticks} plant periods (step + publish + notify + a reader's receive): {n:?}");
+        assert_eq!(n.system, 0, "{ticks} plant periods called the system allocator: {n:?}");
+        assert!(n.pool <= ticks, "{n:?}");
+        assert_eq!(misses, 0, "allocations of the plant's periods missed its pool");
     }
 }
