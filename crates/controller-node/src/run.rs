@@ -467,16 +467,7 @@ impl Controller {
             wake_ns,
             || gravity.gravity(&input.q),
         );
-        if let Some(o) = &law_out {
-            // Saturation-aware adaptation: the law learns what went out (see ControlLaw::saturated).
-            self.law
-                .saturated(&o.tau, &tau, used.flags & msgs::state_flags::TORQUE_SATURATED != 0);
-        }
         self.clipped = clipped;
-        let out = LawOutput {
-            tau,
-            s: law_out.map_or(input.qd_err(), |o| o.s),
-        };
         let stamp = if self.lockstep { answer.stamp_ns } else { now_ns() };
         let cmd = TorqueCommand {
             seq: self.seq,
@@ -485,7 +476,7 @@ impl Controller {
             state_stamp_ns: answer.stamp_ns,
             dof: self.dof as u32,
             flags: flags | if safe { command_flags::SAFE } else { 0 },
-            tau: pack(out.tau.as_slice()),
+            tau: pack(tau.as_slice()),
         };
         // Compute time: wake-up to command sent (real time). The notify wakes a plant or bridge
         // that waits for commands (lockstep, or a bridge forwarding each command at once); it is
@@ -499,6 +490,18 @@ impl Controller {
             let c = now_ns().saturating_sub(wake_ns);
             self.io.command.notify()?;
             c
+        };
+        // Everything below is off the critical path (state in, torque out): it runs after the
+        // command is handed to iceoryx2.
+        if let Some(o) = &law_out {
+            // Saturation-aware adaptation: the law learns what went out (see ControlLaw::saturated).
+            // Before the next compute, so its meaning is unchanged.
+            self.law
+                .saturated(&o.tau, &tau, used.flags & msgs::state_flags::TORQUE_SATURATED != 0);
+        }
+        let out = LawOutput {
+            tau,
+            s: law_out.map_or(input.qd_err(), |o| o.s),
         };
         self.seq += 1;
         self.stats.ticks += 1;
