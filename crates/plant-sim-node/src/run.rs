@@ -412,7 +412,7 @@ mod alloc_tests {
         let reader = ep.subscriber::<JointState>(msgs::names::JOINT_STATE).unwrap();
         let mut tau = VecN::<MAX_DOF>::zeros();
         tau[0] = 1.0;
-        let mut period = |sim: &mut Sim<MAX_DOF, MAX_PARAMS, Arm>, n: u64| {
+        let period = |sim: &mut Sim<MAX_DOF, MAX_PARAMS, Arm>, n: u64| {
             let (applied, _) = sim.step(&tau).unwrap();
             let state = sim.state(n, n * 1_000_000, state_flags::LOCKSTEP, &applied);
             sim.side.ports.state.send_and_notify(state).unwrap();
