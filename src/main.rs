@@ -13,6 +13,7 @@ mod replay;
 mod report;
 mod soak;
 mod stop;
+mod sweep;
 mod top;
 
 /// Counts allocations only on a thread that asks (`armctl bench compute`); see bench::alloc_count.
@@ -41,6 +42,9 @@ enum Cmd {
     Run(launch::RunArgs),
     /// Run a set of scenarios in lockstep and write a comparison report (tables and figures).
     Compare(compare::CompareArgs),
+    /// Run one scenario over a grid of key values and seeds (in process, lockstep) and write a
+    /// table and figures of the results (docs/SWEEP.md).
+    Sweep(sweep::SweepArgs),
     /// Benchmarks against same-run baselines: compute, ipc, loop, lockstep.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
@@ -128,6 +132,7 @@ fn main() -> ExitCode {
         Cmd::Run(args) => launch::run(args),
         Cmd::Record(args) => record::run(args),
         Cmd::Compare(args) => compare::run(args),
+        Cmd::Sweep(args) => sweep::run(args),
         Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Soak(args) => soak::run(args),
         Cmd::Conformance(args) => conformance::run(args),

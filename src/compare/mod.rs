@@ -5,7 +5,7 @@
 //! directory at the status rate).
 
 mod marks;
-mod png;
+pub mod png;
 mod report;
 pub mod svg;
 

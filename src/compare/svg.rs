@@ -70,7 +70,7 @@ pub struct Mark {
     pub label: String,
 }
 
-const PALETTE: [&str; 10] = [
+pub const PALETTE: [&str; 10] = [
     "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22",
 ];
 const W: f64 = 900.0;
@@ -80,7 +80,7 @@ const RIGHT: f64 = 260.0;
 const TOP: f64 = 64.0;
 const GAP: f64 = 70.0;
 
-fn esc(s: &str) -> String {
+pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
@@ -103,7 +103,7 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
         .collect()
 }
 
-fn fmt_tick(v: f64) -> String {
+pub fn fmt_tick(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }
