@@ -123,7 +123,7 @@ fn a_2x2_grid_with_2_seeds_keeps_8_runs_whose_scenarios_match_the_table_and_more
         );
     }
     let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
-    assert!(md.contains("| p0003 |") && md.contains("Best point"), "{md}");
+    assert!(md.contains("| p003 |") && md.contains("Best point"), "{md}");
     let svg = std::fs::read_to_string(out.join("vs-controller-kd.svg")).unwrap();
     assert!(
         svg.contains("<circle") && svg.contains("controller.lambda=2"),
@@ -203,4 +203,61 @@ fn a_negative_gain_is_bad_input_with_the_loaders_reason() {
     );
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(String::from_utf8_lossy(&o.stderr).contains("geometric"), "{}", text(&o));
+}
+
+#[test]
+fn a_faulted_run_is_reported_failed_the_others_run_and_the_exit_code_is_1() {
+    // The adaptive estimates from 0 toward (0.8, 2.3) leave a norm bound of 0.5: that run
+    // ends latched in the safe state (a fault); with 100 it runs clean.
+    let (out, o) = sweep(
+        "sweep-fault",
+        "lewis_slotine_li.toml",
+        &["--vary", "safety.estimate_norm_max=0.5,100", "--duration", "1"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let (head, rows) = csv(&out);
+    let (bound, fault) = (col(&head, "safety.estimate_norm_max"), col(&head, "fault"));
+    let fault_of = |v: &str| rows.iter().find(|r| r[bound] == v).unwrap()[fault].clone();
+    assert!(fault_of("0.5").contains("safe state"), "{rows:?}");
+    assert!(fault_of("100").is_empty(), "{rows:?}");
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    assert!(md.contains("## Failed runs") && md.contains("p000 seed"), "{md}");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("1 ok, 1 failed"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn a_plant_description_key_is_reached_by_writing_the_description_into_the_scenario() {
+    // panda_slotine_li_split.toml names panda.plant.toml, which holds [plant] torque_limit.
+    let (out, o) = sweep(
+        "sweep-split",
+        "experiments/panda/panda_slotine_li_split.toml",
+        &["--vary", "plant.torque_limit=5,200", "--duration", "0.2"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let (head, rows) = csv(&out);
+    let (limit, peak, point, seed) = (
+        col(&head, "plant.torque_limit"),
+        col(&head, "tau_peak"),
+        col(&head, "point"),
+        col(&head, "seed"),
+    );
+    let peak_of = |v: &str| -> f64 { rows.iter().find(|r| r[limit] == v).unwrap()[peak].parse().unwrap() };
+    // The limit binds at 5 N m and not at 200 (the unclipped peak is above 5).
+    assert!(peak_of("5") <= 5.0 + 1e-9, "{rows:?}");
+    assert!(peak_of("200") > 5.0, "{rows:?}");
+    let r = &rows[0];
+    let kept = std::fs::read_to_string(
+        out.join("runs")
+            .join(&r[point])
+            .join(format!("seed-{}", r[seed]))
+            .join("scenario.toml"),
+    )
+    .unwrap();
+    let kept: toml::Table = kept.parse().unwrap();
+    assert!(kept["plant"].get("description").is_none());
+    assert!(kept["arm"]["urdf"].as_str().unwrap().ends_with("robots/panda.urdf"));
 }
