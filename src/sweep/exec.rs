@@ -1,6 +1,7 @@
 //! Running the sweep's jobs: J worker threads take the next job from an atomic index, run it
 //! in the in-process engine and keep its scenario.toml and summary.json in its run directory;
-//! the calling thread shows progress meanwhile.
+//! the calling thread shows progress meanwhile. A stop (Ctrl-C) lets the runs under way finish
+//! and starts no other: those are reported as not run.
 
 use super::grid::Job;
 use super::progress::Progress;
@@ -34,7 +35,13 @@ fn run_one(job: &Job, trace: bool) -> Outcome {
     if let Err(e) = std::fs::create_dir_all(&job.dir) {
         return Outcome::Failed(format!("cannot create {}: {e}", job.dir.display()));
     }
-    if let Err(e) = write("scenario.toml", &job.text) {
+    // The loader read this text under the original file's path: say so, since its relative
+    // paths (a URDF, a trajectory table, a plant description) are relative to that directory.
+    let header = format!(
+        "# armctl sweep: the effective scenario of this run, from {}.\n# Relative paths are relative to that file's directory: run it from a copy there.\n",
+        job.scenario.file.display()
+    );
+    if let Err(e) = write("scenario.toml", &(header + &job.text)) {
         return Outcome::Failed(e);
     }
     let options = engine::Options {
@@ -59,7 +66,13 @@ fn run_one(job: &Job, trace: bool) -> Outcome {
 }
 
 /// Run every job on `workers` threads; outcomes in job order.
-pub fn run_all(jobs: &[Job], workers: usize, trace: bool, label: impl Fn(&Job) -> String + Sync) -> Vec<Outcome> {
+pub fn run_all(
+    jobs: &[Job],
+    workers: usize,
+    trace: bool,
+    stop: &transport::process::StopFlag,
+    label: impl Fn(&Job) -> String + Sync,
+) -> Vec<Outcome> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let failed = AtomicUsize::new(0);
@@ -70,7 +83,7 @@ pub fn run_all(jobs: &[Job], workers: usize, trace: bool, label: impl Fn(&Job) -
             .map(|_| {
                 scope.spawn(|| {
                     let mut mine = Vec::new();
-                    loop {
+                    while !stop.is_set() {
                         let k = next.fetch_add(1, Ordering::Relaxed);
                         let Some(job) = jobs.get(k) else { break };
                         let outcome = run_one(job, trace);
@@ -89,7 +102,12 @@ pub fn run_all(jobs: &[Job], workers: usize, trace: bool, label: impl Fn(&Job) -
                 })
             })
             .collect();
+        let mut told = false;
         while done.load(Ordering::Relaxed) < jobs.len() && !handles.iter().all(|h| h.is_finished()) {
+            if stop.is_set() && !told {
+                Progress::note("armctl sweep: stopping: the runs under way finish, no other starts");
+                told = true;
+            }
             progress.show(done.load(Ordering::Relaxed), failed.load(Ordering::Relaxed));
             std::thread::sleep(std::time::Duration::from_millis(100));
         }
@@ -104,6 +122,14 @@ pub fn run_all(jobs: &[Job], workers: usize, trace: bool, label: impl Fn(&Job) -
     progress.finish(done.load(Ordering::Relaxed), failed.load(Ordering::Relaxed));
     outcomes
         .into_iter()
-        .map(|o| o.unwrap_or_else(|| Outcome::Failed("not run (its worker thread died)".into())))
+        .map(|o| {
+            o.unwrap_or_else(|| {
+                Outcome::Failed(if stop.is_set() {
+                    "not run (the sweep was stopped)".into()
+                } else {
+                    "not run (its worker thread died)".into()
+                })
+            })
+        })
         .collect()
 }

@@ -1,7 +1,8 @@
 //! The numbers a sweep compares, from one run's summary: the tail error (max |q~| over the last
 //! 20 % of the run, per joint and over the joints), the RMS error, the peak |tau| and the final
 //! estimate error |theta^ - theta| (Euclidean norm over the parameters, where the summary
-//! knows the truth).
+//! knows the truth; against the truth at the end of the run, so after a parameter change or a
+//! payload the scenario makes during the run: the summary's `true` is the plant's initial one).
 
 use records::Summary;
 
@@ -37,8 +38,18 @@ fn max(v: &[f64]) -> f64 {
     })
 }
 
+/// The controller's parameters of the plant at the end of the run, when a parameter change (a
+/// payload) happens during it; `None`: the summary's truth holds to the end.
+pub fn final_truth(s: &scenario::Scenario) -> Option<Vec<f64>> {
+    match &s.conditions.parameter_change {
+        Some((at, theta)) if *at <= s.duration_s => Some(s.arm.controller_theta(theta)),
+        _ => None,
+    }
+}
+
 impl Metrics {
-    pub fn of(s: &Summary) -> Self {
+    /// From the summary; `truth`, when given, replaces the summary's (see [`final_truth`]).
+    pub fn of(s: &Summary, truth: Option<&[f64]>) -> Self {
         let t = &s.tracking;
         let rms_all = if t.rms_rad.is_empty() {
             f64::NAN
@@ -46,10 +57,12 @@ impl Metrics {
             (t.rms_rad.iter().map(|r| r * r).sum::<f64>() / t.rms_rad.len() as f64).sqrt()
         };
         let e = &s.estimates;
-        let estimate_error = if !e.truth.is_empty() && e.truth.len() == e.final_.len() {
+        // An empty summary truth: the estimates are not model parameters (nothing to compare).
+        let truth = truth.filter(|_| !e.truth.is_empty()).unwrap_or(&e.truth);
+        let estimate_error = if !truth.is_empty() && truth.len() == e.final_.len() {
             e.final_
                 .iter()
-                .zip(&e.truth)
+                .zip(truth)
                 .map(|(a, b)| (a - b).powi(2))
                 .sum::<f64>()
                 .sqrt()
@@ -155,17 +168,30 @@ mod tests {
         s.tracking.tau_peak_nm = vec![50.0, 20.0];
         s.estimates.final_ = vec![1.0, 2.0];
         s.estimates.truth = vec![4.0, 6.0];
-        let m = Metrics::of(&s);
+        let m = Metrics::of(&s, None);
         assert_eq!(m.tail_max_all, 4e-3);
         assert_eq!(m.tau_peak_all, 50.0);
         assert!((m.rms_all - (12.5f64).sqrt()).abs() < 1e-12);
         assert_eq!(m.estimate_error, 5.0);
+        // The truth after a change, when given.
+        assert_eq!(Metrics::of(&s, Some(&[1.0, 2.0])).estimate_error, 0.0);
         // No truth: not known, not zero.
         s.estimates.truth.clear();
-        assert!(Metrics::of(&s).estimate_error.is_nan());
+        assert!(Metrics::of(&s, None).estimate_error.is_nan());
+        assert!(Metrics::of(&s, Some(&[1.0, 2.0])).estimate_error.is_nan());
         // A NaN joint is not hidden by the max.
         s.tracking.tail_max_abs_rad = vec![f64::NAN, 1.0];
-        assert!(Metrics::of(&s).tail_max_all.is_nan());
+        assert!(Metrics::of(&s, None).tail_max_all.is_nan());
+    }
+
+    #[test]
+    fn the_truth_at_the_end_is_the_changed_one_when_the_change_happens_in_the_run() {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("config/experiments/payload_change/payload_slotine_li.toml");
+        let mut s = scenario::load(&file).unwrap();
+        assert_eq!(final_truth(&s), Some(vec![0.8, 3.45]), "m2 +50 % at 5 s of 10");
+        s.duration_s = 4.0;
+        assert_eq!(final_truth(&s), None, "the run ends before the change");
     }
 
     #[test]

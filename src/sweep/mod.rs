@@ -138,9 +138,14 @@ pub fn run(a: SweepArgs) -> ExitCode {
         jobs.min(grid.jobs.len()),
         a.out.display()
     );
+    // Ctrl-C ends the sweep early with a report of what ran (the engine's runs take no signal).
+    let stop = match transport::process::stop_flag_or_exit("armctl sweep") {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
     let start = std::time::Instant::now();
     let label = |j: &grid::Job| format!("{} seed {}", grid.points[j.point].id, j.seed);
-    let outcomes = exec::run_all(&grid.jobs, jobs, a.trace, label);
+    let outcomes = exec::run_all(&grid.jobs, jobs, a.trace, &stop, label);
     let wall_s = start.elapsed().as_secs_f64();
     let failed = outcomes.iter().filter(|o| o.faulted()).count();
     let input = report::Input {

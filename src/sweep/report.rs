@@ -26,10 +26,15 @@ pub struct Input<'a> {
     pub jobs: usize,
 }
 
+/// A run's metrics (against the truth at its end).
+fn metrics(job: &Job, s: &records::Summary) -> Metrics {
+    Metrics::of(s, super::metrics::final_truth(&job.scenario).as_deref())
+}
+
 /// A run's metrics, when it ran to its end without a fault.
-fn ok(o: &Outcome) -> Option<Metrics> {
+fn ok(job: &Job, o: &Outcome) -> Option<Metrics> {
     match o {
-        Outcome::Ran(s) if s.fault.is_none() => Some(Metrics::of(s)),
+        Outcome::Ran(s) if s.fault.is_none() => Some(metrics(job, s)),
         _ => None,
     }
 }
@@ -61,7 +66,7 @@ fn file_key(key: &str) -> String {
 fn spreads(inp: &Input, metric: Metric) -> Vec<Option<Spread>> {
     let mut per: Vec<Vec<f64>> = vec![Vec::new(); inp.grid.points.len()];
     for (job, o) in inp.grid.jobs.iter().zip(inp.outcomes) {
-        if let Some(m) = ok(o) {
+        if let Some(m) = ok(job, o) {
             per[job.point].push(metric.of(&m));
         }
     }
@@ -114,7 +119,7 @@ pub fn csv(inp: &Input) -> String {
         row.extend(point.values.iter().map(show));
         match o {
             Outcome::Ran(s) => {
-                let m = Metrics::of(s);
+                let m = metrics(job, s);
                 for (per, all) in [
                     (&m.tail_max, m.tail_max_all),
                     (&m.rms, m.rms_all),
@@ -163,7 +168,7 @@ pub fn json(inp: &Input) -> serde_json::Value {
         .map(|(job, o)| {
             let point = &inp.grid.points[job.point];
             let (metrics, error) = match o {
-                Outcome::Ran(s) => (serde_json::to_value(Metrics::of(s)).ok(), None),
+                Outcome::Ran(s) => (serde_json::to_value(metrics(job, s)).ok(), None),
                 Outcome::Failed(e) => (None, Some(e.clone())),
             };
             json!({
@@ -397,7 +402,7 @@ pub fn figure(inp: &Input, i: usize) -> String {
         // series label -> value index -> values
         let mut groups: BTreeMap<String, BTreeMap<usize, Vec<f64>>> = BTreeMap::new();
         for (job, o) in inp.grid.jobs.iter().zip(inp.outcomes) {
-            if let Some(m) = ok(o) {
+            if let Some(m) = ok(job, o) {
                 groups
                     .entry(series_of(job))
                     .or_default()
@@ -463,7 +468,7 @@ pub fn write(inp: &Input, out: &Path, png: bool) -> Result<PathBuf, String> {
     put("sweep.json", &(j + "\n"))?;
     let raster = png.then(|| crate::compare::png::Rasterizer::new(2.0));
     let mut figures = Vec::new();
-    let any_ok = inp.outcomes.iter().any(|o| ok(o).is_some());
+    let any_ok = inp.grid.jobs.iter().zip(inp.outcomes).any(|(j, o)| ok(j, o).is_some());
     for i in 0..inp.varies.len() {
         if !any_ok {
             break;
