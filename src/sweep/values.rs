@@ -119,7 +119,10 @@ fn range(parts: &[&str]) -> Result<(Vec<Value>, bool), String> {
             (_, false) => a + (b - a) * f,
         }
     };
-    let xs: Vec<f64> = (0..count).map(at).collect();
+    // To 15 significant digits: 2.3 + 2.3 * 0.5 is 3.45, not 3.4499999999999997 (the values
+    // are written into scenarios and tables as text).
+    let round = |x: f64| format!("{x:.14e}").parse::<f64>().unwrap_or(x);
+    let xs: Vec<f64> = (0..count).map(|k| round(at(k))).collect();
     // Integers written as integers stay integers when every value is one (a seed, substeps).
     let integral = parts[..2].iter().all(|p| p.trim().parse::<i64>().is_ok())
         && xs.iter().all(|x| x.fract() == 0.0 && x.abs() < 9e15);
@@ -241,6 +244,9 @@ mod tests {
         assert_eq!(v, (1..=5).map(Value::Integer).collect::<Vec<_>>());
         let (v, _) = parse_values("1:2:3").unwrap();
         assert_eq!(v[1], Value::Float(1.5));
+        // No binary rounding residue in the values written out.
+        let (v, _) = parse_values("2.3:4.6:5").unwrap();
+        assert_eq!(show(&v[2]), "3.45");
     }
 
     #[test]
