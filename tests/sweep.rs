@@ -165,6 +165,22 @@ fn seeds_change_the_result_with_noise_on_and_not_with_it_off() {
     };
     assert_eq!(by("0", "1"), by("0", "2"), "no noise: the seed draws nothing");
     assert_ne!(by("0.001", "1"), by("0.001", "2"), "noise: another seed, another run");
+    // Seeds alone, no grid: one point over three seeds, no figure.
+    let (out, o) = sweep(
+        "sweep-seeds-only",
+        "lewis_pd.toml",
+        &["--seeds", "3", "--duration", "0.5"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let (head, rows) = csv(&out);
+    let seed = col(&head, "seed");
+    assert_eq!(
+        rows.iter().map(|r| r[seed].as_str()).collect::<Vec<_>>(),
+        ["1", "2", "3"]
+    );
+    assert!(std::fs::read_dir(&out)
+        .unwrap()
+        .all(|e| !e.unwrap().path().extension().is_some_and(|x| x == "svg")));
 }
 
 #[test]

@@ -25,8 +25,9 @@ pub struct SweepArgs {
     /// KEY=VALUES: a dotted scenario key (`controller.kd`, `plant.theta.m2`,
     /// `conditions.noise_q_std`; quote a segment with a dot: `plant.theta."panda_link7.m"`) and
     /// its values: `a,b,c`, `start:stop:count` (linear, ends included) or
-    /// `start:stop:count:log` (geometric). Several --vary make the full grid.
-    #[arg(long = "vary", value_name = "KEY=VALUES", required = true)]
+    /// `start:stop:count:log` (geometric). Several --vary make the full grid; none (with
+    /// --seeds): the scenario as it is, over the seeds.
+    #[arg(long = "vary", value_name = "KEY=VALUES", required_unless_present = "seeds")]
     pub vary: Vec<String>,
     /// Run every grid point with N seeds (Monte Carlo): --seed-key set to --seed-base ..
     /// --seed-base + N - 1.
