@@ -13,6 +13,7 @@ mod replay;
 mod report;
 mod soak;
 mod stop;
+mod sweep;
 mod top;
 
 /// The real-time loops' pools (a loop thread that registers never calls the system allocator for
@@ -42,6 +43,9 @@ enum Cmd {
     Run(launch::RunArgs),
     /// Run a set of scenarios in lockstep and write a comparison report (tables and figures).
     Compare(compare::CompareArgs),
+    /// Run one scenario over a grid of key values and seeds (in process, lockstep) and write a
+    /// table and figures of the results (docs/SWEEP.md).
+    Sweep(sweep::SweepArgs),
     /// Benchmarks against same-run baselines: compute, ipc, loop, lockstep, engine.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
@@ -129,6 +133,7 @@ fn main() -> ExitCode {
         Cmd::Run(args) => launch::run(args),
         Cmd::Record(args) => record::run(args),
         Cmd::Compare(args) => compare::run(args),
+        Cmd::Sweep(args) => sweep::run(args),
         Cmd::Bench(cmd) => bench::run(cmd),
         Cmd::Soak(args) => soak::run(args),
         Cmd::Conformance(args) => conformance::run(args),
