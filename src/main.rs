@@ -4,6 +4,7 @@
 
 mod bench;
 mod compare;
+mod doctor;
 mod dynamics;
 mod gateway;
 mod introspect;
@@ -96,6 +97,10 @@ enum Cmd {
     Stop(stop::ControlArgs),
     /// Lift an operator stop (local only).
     Resume(stop::ControlArgs),
+    /// Check this machine for the config's real-time loop (PREEMPT_RT, limits, CPU isolation,
+    /// governor, timer slack, shared memory, clock source, a measured loop): one OK/WARN/FAIL
+    /// line per check with the fix; exit 1 on a FAIL (docs/DEPLOY.md).
+    Doctor(doctor::DoctorArgs),
 }
 
 fn main() -> ExitCode {
@@ -138,6 +143,7 @@ fn main() -> ExitCode {
         // Served by the node dispatch above before clap; here for `armctl --help`.
         Cmd::Monitor { args } => monitor::main_with(std::iter::once("monitor".into()).chain(args)),
         Cmd::Gateway(args) => gateway::run(args),
+        Cmd::Doctor(args) => doctor::run(args),
         Cmd::Stop(args) => stop::stop(args),
         Cmd::Resume(args) => stop::resume(args),
         Cmd::List(args) => introspect::list(args),

@@ -11,6 +11,7 @@ mod guard;
 mod outbox;
 mod recorder;
 pub mod run;
+mod service;
 mod summary;
 mod timing;
 
@@ -20,7 +21,7 @@ pub use summary::{recover as recover_summary, write_atomic, Recovered, RunFacts}
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use transport::process::{init_logging, EXIT_CONFIG};
+use transport::process::{init_logging_in, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -41,9 +42,15 @@ pub struct Args {
     /// Run length in seconds (overrides run.duration_s; lockstep: simulated, real time: wall).
     #[arg(long, value_parser = transport::process::positive_seconds)]
     pub duration: Option<f64>,
+    /// Real time only: run until SIGINT/SIGTERM, whatever run.duration_s says (a daemon).
+    #[arg(long, conflicts_with_all = ["duration", "lockstep"])]
+    pub forever: bool,
     /// Directory for trace.csv and summary.json.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write summary.json here too, without a trace (a daemon's trace would grow forever).
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
     /// Real time: what paces the loop, `timer` (own absolute deadlines) or `plant` (each new
     /// state) [default: the scenario's realtime.clock].
     #[arg(long)]
@@ -80,7 +87,7 @@ pub fn main() -> ExitCode {
 /// runs the node this way in a process of its own.
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
-    init_logging("controller-node");
+    init_logging_in("controller-node", &args.instance);
     let mut scenario = match scenario::load(&args.config) {
         Ok(s) => s,
         Err(e) => {
@@ -90,6 +97,9 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
     };
     if let Some(d) = args.duration {
         scenario.duration_s = d;
+    }
+    if args.forever {
+        scenario.duration_s = f64::INFINITY;
     }
     // Held for the whole run: two runs writing one directory would interleave their traces.
     let _out_lock = match &args.out {
@@ -110,13 +120,20 @@ pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode
     // fails with its one-line reason.
     let result = run::run(&scenario, &args, &stop).and_then(|s| match s {
         None => Ok("stopped before the plant announced itself: nothing ran".to_string()),
-        Some(s) => match &s.fault {
-            Some(why) => {
-                tracing::info!("{}", s.one_line());
-                Err(anyhow::anyhow!("{why}"))
+        Some(s) => {
+            if let Some(path) = &args.summary {
+                let text = serde_json::to_string_pretty(&s)?;
+                write_atomic(path, &(text + "\n"))
+                    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
             }
-            None => Ok(s.one_line()),
-        },
+            match &s.fault {
+                Some(why) => {
+                    tracing::info!("{}", s.one_line());
+                    Err(anyhow::anyhow!("{why}"))
+                }
+                None => Ok(s.one_line()),
+            }
+        }
     });
     transport::process::finish("controller-node", result)
 }

@@ -161,6 +161,8 @@ impl Runner<'_> {
             s.rate_hz,
             s.duration_s
         );
+        // systemd (Type=notify): ready now the plant answered; the loop's heartbeat feeds it.
+        let _service = crate::service::ready(s, args, law.id().name(), self.stop);
         // Source 003 checks the H term before choosing full or approximate IDC.
         if matches!(
             s.controller.law,
@@ -814,6 +816,12 @@ impl Controller {
                     let deadline = last_stamp + period + period / 2;
                     let arrived = self.io.state.wait_until(rt.wait, expected, deadline)?;
                     let now = now_ns();
+                    transport::service::HEARTBEAT.beat(
+                        now,
+                        0,
+                        self.stats.ticks,
+                        self.guard.supervisor.safe().map_or(0, |r| r as u32),
+                    );
                     if !arrived {
                         if let (Some(used), Some(ans)) = (latest, answer) {
                             // A late or missing sample: count it, never compute on old data.
@@ -848,6 +856,12 @@ impl Controller {
                     (now, fresh.map_or(0, |f| now.saturating_sub(f.0.stamp_ns)), fresh)
                 }
             };
+            transport::service::HEARTBEAT.beat(
+                now,
+                lateness,
+                self.stats.ticks,
+                self.guard.supervisor.safe().map_or(0, |r| r as u32),
+            );
             if stop.is_set() {
                 return Ok(End::Signal);
             }

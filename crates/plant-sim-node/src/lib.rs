@@ -18,7 +18,7 @@ pub mod run;
 use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use transport::process::{init_logging, EXIT_CONFIG};
+use transport::process::{init_logging_in, EXIT_CONFIG};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -63,7 +63,7 @@ pub fn main() -> ExitCode {
 /// runs the node this way in a process of its own.
 pub fn main_with(argv: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let args = Args::parse_from(argv);
-    init_logging("plant-sim-node");
+    init_logging_in("plant-sim-node", &args.instance);
     let loaded = scenario::load_plant_given(args.plant.as_deref(), args.config.as_deref());
     let plant = match loaded {
         Ok(p) => p,

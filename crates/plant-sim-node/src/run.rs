@@ -86,6 +86,8 @@ impl Runner<'_> {
             wait: self.args.wait,
         };
         sim.side.announce()?;
+        // systemd (Type=notify): ready once the ports are up and the plant announced itself.
+        let _service = service(s, self.args, self.stop);
         if self.args.lockstep {
             let ticks = duration.map(|d| (d * s.rate_hz).round() as u64);
             sim.lockstep(ticks, s.period_ns(), Duration::from_secs_f64(self.args.peer_timeout))?;
@@ -102,6 +104,30 @@ impl Runner<'_> {
         summary.watchdog_engaged = side.watchdog.engaged_count();
         Ok(summary)
     }
+}
+
+/// READY=1 and the supervision thread (STATUS=, WATCHDOG=1 from the real-time loop's
+/// heartbeat, see `transport::service`); nothing without NOTIFY_SOCKET.
+fn service(s: &PlantDescription, args: &Args, stop: &StopFlag) -> Option<transport::service::Supervisor> {
+    use transport::service::{ready, Supervisor, Watch};
+    let (arm, rate) = (s.arm.name().to_string(), s.rate_hz);
+    ready(&format!("announced: {arm} at {rate} Hz"));
+    let watch = Watch {
+        period_ns: s.period_ns(),
+        late_periods: 10,
+        watchdog: !args.lockstep,
+    };
+    let describe = move |b: &transport::service::Beat| {
+        let commands = if b.safe & state_flags::COMMAND_TIMEOUT != 0 {
+            "command timeout (watchdog action)"
+        } else {
+            "commands on time"
+        };
+        format!("{arm} at {rate} Hz; {} steps; {commands}", b.ticks)
+    };
+    Supervisor::start(watch, stop.clone(), describe)
+        .map_err(|e| tracing::warn!("cannot start the service supervision thread: {e} (no STATUS/WATCHDOG)"))
+        .ok()
 }
 
 /// The true parameters for the log: each by name for a small arm, their count for a large one
@@ -364,6 +390,8 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             }
             let state = self.state(0, sim_ns, flags, &applied);
             self.side.publish(state)?;
+            let lateness = wake.now_ns.saturating_sub(wake.deadline_ns);
+            transport::service::HEARTBEAT.beat(wake.now_ns, lateness, self.summary.steps, flags);
         }
         tracing::info!("plant timing: {}", self.side.stats.line());
         Ok(())

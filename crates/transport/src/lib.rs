@@ -10,6 +10,7 @@ pub mod logging;
 pub mod process;
 pub mod registry;
 pub mod rt;
+pub mod service;
 pub mod source;
 pub mod stall;
 pub mod unstick;

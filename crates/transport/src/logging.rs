@@ -187,19 +187,95 @@ const QUIET: &str = "zenoh=warn,zenoh_transport=warn,zenoh_link=warn,zenoh_link_
 zenoh_link_tcp=warn,zenoh_link_tls=warn,zenoh_config=warn,zenoh_runtime=warn,zenoh_util=warn,\
 zenoh_plugin_trait=warn,zenoh_task=warn,zenoh_sync=warn";
 
+/// Where the log goes: plain text on stderr, or the systemd journal with structured fields.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sink {
+    Text,
+    Journal,
+}
+
+/// The sink: `ARMCTL_LOG=journal` or `=text` decides; otherwise the journal when this process's
+/// stderr is the journal stream systemd set up (`JOURNAL_STREAM` names its device and inode:
+/// compared with stderr, so a shell that merely inherited the variable logs text).
+pub fn sink() -> Sink {
+    match std::env::var("ARMCTL_LOG").as_deref() {
+        Ok("journal") => return Sink::Journal,
+        Ok("text") => return Sink::Text,
+        _ => {}
+    }
+    let Some(stream) = std::env::var_os("JOURNAL_STREAM") else {
+        return Sink::Text;
+    };
+    // SAFETY: fstat on fd 2 into a zeroed stat buffer we own.
+    let mut st: libc::stat = unsafe { std::mem::zeroed() };
+    if unsafe { libc::fstat(2, &mut st) } != 0 {
+        return Sink::Text;
+    }
+    if journal_stream_is(&stream.to_string_lossy(), st.st_dev, st.st_ino) {
+        Sink::Journal
+    } else {
+        Sink::Text
+    }
+}
+
+/// `JOURNAL_STREAM` is "<device>:<inode>" of the journal's stream (see systemd.exec(5)).
+pub fn journal_stream_is(value: &str, dev: u64, ino: u64) -> bool {
+    let mut parts = value.splitn(2, ':');
+    let (Some(d), Some(i)) = (parts.next(), parts.next()) else {
+        return false;
+    };
+    d.parse::<u64>() == Ok(dev) && i.parse::<u64>() == Ok(ino)
+}
+
 /// Log to stderr as `process` (see the module comment); `default` (e.g. "info") unless
 /// `RUST_LOG` chooses (e.g. `RUST_LOG=debug`, `RUST_LOG=warn`).
 pub fn init(process: &'static str, default: &str) {
+    init_in(process, None, default)
+}
+
+/// [`init`], with the instance a node serves: under systemd (see [`sink`]) the log goes to the
+/// journal instead, with `SYSLOG_IDENTIFIER` and `NODE` = `process`, `INSTANCE`, and every
+/// field of an event (e.g. `LAW`, `SAFE_REASON`) as a journal field of its own; the journal
+/// stamps, colours and rate-limits itself. If the journal's socket cannot be opened, text.
+pub fn init_in(process: &'static str, instance: Option<&str>, default: &str) {
+    let filter = || {
+        tracing_subscriber::EnvFilter::try_from_default_env()
+            .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("{default},{QUIET}")))
+    };
+    if sink() == Sink::Journal {
+        match tracing_journald::layer() {
+            Ok(layer) => {
+                use tracing_subscriber::layer::SubscriberExt as _;
+                use tracing_subscriber::util::SubscriberInitExt as _;
+                let mut fields = vec![("NODE", process.to_string())];
+                if let Some(i) = instance {
+                    fields.push(("INSTANCE", i.to_string()));
+                }
+                let layer = layer
+                    .with_field_prefix(None)
+                    .with_syslog_identifier(process.to_string())
+                    .with_custom_fields(fields);
+                if tracing_subscriber::registry()
+                    .with(filter())
+                    .with(layer)
+                    .try_init()
+                    .is_ok()
+                {
+                    iceoryx2::prelude::set_logger(&ICEORYX2_LOGGER);
+                }
+                return;
+            }
+            Err(e) => eprintln!("{process}: the journal is not reachable ({e}): logging text to stderr"),
+        }
+    }
     let stderr = std::io::stderr();
     let ansi = colour(
         std::io::IsTerminal::is_terminal(&stderr),
         std::env::var_os("NO_COLOR").as_deref(),
     );
     let style = Style { tag: process, ansi };
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("{default},{QUIET}")));
     let installed = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+        .with_env_filter(filter())
         .with_writer(std::io::stderr)
         .with_ansi(ansi)
         .event_format(Tagged(style))
@@ -263,6 +339,16 @@ mod tests {
         let mut out = Vec::new();
         c.line(Level::WARN, "b", Duration::from_millis(4), &mut out);
         assert_eq!(out, [(Level::WARN, "b".to_string())]);
+    }
+
+    #[test]
+    fn the_journal_stream_must_be_this_stderr() {
+        assert!(journal_stream_is("8:1234", 8, 1234));
+        assert!(!journal_stream_is("8:1234", 8, 1235));
+        assert!(!journal_stream_is("8:1234", 9, 1234));
+        for bad in ["", "8", "8:", "x:1234", ":"] {
+            assert!(!journal_stream_is(bad, 8, 1234), "{bad:?}");
+        }
     }
 
     #[test]

@@ -18,6 +18,13 @@ pub fn init_logging(component: &'static str) {
     crate::logging::init(component, "info");
 }
 
+/// [`init_logging`] for a node serving `instance`: under systemd its log goes to the journal
+/// with structured fields (see [`crate::logging::init_in`]), otherwise exactly as
+/// [`init_logging`].
+pub fn init_logging_in(component: &'static str, instance: &str) {
+    crate::logging::init_in(component, Some(instance), "info");
+}
+
 /// A flag set by SIGINT, SIGTERM or SIGHUP. The loops poll it; nothing else happens in the
 /// signal handler.
 #[derive(Clone)]
