@@ -211,7 +211,7 @@ fn supervise(
         if interval.is_some() {
             if h == Health::Alive {
                 send(&[NotifyState::Watchdog]);
-            } else if std::mem::discriminant(&h) != std::mem::discriminant(&last_health) {
+            } else if b.wake_ns != 0 && std::mem::discriminant(&h) != std::mem::discriminant(&last_health) {
                 tracing::warn!("watchdog not fed: the loop is {}", describe_health(&h));
             }
         }
@@ -226,6 +226,10 @@ fn supervise(
         }
         last_health = h;
         std::thread::sleep(step);
+    }
+    // The run ended between two rounds: the stop is still announced.
+    if stop.is_set() && !stopping {
+        send(&[NotifyState::Stopping, NotifyState::Status("stopping (signal)")]);
     }
 }
 
