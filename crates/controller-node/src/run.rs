@@ -122,6 +122,9 @@ impl Runner<'_> {
         else {
             return Ok(None);
         };
+        // systemd (Type=notify): ready now the plant answered; the loop's heartbeat feeds it.
+        // Its thread is spawned before the RT settings, so it keeps normal scheduling.
+        let _service = crate::service::ready(s, args, law.id().name(), self.stop);
         let rt_loop = RtLoop {
             clock: args.clock.unwrap_or(s.realtime.clock),
             wait: args.wait,
@@ -161,8 +164,6 @@ impl Runner<'_> {
             s.rate_hz,
             s.duration_s
         );
-        // systemd (Type=notify): ready now the plant answered; the loop's heartbeat feeds it.
-        let _service = crate::service::ready(s, args, law.id().name(), self.stop);
         // Source 003 checks the H term before choosing full or approximate IDC.
         if matches!(
             s.controller.law,
