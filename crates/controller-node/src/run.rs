@@ -284,6 +284,9 @@ impl Runner<'_> {
         else {
             return Ok(None);
         };
+        // systemd (Type=notify): ready now the plant answered; the loop's heartbeat feeds it.
+        // Its thread is spawned before the RT settings, so it keeps normal scheduling.
+        let _service = crate::service::ready(s, args, law.id().name(), self.stop);
         let rt_loop = RtLoop {
             clock: args.clock.unwrap_or(s.realtime.clock),
             wait: args.wait,
@@ -936,6 +939,12 @@ impl Controller<Ipc> {
                     let deadline = last_stamp + period + period / 2;
                     let arrived = self.io.state.wait_until(rt.wait, expected, deadline)?;
                     let now = now_ns();
+                    transport::service::HEARTBEAT.beat(
+                        now,
+                        0,
+                        self.stats.ticks,
+                        self.guard.supervisor.safe().map_or(0, |r| r as u32),
+                    );
                     if !arrived {
                         if let (Some(used), Some(ans)) = (latest, answer) {
                             // A late or missing sample: count it, never compute on old data.
@@ -970,6 +979,12 @@ impl Controller<Ipc> {
                     (now, fresh.map_or(0, |f| now.saturating_sub(f.0.stamp_ns)), fresh)
                 }
             };
+            transport::service::HEARTBEAT.beat(
+                now,
+                lateness,
+                self.stats.ticks,
+                self.guard.supervisor.safe().map_or(0, |r| r as u32),
+            );
             if stop.is_set() {
                 return Ok(End::Signal);
             }

@@ -11,6 +11,7 @@ pub mod process;
 pub mod registry;
 pub mod rt;
 pub mod rt_alloc;
+pub mod service;
 pub mod source;
 pub mod stall;
 pub mod unstick;
