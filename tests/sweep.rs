@@ -180,7 +180,7 @@ fn seeds_change_the_result_with_noise_on_and_not_with_it_off() {
     );
     assert!(std::fs::read_dir(&out)
         .unwrap()
-        .all(|e| !e.unwrap().path().extension().is_some_and(|x| x == "svg")));
+        .all(|e| e.unwrap().path().extension().is_none_or(|x| x != "svg")));
 }
 
 #[test]

@@ -230,13 +230,12 @@ fn execute(runs: &[&Run], jobs: usize, duration: Option<f64>) -> Vec<String> {
     let failed = Mutex::new(Vec::new());
     std::thread::scope(|sc| {
         for _ in 0..jobs.min(runs.len()) {
-            sc.spawn(|| loop {
-                let Some(r) = runs.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                    break;
-                };
-                match run_one(r, duration) {
-                    Ok(()) => println!("  done  {}", r.name),
-                    Err(e) => failed.lock().unwrap_or_else(|p| p.into_inner()).push(e),
+            sc.spawn(|| {
+                while let Some(r) = runs.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    match run_one(r, duration) {
+                        Ok(()) => println!("  done  {}", r.name),
+                        Err(e) => failed.lock().unwrap_or_else(|p| p.into_inner()).push(e),
+                    }
                 }
             });
         }

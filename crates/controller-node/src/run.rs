@@ -286,7 +286,7 @@ impl Runner<'_> {
         };
         // systemd (Type=notify): ready now the plant answered; the loop's heartbeat feeds it.
         // Its thread is spawned before the RT settings, so it keeps normal scheduling.
-        let _service = crate::service::ready(s, args, law.id().name(), self.stop);
+        let _service = crate::service::ready(s, args, parts.law.id().name(), self.stop);
         let rt_loop = RtLoop {
             clock: args.clock.unwrap_or(s.realtime.clock),
             wait: args.wait,
@@ -1419,9 +1419,9 @@ mod alloc_tests {
                 }
             });
             assert_eq!(
-                allocs,
+                allocs.total(),
                 0,
-                "{f}: {allocs} allocations in {} in-process lockstep steps",
+                "{f}: {allocs:?} allocations in {} in-process lockstep steps",
                 end - warm
             );
             let sm = ctl.finish(&s, None).unwrap();

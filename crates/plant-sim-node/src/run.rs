@@ -351,7 +351,7 @@ impl<const N: usize, const P: usize, M: ArmModel<N, P>> Sim<N, P, M> {
             let state = self.core.state(0, sim_ns, flags, &applied);
             self.side.publish(state)?;
             let lateness = wake.now_ns.saturating_sub(wake.deadline_ns);
-            transport::service::HEARTBEAT.beat(wake.now_ns, lateness, self.summary.steps, flags);
+            transport::service::HEARTBEAT.beat(wake.now_ns, lateness, self.core.summary.steps, flags);
         }
         tracing::info!("plant timing: {}", self.side.stats.line());
         Ok(())
@@ -373,31 +373,26 @@ mod alloc_tests {
     fn step_and_publish_never_call_the_system_allocator() {
         let config = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/lewis_slotine_li.toml");
         let s = scenario::load_plant_given(None, Some(&config)).unwrap();
-        let truth = s.plant_model();
-        let dof = truth.dof();
         let instance = format!("alloc-plant-{}", std::process::id());
         let mut sim = Sim {
-            plant: s.build_plant::<MAX_DOF, MAX_PARAMS, Arm>(truth),
-            dof,
+            core: ArmPlant::from_description(&s),
             side: PlantSide::new(
                 PlantPorts::open(&instance, "plant").unwrap(),
                 plant_info(&s, true),
                 CommandCheck::from_plant(&s),
                 Watchdog::from_plant(&s),
             ),
-            summary: PlantSummary::default(),
-            period_s: s.period_s(),
             stop: StopFlag::manual(),
             wait: WaitStrategy::Block,
         };
         // A reader, so each publish reaches a subscriber as in a run.
         let ep = transport::ipc::Endpoint::new(&instance, "controller").unwrap();
-        let reader = ep.subscriber::<JointState>(msgs::names::JOINT_STATE).unwrap();
-        let mut tau = VecN::<MAX_DOF>::zeros();
+        let reader = ep.subscriber::<msgs::JointState>(msgs::names::JOINT_STATE).unwrap();
+        let mut tau = VecN::<{ arm_core::model::MAX_DOF }>::zeros();
         tau[0] = 1.0;
-        let period = |sim: &mut Sim<MAX_DOF, MAX_PARAMS, Arm>, n: u64| {
-            let (applied, _) = sim.step(&tau).unwrap();
-            let state = sim.state(n, n * 1_000_000, state_flags::LOCKSTEP, &applied);
+        let period = |sim: &mut Sim<_, _, _>, n: u64| {
+            let (applied, _) = sim.core.step(&tau).unwrap();
+            let state = sim.core.state(n, n * 1_000_000, state_flags::LOCKSTEP, &applied);
             sim.side.ports.state.send_and_notify(state).unwrap();
             reader.latest().unwrap().unwrap();
         };
