@@ -50,6 +50,10 @@ pub struct RunArgs {
     /// The recording [default: <run directory>/run.mcap]; implies --record.
     #[arg(long)]
     pub record_out: Option<PathBuf>,
+    /// Time each phase of the controller's tick into summary.json's timing.tick_phases_us
+    /// (controller-node --profile; docs/PERFORMANCE.md).
+    #[arg(long)]
+    pub profile: bool,
 }
 
 /// After the plant died: how long past the controller's own deadline (its duration in real
@@ -226,6 +230,9 @@ fn run_inner(a: RunArgs) -> Result<ExitCode, String> {
     }
     if let Some(p) = a.peer_timeout {
         ctl_args.extend(["--peer-timeout".into(), p.to_string()]);
+    }
+    if a.profile {
+        ctl_args.push("--profile".into());
     }
     if let Some(d) = a.duration {
         ctl_args.extend(["--duration".into(), d.to_string()]);

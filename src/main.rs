@@ -228,6 +228,7 @@ fn bad_input(cmd: &Cmd) -> Result<(), String> {
             }
             bench::BenchCmd::Ipc { scenario: s, .. }
             | bench::BenchCmd::Loop { scenario: s, .. }
+            | bench::BenchCmd::Tick { scenario: s, .. }
             | bench::BenchCmd::Bridges { scenario: s, .. }
             | bench::BenchCmd::Lockstep { scenario: s, .. }
             | bench::BenchCmd::Gateway { scenario: s, .. } => valid(s),

@@ -226,6 +226,8 @@ fn compare_run_logs_have_no_colour() {
             "0.1",
             "--jobs",
             "1",
+            // The nodes' logs exist where the nodes run as processes.
+            "--cross-process",
         ])
         .args(["--out", out.to_str().unwrap()])
         .env_remove("NO_COLOR")

@@ -359,15 +359,20 @@ fn kill_9_of_the_plant_in_lockstep_ends_the_run_with_a_fault_and_a_summary() {
 
 #[test]
 fn a_plant_on_another_clock_is_rejected_and_cannot_end_the_run_early() {
-    // Stamps 2000 s in the past (increasing, never ahead of our clock) for the first 300
+    // Stamps up to 2000 s in the past (increasing, never ahead of our clock) for the first 300
     // states, then correct ones: the first are rejected as too old, the run keeps its own time.
     let cfg = lewis_with("old-clock", "[safety]\ntau_max = 200.0\nresume_after = 5\n");
     let (inst, out) = (instance("old-clock"), out_dir("old-clock"));
     let mut rogue = Rogue::new(&inst, lewis_info([f64::INFINITY; 2]));
     let mut ctl = controller(&cfg, &inst, &out, "1.5");
+    // 2000 s back, or as far back as the machine's uptime allows (a fresh CI machine's
+    // CLOCK_MONOTONIC may be younger than that); at least 1 s, twice the limit checked.
+    let back = now_ns()
+        .saturating_sub(1_000_000_000)
+        .clamp(1_000_000_000, 2_000_000_000_000);
     rogue.serve(&mut ctl, |k, js| {
         if k < 300 {
-            js.stamp_ns -= 2_000_000_000_000;
+            js.stamp_ns -= back;
         }
         false
     });

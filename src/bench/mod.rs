@@ -8,6 +8,8 @@
 //!   state -> controller -> torque -> plant round trip (lockstep hand-over), per wait strategy.
 //! - `loop`: a bare reference loop (same clock, settings and wait, no work) alternated with the
 //!   full controller loop against the plant; lateness and period of both and their ratio.
+//! - `tick`: the real-time tick's wake-up -> torque sent, phase by phase, against a bare
+//!   receive + publish loop with the same settings (alternated rounds).
 //! - `lockstep`: simulated seconds per wall second, per wait strategy.
 //! - `engine`: the in-process lockstep engine's simulated seconds per wall second, against the
 //!   cross-process lockstep of the same scenarios (per wait strategy) in the same run.
@@ -25,6 +27,7 @@ pub mod ipc_raw;
 pub mod plant;
 mod runs;
 pub mod task;
+mod tick;
 
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -119,6 +122,23 @@ pub enum BenchCmd {
         #[arg(long, default_value_t = 2.0, value_parser = transport::process::positive_seconds)]
         step_seconds: f64,
         #[arg(long, default_value = "out/bench/gateway.json")]
+        out: PathBuf,
+    },
+    /// The real-time tick (wake-up -> torque sent) phase by phase, against a bare receive +
+    /// publish loop with the same clock, real-time settings and wait, alternated rounds.
+    Tick {
+        /// config/bench/tick_fifo.toml: SCHED_FIFO, one pinned CPU, locked memory (needs root).
+        #[arg(default_value = "config/lewis_slotine_li.toml")]
+        scenario: PathBuf,
+        /// Seconds per loop and round.
+        #[arg(long, default_value_t = 4.0, value_parser = transport::process::positive_seconds)]
+        seconds: f64,
+        #[arg(long, default_value_t = 3)]
+        rounds: u32,
+        /// Wait strategy of both loops (block, spin, hybrid).
+        #[arg(long, default_value = "block")]
+        wait: WaitStrategy,
+        #[arg(long, default_value = "out/bench/tick.json")]
         out: PathBuf,
     },
     /// Simulated seconds per wall second in lockstep, per wait strategy.
@@ -255,6 +275,16 @@ pub fn run(cmd: BenchCmd) -> ExitCode {
                 print!("{text}");
                 write_json(&out, &v).map(|_| out)
             }),
+        BenchCmd::Tick {
+            scenario,
+            seconds,
+            rounds,
+            wait,
+            out,
+        } => tick::run(&scenario, seconds, rounds, wait).and_then(|(text, v)| {
+            print!("{text}");
+            write_json(&out, &v).map(|_| out)
+        }),
         BenchCmd::Lockstep {
             scenario,
             runs: n,

@@ -87,12 +87,57 @@ pub fn ipc(strategies: &[WaitStrategy], round_trips: u64, scenario: &Path) -> Re
             pp50 / rp50,
             pp99 / rp99
         );
+        // The same hand-over again with the controller's tick profiled (one clock read per
+        // phase): where the controller's part of the round trip goes; the rest is the two
+        // wake-ups, the plant's receive, RK4 step and publish.
+        let prof = armctl_run(
+            scenario,
+            &format!("ipc-{}-profile", w.name()),
+            &[
+                "--lockstep",
+                "--wait",
+                w.name(),
+                "--duration",
+                &duration.to_string(),
+                "--profile",
+            ],
+        )?;
+        let phases = prof.timing.tick_phases_us.clone().unwrap_or_default();
+        let mut ctl_p50 = 0.0;
+        let mut cols = String::new();
+        for (name, m) in [
+            ("receive", &phases.receive_us),
+            ("validate", &phases.validate_us),
+            ("law", &phases.law_us),
+            ("guard", &phases.guard_us),
+            ("publish+notify", &phases.publish_us),
+        ] {
+            if let Some(m) = m {
+                ctl_p50 += m.p50;
+                let _ = write!(cols, " {name} {:.3},", m.p50);
+            }
+        }
+        let rt50 = prof
+            .timing
+            .plant_sensor_to_actuation_us
+            .as_ref()
+            .map_or(f64::NAN, |p| p.p50);
+        let _ = writeln!(
+            t,
+            "         profiled p50 [us]:{cols} controller {ctl_p50:.3} of a {rt50:.2} round trip; the rest (wake-ups, plant) {:.2}",
+            rt50 - ctl_p50
+        );
         rows.push(json!({
             "strategy": w.name(),
             "raw_round_trip": raw.to_json(),
             "project_round_trip_us": us(p),
             "ratio_p50": pp50 / rp50,
             "ratio_p99": pp99 / rp99,
+            "profiled": {
+                "round_trip_us": us(prof.timing.plant_sensor_to_actuation_us.as_ref()),
+                "tick_phases_us": phases,
+                "controller_p50_us": ctl_p50,
+            },
         }));
     }
     Ok((

@@ -64,6 +64,10 @@ pub struct Args {
     /// Give up if no joint state arrives for this long, s.
     #[arg(long, default_value_t = 30.0, value_parser = transport::process::positive_seconds)]
     pub peer_timeout: f64,
+    /// Time each phase of the tick (receive, validate, law, guard, publish, notify, after) into
+    /// summary.json's timing.tick_phases_us: one clock read per phase, so off by default.
+    #[arg(long)]
+    pub profile: bool,
 }
 
 /// Create `dir` and take an exclusive lock on `dir/.lock` (released when the file closes, also

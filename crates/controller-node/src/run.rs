@@ -4,7 +4,7 @@ use crate::guard::{Guard, Request, SafetyReport};
 use crate::ports::{InProcess, Ipc, Outlet, Wire};
 use crate::recorder::{Recorder, TraceRecord};
 use crate::summary::{Estimates, Summary, Timing};
-use crate::timing::LoopStats;
+use crate::timing::{LoopStats, Phase, TickProfile};
 use crate::Args;
 use anyhow::{bail, Result};
 use arm_core::law::{ControlLaw, LawInput, LawOutput};
@@ -161,6 +161,7 @@ impl Parts {
             control_due: false,
             control_served: now_ns(),
             status_period_ns: (1e9 / s.status_rate_hz) as u64,
+            profile: None,
         };
         Ok((ctl, self.est))
     }
@@ -223,6 +224,7 @@ fn summarize<W: Wire>(s: &Scenario, mut ctl: Controller<W>, mut est: Estimates, 
                 .plant_timing
                 .map(|p| crate::timing::micros_wire(p.sensor_to_actuation)),
             plant_lateness_us: ctl.plant_timing.map(|p| crate::timing::micros_wire(p.lateness)),
+            tick_phases_us: ctl.profile.as_ref().map(|p| p.summary()),
         },
         clock: f.clock.to_string(),
         wait: f.wait.name().to_string(),
@@ -322,6 +324,9 @@ impl Runner<'_> {
         log_h_precondition(s);
 
         let (mut ctl, est) = parts.controller(s, io, recorder, plant_info, args.lockstep, args.wait)?;
+        if args.profile {
+            ctl.profile = Some(Box::default());
+        }
         if let Some(req) = pending_stop {
             ctl.guard.operator(records::ControlCommand::Stop, req, now_ns());
         }
@@ -483,6 +488,8 @@ struct Controller<W: Wire = Ipc> {
     /// The status period on the wall clock, ns: the control service's rate while no status goes
     /// out (waiting for a state).
     status_period_ns: u64,
+    /// Per-phase tick times (`--profile`); none by default.
+    profile: Option<Box<TickProfile>>,
 }
 
 /// The `trace.csv` flags of a tick.
@@ -502,6 +509,22 @@ fn trace_bits(safe: bool, stale: bool, clipped: bool, state_flags: u32, rejected
 }
 
 impl<W: Wire> Controller<W> {
+    /// `p` of the tick ends now (`--profile` only).
+    #[inline]
+    fn lap(&mut self, p: Phase) {
+        if let Some(pr) = self.profile.as_deref_mut() {
+            pr.lap(p);
+        }
+    }
+
+    /// A tick starts at `t_ns` (`--profile` only).
+    #[inline]
+    fn profile_start(&mut self, t_ns: u64) {
+        if let Some(pr) = self.profile.as_deref_mut() {
+            pr.start(t_ns);
+        }
+    }
+
     /// One control step at trajectory time `t`: the law on `used` (the newest valid state),
     /// the command paired with `answer` (the newest state received, which a rejected state
     /// makes differ from `used`: it is answered with the safe action, so the plant applies it).
@@ -536,6 +559,7 @@ impl<W: Wire> Controller<W> {
             desired: self.traj.eval(t),
         };
         let law_out = allowed.then(|| self.law.compute(&input, dt));
+        self.lap(Phase::Law);
         let gravity = &self.gravity;
         let fault = if law_out.is_some() { self.law.fault() } else { None };
         let (tau, clipped, safe) = self.guard.command(
@@ -558,17 +582,21 @@ impl<W: Wire> Controller<W> {
             flags: flags | if safe { command_flags::SAFE } else { 0 },
             tau: pack(tau.as_slice()),
         };
+        self.lap(Phase::Guard);
         // Compute time: wake-up to command sent (real time). The notify wakes a plant or bridge
         // that waits for commands (lockstep, or a bridge forwarding each command at once); it is
         // outside the measurement: in lockstep it hands the CPU to the plant.
         let compute_ns = if self.lockstep {
             let c = now_ns().saturating_sub(wake_ns);
             self.io.command.send_and_notify(cmd)?;
+            self.lap(Phase::Publish);
             c
         } else {
             self.io.command.send(cmd)?;
             let c = now_ns().saturating_sub(wake_ns);
+            self.lap(Phase::Publish);
             self.io.command.notify()?;
+            self.lap(Phase::Notify);
             c
         };
         // Everything below is off the critical path (state in, torque out): it runs after the
@@ -615,6 +643,7 @@ impl<W: Wire> Controller<W> {
         });
         self.answered = Some(*answer);
         self.last = Some((*used, out, input));
+        self.lap(Phase::After);
         if self.stats.ticks.is_multiple_of(self.status_every) {
             // Status and timing go out on the loop thread at the status rate; their cost is
             // measured on its own (timing.status_publish_us), outside compute_us.
@@ -782,6 +811,7 @@ impl<W: Wire> Controller<W> {
         let js = *js;
         let wake = now_ns();
         let valid = self.guard.validate(&js, wake);
+        self.lap(Phase::Validate);
         if valid {
             cursor.latest = Some(js);
         } else {
@@ -836,6 +866,9 @@ impl Controller<Ipc> {
             if stop.is_set() {
                 return Ok(End::Signal);
             }
+            if self.profile.is_some() {
+                self.profile_start(now_ns());
+            }
             let Some(js) = self.io.state.latest()? else {
                 let since = *idle_since.get_or_insert_with(Instant::now);
                 if since.elapsed() >= peer_timeout {
@@ -865,6 +898,7 @@ impl Controller<Ipc> {
                 continue;
             };
             idle_since = None;
+            self.lap(Phase::Receive);
             // A re-sent state we already answered: answer again, identically.
             if answered_seq == Some(js.seq) {
                 if let Some(c) = last_cmd {
@@ -887,11 +921,14 @@ impl Controller<Ipc> {
     /// counted, logged, and put the controller in its safe state).
     #[inline]
     fn newest_state(&mut self, now: u64) -> Result<Option<(JointState, bool)>> {
+        self.profile_start(now);
         Ok(match self.io.state.latest()? {
             Some(js) => {
+                self.lap(Phase::Receive);
                 // The clock read after the receive: a state published between the wake-up and the
                 // receive is not from the future.
                 let valid = self.guard.validate(&js, now.max(now_ns()));
+                self.lap(Phase::Validate);
                 if !valid {
                     self.stats.rejected_states += 1;
                 }
@@ -1306,6 +1343,7 @@ mod alloc_tests {
                 control_due: false,
                 control_served: 0,
                 status_period_ns: 20_000_000,
+                profile: None,
             };
             let mut js = JointState {
                 dof: n as u32,

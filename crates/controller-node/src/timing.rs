@@ -55,3 +55,66 @@ impl LoopStats {
         }
     }
 }
+
+/// A phase of the tick, in the order the tick runs them.
+#[derive(Debug, Clone, Copy)]
+pub enum Phase {
+    /// Wake-up to the newest state taken from the subscriber's queue.
+    Receive,
+    /// The state's checks (finite, monotonic stamp, limits).
+    Validate,
+    /// The trajectory's desired state and the law.
+    Law,
+    /// The guard's command (output limits, safe action) and the command message.
+    Guard,
+    /// Loan, write and send of the command (lockstep: with its notify).
+    Publish,
+    /// The command's notify (real time; in lockstep it is in `Publish`).
+    Notify,
+    /// After the send, off the critical path: the saturation-aware adaptation update, the
+    /// statistics and the trace push.
+    After,
+}
+
+const PHASES: usize = 7;
+
+/// Where the tick's time goes (`--profile`): one histogram per [`Phase`], each the time from
+/// the end of the previous phase. Costs one clock read (~10 ns) per phase; off by default.
+#[derive(Debug, Default)]
+pub struct TickProfile {
+    mark: u64,
+    h: [Histogram; PHASES],
+}
+
+impl TickProfile {
+    /// Start of a tick (its wake-up).
+    #[inline]
+    pub fn start(&mut self, t_ns: u64) {
+        self.mark = t_ns;
+    }
+
+    /// `p` ends now.
+    #[inline]
+    pub fn lap(&mut self, p: Phase) {
+        let t = transport::clock::now_ns();
+        self.h[p as usize].record(t.saturating_sub(self.mark));
+        self.mark = t;
+    }
+
+    /// summary.json's `timing.tick_phases_us`.
+    pub fn summary(&self) -> records::TickPhases {
+        let m = |p: Phase| {
+            let h = &self.h[p as usize];
+            (h.count() > 0).then(|| micros(h.percentiles()))
+        };
+        records::TickPhases {
+            receive_us: m(Phase::Receive),
+            validate_us: m(Phase::Validate),
+            law_us: m(Phase::Law),
+            guard_us: m(Phase::Guard),
+            publish_us: m(Phase::Publish),
+            notify_us: m(Phase::Notify),
+            after_us: m(Phase::After),
+        }
+    }
+}

@@ -26,4 +26,4 @@ pub use rows::{trace_flags, TimingRow, TraceRow};
 pub use rt::{RtReport, StallReport};
 pub use run_dir::{read_json, RunDir, RunSummary};
 pub use safety::{Event, SafetyReport};
-pub use summary::{Estimates, MicrosSummary, Recovered, RecoveredTiming, Space, Summary, Timing, Tracking};
+pub use summary::{Estimates, MicrosSummary, Recovered, RecoveredTiming, Space, Summary, TickPhases, Timing, Tracking};

@@ -98,6 +98,23 @@ pub struct Timing {
     /// From the plant's last PlantTiming: state stamp -> command picked up by the plant.
     pub plant_sensor_to_actuation_us: Option<MicrosSummary>,
     pub plant_lateness_us: Option<MicrosSummary>,
+    /// Where the tick's time went, phase by phase (`controller-node --profile` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tick_phases_us: Option<TickPhases>,
+}
+
+/// The tick's phases in the order they run, each from the end of the previous one; the first
+/// starts at the wake-up. A phase the run never reached is absent (lockstep has no `notify`:
+/// its notify is in `publish`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TickPhases {
+    pub receive_us: Option<MicrosSummary>,
+    pub validate_us: Option<MicrosSummary>,
+    pub law_us: Option<MicrosSummary>,
+    pub guard_us: Option<MicrosSummary>,
+    pub publish_us: Option<MicrosSummary>,
+    pub notify_us: Option<MicrosSummary>,
+    pub after_us: Option<MicrosSummary>,
 }
 
 /// The controller's summary.json.
