@@ -163,13 +163,14 @@ pub fn run(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy) -> Re
         String::from("round | loop | wake-up -> torque sent p50 / p99 / p99.9 [us] | ticks | stale | preflight\n");
     let (mut rows, mut bare_p, mut full_p) = (Vec::new(), [Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
     let mut full_runs: Vec<Summary> = Vec::new();
+    let mut preflight = [String::new(), String::new()];
     for r in 0..rounds.max(1) {
         let b = bare(scenario, &s, seconds, wait, &format!("tick-bare-{r}"))?;
         let bc = pct(&b.compute);
         let _ = writeln!(
             t,
-            "{r:5} | bare | {:6.2} / {:6.2} / {:7.2} | {} | {} | {}",
-            bc.p50, bc.p99, bc.p999, b.ticks, b.stale, b.preflight
+            "{r:5} | bare | {:6.2} / {:6.2} / {:7.2} | {} | {}",
+            bc.p50, bc.p99, bc.p999, b.ticks, b.stale
         );
         let sm = armctl_run(
             scenario,
@@ -179,14 +180,12 @@ pub fn run(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy) -> Re
         let c = &sm.timing.compute_us;
         let _ = writeln!(
             t,
-            "{r:5} | full | {:6.2} / {:6.2} / {:7.2} | {} | {} | {}",
-            c.p50,
-            c.p99,
-            c.p999,
-            sm.ticks,
-            sm.stale_ticks,
-            sm.preflight.line()
+            "{r:5} | full | {:6.2} / {:6.2} / {:7.2} | {} | {}",
+            c.p50, c.p99, c.p999, sm.ticks, sm.stale_ticks
         );
+        if r == 0 {
+            preflight = [b.preflight.clone(), sm.preflight.line()];
+        }
         bare_p[0].push(bc.p50);
         bare_p[1].push(bc.p99);
         full_p[0].push(c.p50);
@@ -207,6 +206,7 @@ pub fn run(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy) -> Re
         f50 / b50,
         f99 / b99
     );
+    let _ = writeln!(t, "bare {}\nfull {}", preflight[0], preflight[1]);
     // The phases of the full round whose p50 is the median's.
     let mid = full_runs.iter().min_by(|a, b| {
         (a.timing.compute_us.p50 - f50)
