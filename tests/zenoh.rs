@@ -189,8 +189,24 @@ fn two_gateways_one_remote_list_a_remote_source_and_a_gateway_killed_and_restart
     let js: Vec<u64> = rec.of(msgs::names::JOINT_STATE).filter_map(|m| m.wire.seq()).collect();
     assert!(js.len() > 1000, "{} joint states in a 2 s remote recording", js.len());
     assert!(
-        js.windows(2).all(|w| w[1] == w[0] + 1),
-        "joint states not consecutive in the recording"
+        js.windows(2).all(|w| w[1] > w[0]),
+        "joint states out of order in the recording"
+    );
+    // Over a link, zenoh may drop under congestion (its documented default for data): the
+    // promise is that the recording knows what it did not get. Every gap is counted as lost in
+    // its recorder_end report, and on loopback there are few.
+    let gaps: u64 = js.windows(2).map(|w| w[1] - w[0] - 1).sum();
+    let end: serde_json::Value =
+        serde_json::from_str(rec.meta("recorder_end", "json").expect("recorder_end json")).unwrap();
+    let lost: u64 = ["lost_in_transport", "lost_upstream", "lost_in_queue"]
+        .iter()
+        .map(|k| end["counts"][k][msgs::names::JOINT_STATE].as_u64().unwrap_or(0))
+        .sum();
+    assert_eq!(gaps, lost, "gaps in the recording vs what it counts as lost: {end}");
+    assert!(
+        gaps * 100 <= js.len() as u64,
+        "{gaps} of {} joint states lost on loopback",
+        js.len()
     );
 
     // Gateway B killed: its token goes, the list follows; restarted: it is back.

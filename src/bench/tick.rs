@@ -159,8 +159,7 @@ fn phases(p: &TickPhases) -> [(&'static str, Option<&MicrosSummary>); 7] {
 /// Bare and full loop alternated `rounds` times.
 pub fn run(scenario: &Path, seconds: f64, rounds: u32, wait: WaitStrategy) -> Result<(String, Value), String> {
     let s = scenario::load(scenario).map_err(|e| e.to_string())?;
-    let mut t =
-        String::from("round | loop | wake-up -> torque sent p50 / p99 / p99.9 [us] | ticks | stale | preflight\n");
+    let mut t = String::from("round | loop | wake-up -> torque sent p50 / p99 / p99.9 [us] | ticks | stale\n");
     let (mut rows, mut bare_p, mut full_p) = (Vec::new(), [Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
     let mut full_runs: Vec<Summary> = Vec::new();
     let mut preflight = [String::new(), String::new()];
