@@ -1,7 +1,8 @@
 //! The in-process engine (crates/engine) against the real cross-process lockstep
 //! (`armctl run --lockstep`: plant-sim-node and controller-node over iceoryx2): for every shipped
-//! scenario, trace.csv byte for byte, and the summary's tracking, estimates and safety equal. So
-//! the fast path `armctl compare` and `armctl sweep` take can never drift from the real one.
+//! scenario (and the benches' own), trace.csv byte for byte, and the summary's tracking,
+//! estimates and safety equal. So the fast path `armctl compare` and `armctl sweep` take can
+//! never drift from the real one.
 //!
 //! CI time: every scenario for its first second; a few whose events come late (a payload
 //! change, saturation, measurement noise, a 7-joint arm) for their whole duration.
@@ -123,8 +124,10 @@ fn check(file: &Path, rel: &str, duration: f64, k: usize) -> Result<(), String> 
 #[test]
 fn the_engine_matches_the_cross_process_lockstep_for_every_shipped_scenario() {
     let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
-    let files = scenario::files::shipped(&config).unwrap();
-    assert!(files.len() >= 100, "only {} shipped scenarios found", files.len());
+    // The shipped set (config/*.toml and the experiment sets) and the benches' own scenarios.
+    let mut files = scenario::files::shipped(&config).unwrap();
+    files.extend(scenario::files::expand(&[config.join("bench"), config.join("bench/task")]).unwrap());
+    assert!(files.len() >= 115, "only {} scenarios found", files.len());
     let mut jobs: Vec<(PathBuf, String, f64)> = Vec::new();
     for f in &files {
         let rel = f.strip_prefix(&config).unwrap().display().to_string();
