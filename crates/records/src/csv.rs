@@ -170,12 +170,14 @@ impl Layout {
     /// Parse one line (without its newline) into `row`; the error names the column.
     pub fn parse_row<R: Row>(&self, line: &str, row: &mut R) -> Result<(), String> {
         let v: Vec<&str> = line.split(',').collect();
-        let columns = self.columns::<R>();
-        if v.len() != columns.len() {
-            return Err(format!("{} columns, the header has {}", v.len(), columns.len()));
+        // The width from the groups; the column names only for an error (a trace has ~10^5
+        // rows: naming every column of every row cost more than parsing it).
+        let width: usize = self.groups::<R>().map(|(_, n)| n).sum();
+        if v.len() != width {
+            return Err(format!("{} columns, the header has {width}", v.len()));
         }
         let mut c = 0;
-        let bad = |c: usize, e: &dyn std::fmt::Display| format!("column {}: {e}: {:?}", columns[c], v[c]);
+        let bad = |c: usize, e: &dyn std::fmt::Display| format!("column {}: {e}: {:?}", self.columns::<R>()[c], v[c]);
         for (g, n) in self.groups::<R>() {
             match &g.cell {
                 Cell::F64(_, set) | Cell::Fixed3(_, set) => set(row, v[c].parse().map_err(|e| bad(c, &e))?),
