@@ -190,9 +190,12 @@ fn safe_entry_resume_and_a_flood_of_rejections_arrive_on_the_events_service() {
         "{} REJECTED events for {rejected} rejected states",
         flood.len()
     );
+    // `dropped` never goes back and grows over the flood; two REJECTED may both carry the same
+    // count where the queue was drained between them (the flood began on a status tick).
     assert!(flood
         .windows(2)
-        .all(|w| w[1].dropped > w[0].dropped && w[1].state_seq > w[0].state_seq));
+        .all(|w| w[1].dropped >= w[0].dropped && w[1].state_seq > w[0].state_seq));
+    assert!(flood.last().unwrap().dropped > flood[0].dropped, "{flood:?}");
     assert!(flood.iter().all(|e| FLOOD.contains(&e.state_seq) && e.code == 3));
     // Its first rejection puts the controller in the safe state, the last event is its resume.
     let flood_safe = &got[single + 4];
