@@ -80,6 +80,16 @@ const RIGHT: f64 = 260.0;
 const TOP: f64 = 64.0;
 const GAP: f64 = 70.0;
 
+/// One legend entry at (lx, ly): a short line in the series' colour (and dash), then its label.
+pub fn legend_entry(s: &mut String, lx: f64, ly: f64, color: &str, dash: &str, label: &str) {
+    let _ = writeln!(
+        s,
+        r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{color}" stroke-width="2"{dash}/>"#,
+        lx + 24.0
+    );
+    let _ = writeln!(s, r#"<text x="{}" y="{}">{}</text>"#, lx + 30.0, ly + 4.0, esc(label));
+}
+
 pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
@@ -316,19 +326,13 @@ pub fn figure_marked(title: &str, x_label: &str, panels: &[Panel], marks: &[Mark
                 s,
                 r#"<polyline clip-path="url(#c{k})" fill="none" stroke="{color}" stroke-width="1.2"{dash} points="{pts}"/>"#
             );
-            let ly = top + 14.0 + i as f64 * 16.0;
-            let lx = LEFT + pw + 12.0;
-            let _ = writeln!(
-                s,
-                r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{color}" stroke-width="2"{dash}/>"#,
-                lx + 24.0
-            );
-            let _ = writeln!(
-                s,
-                r#"<text x="{}" y="{}">{}</text>"#,
-                lx + 30.0,
-                ly + 4.0,
-                esc(&ser.label)
+            legend_entry(
+                &mut s,
+                LEFT + pw + 12.0,
+                top + 14.0 + i as f64 * 16.0,
+                color,
+                dash,
+                &ser.label,
             );
         }
     }

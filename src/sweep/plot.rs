@@ -3,7 +3,7 @@
 //! seeds, or the marginalised keys), the line through the mean. Log x for a geometric range;
 //! log y where the values span more than a decade and a half. SVG, deterministic.
 
-use crate::compare::svg::{esc, fmt_tick, nice_ticks, PALETTE};
+use crate::compare::svg::{esc, fmt_tick, legend_entry, nice_ticks, PALETTE};
 use std::fmt::Write as _;
 
 /// One point of a series: x, and the mean, min and max of y.
@@ -220,19 +220,13 @@ pub fn figure(title: &str, x_label: &str, log_x: bool, panels: &[Panel]) -> Stri
                 let _ = writeln!(s, r#"<circle cx="{x:.1}" cy="{y:.1}" r="3" fill="{color}"/>"#);
             }
             let _ = writeln!(s, "</g>");
-            let ly = top + 14.0 + i as f64 * 16.0;
-            let lx = LEFT + pw + 12.0;
-            let _ = writeln!(
-                s,
-                r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{color}" stroke-width="2"/>"#,
-                lx + 24.0
-            );
-            let _ = writeln!(
-                s,
-                r#"<text x="{}" y="{}">{}</text>"#,
-                lx + 30.0,
-                ly + 4.0,
-                esc(&ser.label)
+            legend_entry(
+                &mut s,
+                LEFT + pw + 12.0,
+                top + 14.0 + i as f64 * 16.0,
+                color,
+                "",
+                &ser.label,
             );
         }
     }
